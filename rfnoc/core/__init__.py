@@ -1,0 +1,1 @@
+"""rfnoc's numerical core: numpy and scipy only, no I/O, no global state."""

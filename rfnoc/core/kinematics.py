@@ -1,0 +1,126 @@
+"""Differential-drive kinematics (paper eqs. 1-4): exact sampled motion and its Jacobians.
+
+All functions broadcast over leading axes, so one call advances a whole batch of runs.
+Poses are ``[..., 3]`` arrays ``(x, y, theta)`` in m, m, rad; wheel inputs ``[..., 2]``
+arrays ``(uR, uL)`` in rad/s.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+Array = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class Robot:
+    """Geometry and wheel limits of a differential-drive robot.
+
+    Parameters
+    ----------
+    wheel_radius : float
+        r, in m.
+    wheel_base : float
+        l, the full axle length between the wheels, in m.
+    u_max : tuple of float
+        (uR_max, uL_max), wheel speed limits in rad/s.
+    """
+
+    wheel_radius: float
+    wheel_base: float
+    u_max: tuple[float, float]
+
+
+def wrap_angle(a: Array | float) -> Array:
+    """Wrap angles to [-pi, pi)."""
+    return np.mod(np.asarray(a) + np.pi, 2.0 * np.pi) - np.pi
+
+
+def body_rates(robot: Robot, u: Array) -> tuple[Array, Array]:
+    """Forward speed v (m/s) and turn rate omega (rad/s) from wheel speeds ``u[..., 2]``."""
+    r, l = robot.wheel_radius, robot.wheel_base
+    return 0.5 * r * (u[..., 0] + u[..., 1]), (r / l) * (u[..., 0] - u[..., 1])
+
+
+def wheel_speeds(robot: Robot, v: Array, omega: Array) -> Array:
+    """Inverse of :func:`body_rates`: wheel speeds ``[..., 2]`` (rad/s) for v, omega."""
+    r, l = robot.wheel_radius, robot.wheel_base
+    return np.stack([(v + 0.5 * l * omega) / r, (v - 0.5 * l * omega) / r], axis=-1)
+
+
+def saturate(robot: Robot, u: Array) -> Array:
+    """Clip each wheel to its own limit (paper eq. 3)."""
+    u_max = np.asarray(robot.u_max)
+    return np.clip(u, -u_max, u_max)
+
+
+def _sinc_half(a: Array) -> tuple[Array, Array]:
+    """s(a) = sin(a)/a and ds/da, smooth through a = 0."""
+    s = np.sinc(a / np.pi)
+    small = np.abs(a) < 1e-4
+    a_safe = np.where(small, 1.0, a)
+    ds = np.where(small, -a / 3.0 + a**3 / 30.0, (a_safe * np.cos(a_safe) - np.sin(a_safe)) / a_safe**2)
+    return s, ds
+
+
+def motion(robot: Robot, q: Array, u: Array, dt: float) -> Array:
+    """Pose after ``dt`` seconds at constant wheel speeds ``u``: the exact arc.
+
+    With v, omega constant the unicycle moves on a circular arc; written with
+    sinc(omega*dt/2) the same formula covers the straight line without a branch.
+    """
+    v, w = body_rates(robot, u)
+    half = 0.5 * w * dt
+    s, _ = _sinc_half(half)
+    heading = q[..., 2] + half
+    step = v * dt * s
+    return np.stack(
+        [q[..., 0] + step * np.cos(heading), q[..., 1] + step * np.sin(heading), wrap_angle(q[..., 2] + w * dt)],
+        axis=-1,
+    )
+
+
+def motion_jacobians(robot: Robot, q: Array, u: Array, dt: float) -> tuple[Array, Array]:
+    """Jacobians of :func:`motion`: ``A = d q+/d q`` ``[..., 3, 3]`` and ``B = d q+/d u`` ``[..., 3, 2]``."""
+    r, l = robot.wheel_radius, robot.wheel_base
+    v, w = body_rates(robot, u)
+    half = 0.5 * w * dt
+    s, ds = _sinc_half(half)
+    heading = q[..., 2] + half
+    c, sn = np.cos(heading), np.sin(heading)
+    shape = q.shape[:-1]
+    A = np.zeros(shape + (3, 3))
+    A[..., 0, 0] = A[..., 1, 1] = A[..., 2, 2] = 1.0
+    A[..., 0, 2] = -v * dt * s * sn
+    A[..., 1, 2] = v * dt * s * c
+    # d/dv and d/domega of the new pose, then the chain rule through (v, omega)(u).
+    dx_dv, dy_dv = dt * s * c, dt * s * sn
+    dstep_dw = v * dt * ds * 0.5 * dt
+    dx_dw = dstep_dw * c - v * dt * s * sn * 0.5 * dt
+    dy_dw = dstep_dw * sn + v * dt * s * c * 0.5 * dt
+    B = np.zeros(shape + (3, 2))
+    for col, sign in ((0, 1.0), (1, -1.0)):
+        B[..., 0, col] = 0.5 * r * dx_dv + sign * (r / l) * dx_dw
+        B[..., 1, col] = 0.5 * r * dy_dv + sign * (r / l) * dy_dw
+        B[..., 2, col] = sign * (r / l) * dt
+    return A, B
+
+
+def continuous_jacobians(robot: Robot, theta: Array, v: Array) -> tuple[Array, Array]:
+    """F = df/dq ``[..., 3, 3]`` and G = df/du ``[..., 3, 2]`` of the continuous model (eq. 14)."""
+    r, l = robot.wheel_radius, robot.wheel_base
+    theta = np.asarray(theta, dtype=float)
+    shape = theta.shape
+    c, s = np.cos(theta), np.sin(theta)
+    F = np.zeros(shape + (3, 3))
+    F[..., 0, 2] = -v * s
+    F[..., 1, 2] = v * c
+    G = np.zeros(shape + (3, 2))
+    G[..., 0, :] = 0.5 * r * c[..., None]
+    G[..., 1, :] = 0.5 * r * s[..., None]
+    G[..., 2, 0] = r / l
+    G[..., 2, 1] = -r / l
+    return F, G

@@ -1,0 +1,142 @@
+"""Experiments: a scenario prepared once (nominal, Riccati), then simulated and logged.
+
+This is the layer between the pure core and the outside: it owns seeds, file names
+and the log's metadata. Nothing here prints.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from . import __version__
+from .core.closed_loop import EstimatorStart, Model, Plan, simulate
+from .core.metrics import StepErrors, summarize
+from .core.nominal import InfeasibleTrajectory, flatness_nominal, tracking_nominal
+from .core.riccati import RiccatiFailure, nominal_gains
+from .log import open_log, write_run
+from .scenario import Scenario, ScenarioError
+
+
+@dataclass(frozen=True)
+class Prepared:
+    """A scenario turned into the core's objects, with its seed-independent plan solved."""
+
+    scenario: Scenario
+    model: Model
+    plan: Plan
+    start: EstimatorStart
+
+
+def prepare(scenario: Scenario) -> Prepared:
+    """Nominal trajectory and Riccati gains for a scenario (no randomness involved)."""
+    model = scenario.model()
+    t, start = scenario.times(), np.asarray(scenario.nominal.start)
+    try:
+        if scenario.nominal.method == "flatness":
+            nominal = flatness_nominal(model.robot, scenario.desired(), t, start)
+        else:
+            nominal = tracking_nominal(model.robot, scenario.desired(), t, start, scenario.tracking_gains())
+    except InfeasibleTrajectory as e:
+        raise ScenarioError(str(e), field="trajectory") from None
+    try:
+        gains = nominal_gains(model.robot, nominal, scenario.weights(), scenario.controller.riccati)
+    except RiccatiFailure as e:
+        raise ScenarioError(str(e), field="controller") from None
+    return Prepared(scenario, model, Plan(nominal, gains), scenario.estimator_start())
+
+
+def model_metadata(p: Prepared) -> dict[str, str]:
+    """The ``rfnoc.model`` record: every value a JSON string."""
+    s, m = p.scenario, p.model
+    a, z = s.noise.actuator, s.noise.measurement
+    rec: dict[str, Any] = {
+        "wheel_radius": s.robot.wheel_radius,
+        "wheel_base": s.robot.wheel_base,
+        "u_max_right": s.robot.u_max_right,
+        "u_max_left": s.robot.u_max_left,
+        "dt": s.time.dt,
+        "horizon": s.time.horizon,
+        "sensing_range": s.sensing.range,
+        "sensing_peak": s.sensing.peak,
+        "actuator_noise_model": a.model,
+        "measurement_noise_model": z.model,
+        "actuator_noise_mean": a.mean,
+        "measurement_noise_mean": z.mean,
+        "sensors": m.sensing.positions.tolist(),
+        "Q": s.controller.Q,
+        "R": s.controller.R,
+        "Pf": s.controller.Pf,
+        "riccati": s.controller.riccati,
+    }
+    for name, cfg in (("actuator", a), ("measurement", z)):
+        key, value = ("std", cfg.std) if cfg.model == "gaussian" else ("radius", cfg.radius)
+        rec[f"{name}_noise_{key}"] = value
+    out = {k: json.dumps(v) for k, v in rec.items()}
+    # noise_model is a plain string: the shared model, or "mixed" (see the *_noise_model keys).
+    out["noise_model"] = a.model if a.model == z.model else "mixed"
+    return out
+
+
+@dataclass(frozen=True)
+class RunResult:
+    path: Path
+    metrics: dict[str, float]
+    status: str
+
+
+def log_name(scenario: Scenario, seed: int) -> str:
+    return f"{scenario.name}-seed{seed}.mcap"
+
+
+def run(
+    prepared: Prepared,
+    seed: int,
+    out_dir: Path,
+    scenario_file: tuple[str, bytes] | None = None,
+    force: bool = False,
+) -> RunResult:
+    """Simulate one run from ``SeedSequence(seed)`` and write its log under ``out_dir``."""
+    p = prepared
+    outcome = simulate(p.model, p.plan, p.start, [np.random.SeedSequence(seed)], record=True)
+    tr = outcome.trace
+    assert tr is not None
+    metrics = {k: float(v[0]) for k, v in summarize(outcome.errors, p.model.dt).items()}
+    status = outcome.status[0]
+    path = out_dir / log_name(p.scenario, seed)
+    nom, gains = p.plan.nominal, p.plan.gains
+    with open_log(path, __version__, force=force) as w:
+        write_run(
+            w, nom.t, nom.desired, nom.pose, nom.u, tr.truth[0], tr.estimate[0], tr.covariance[0],
+            tr.heard[0], tr.readings[0], tr.control[0], gains.P, gains.C,
+        )
+        w.metadata("rfnoc.model", model_metadata(p))
+        w.metadata(
+            "rfnoc.scenario",
+            {"json": json.dumps(p.scenario.model_dump(mode="json")), "seed": str(seed), "version": __version__},
+        )
+        w.metadata("rfnoc.summary", {"json": json.dumps(_finite(metrics)), "status": status})
+        if scenario_file is not None:
+            w.attachment(scenario_file[0], "application/yaml", scenario_file[1])
+    return RunResult(path, metrics, status)
+
+
+def _finite(metrics: dict[str, float]) -> dict[str, float | None]:
+    """JSON has no NaN: a metric that is not finite is written as null."""
+    return {k: (v if np.isfinite(v) else None) for k, v in metrics.items()}
+
+
+def recompute_metrics(log: Any, u_max: tuple[float, float], dt: float) -> dict[str, float]:
+    """The metrics of a run from its logged messages alone (see :class:`rfnoc.log.RunLog`)."""
+    heard = np.array([len(v) for v in log.visible], dtype=float)
+    unsat = np.array(u_max)
+    # A logged command exactly at a wheel limit was clipped there.
+    saturated = np.any(np.isclose(np.abs(log.control), unsat, rtol=0, atol=1e-12), axis=1)
+    errors = StepErrors.from_poses(
+        log.desired, log.nominal, log.truth, log.estimate, log.covariance, heard, saturated
+    )
+    return {k: float(v[0]) for k, v in summarize(errors, dt).items()}

@@ -1,0 +1,218 @@
+"""The run log: one MCAP file per run, JSON messages, written crash-safely; and its reader.
+
+The topics, fields and metadata records are the log contract in the README: other
+tools read them, so extend, never break. Writing goes to ``NAME.part`` with every
+finished chunk flushed, and the file takes its final name only when complete.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from collections.abc import Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from mcap.reader import make_reader
+from mcap.writer import Writer
+
+Array = np.ndarray
+NS = 1_000_000_000
+CHUNK_BYTES = 64 * 1024
+
+_NUM = {"type": "number"}
+_ARR = {"type": "array", "items": {"type": "number"}}
+_POSE = {"t": _NUM, "x": _NUM, "y": _NUM, "theta": _NUM}
+TOPICS: dict[str, dict[str, Any]] = {
+    "/desired": _POSE,
+    "/nominal": {**_POSE, "uR": _NUM, "uL": _NUM},
+    "/truth": _POSE,
+    "/estimate": {**_POSE, "P": {**_ARR, "minItems": 9, "maxItems": 9}},
+    "/sensors": {"t": _NUM, "visible": {"type": "array", "items": {"type": "integer"}}, "z": _ARR},
+    "/control": {"t": _NUM, "uR": _NUM, "uL": _NUM},
+    "/gain": {"t": _NUM, "P": {**_ARR, "minItems": 9, "maxItems": 9}, "C": {**_ARR, "minItems": 6, "maxItems": 6}},
+}
+
+
+def schema_of(topic: str) -> dict[str, Any]:
+    props = TOPICS[topic]
+    return {"type": "object", "title": "rfnoc" + topic.replace("/", "."), "properties": props, "required": list(props)}
+
+
+def _dumps(obj: Any) -> bytes:
+    return json.dumps(obj, separators=(",", ":"), allow_nan=False).encode()
+
+
+class LogWriter:
+    """Write an MCAP log to ``path`` via ``path.part``; see :func:`open_log`."""
+
+    def __init__(self, stream: Any, version: str):
+        self._stream = stream
+        self._w = Writer(stream, chunk_size=CHUNK_BYTES)
+        self._w.start(profile="", library=f"rfnoc {version}")
+        self._channels: dict[str, int] = {}
+
+    def channel(self, topic: str, schema: dict[str, Any], schema_name: str) -> int:
+        sid = self._w.register_schema(schema_name, "jsonschema", _dumps(schema))
+        self._channels[topic] = self._w.register_channel(topic, "json", sid)
+        return self._channels[topic]
+
+    def message(self, topic: str, t_ns: int, payload: dict[str, Any]) -> None:
+        if topic not in self._channels:
+            self.channel(topic, schema_of(topic), "rfnoc" + topic.replace("/", "."))
+        self._w.add_message(self._channels[topic], t_ns, _dumps(payload), t_ns)
+
+    def flush(self) -> None:
+        self._stream.flush()
+
+    def metadata(self, name: str, data: dict[str, str]) -> None:
+        self._w.add_metadata(name, data)
+
+    def attachment(self, name: str, media_type: str, data: bytes) -> None:
+        self._w.add_attachment(0, 0, name, media_type, data)  # times 0: logs stay deterministic
+
+    def finish(self) -> None:
+        self._w.finish()
+
+
+class LogExists(FileExistsError):
+    """The log's final name is taken and overwriting was not asked for."""
+
+
+@contextmanager
+def open_log(path: Path, version: str, force: bool = False) -> Iterator[LogWriter]:
+    """Write to ``path.part``; on success fsync and rename to ``path``, on error remove the part."""
+    if path.exists() and not force:
+        raise LogExists(f"{path} exists; pass --force to overwrite it")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    part = path.with_name(path.name + ".part")
+    with open(part, "wb") as f:
+        try:
+            w = LogWriter(f, version)
+            yield w
+            w.finish()
+            f.flush()
+            os.fsync(f.fileno())
+        except BaseException:
+            f.close()
+            part.unlink(missing_ok=True)
+            raise
+    os.replace(part, path)
+
+
+def write_run(
+    w: LogWriter,
+    t: Array,
+    desired: Array,
+    nominal: Array,
+    u_nominal: Array,
+    truth: Array,
+    estimate: Array,
+    covariance: Array,
+    heard: Array,
+    readings: Array,
+    control: Array,
+    gain_P: Array,
+    gain_C: Array,
+) -> None:
+    """Write one run's analysis topics, one message per topic per sample, in time order.
+
+    ``u_nominal`` and ``control`` have N rows; the nominal's input at t_N repeats the
+    last one (it is held), while /control and /gain stop at t_N-1, the last sample
+    at which an input is applied.
+    """
+    N = control.shape[0]
+    rows = {
+        "t": t.tolist(),
+        "desired": desired.tolist(),
+        "nominal": nominal.tolist(),
+        "u_nom": np.vstack([u_nominal, u_nominal[-1:]]).tolist(),
+        "truth": truth.tolist(),
+        "estimate": estimate.tolist(),
+        "cov": covariance.reshape(-1, 9).tolist(),
+        "control": control.tolist(),
+        "gP": gain_P[:N].reshape(-1, 9).tolist(),
+        "gC": gain_C.reshape(-1, 6).tolist(),
+    }
+    ids = np.arange(heard.shape[1])
+    for k in range(t.size):
+        tk, ns = rows["t"][k], int(round(t[k] * NS))
+        d, q, e, u = rows["desired"][k], rows["truth"][k], rows["estimate"][k], rows["u_nom"][k]
+        n = rows["nominal"][k]
+        w.message("/desired", ns, {"t": tk, "x": d[0], "y": d[1], "theta": d[2]})
+        w.message("/nominal", ns, {"t": tk, "x": n[0], "y": n[1], "theta": n[2], "uR": u[0], "uL": u[1]})
+        w.message("/truth", ns, {"t": tk, "x": q[0], "y": q[1], "theta": q[2]})
+        w.message("/estimate", ns, {"t": tk, "x": e[0], "y": e[1], "theta": e[2], "P": rows["cov"][k]})
+        vis = ids[heard[k]]
+        w.message("/sensors", ns, {"t": tk, "visible": vis.tolist(), "z": readings[k, vis].tolist()})
+        if k < N:
+            c = rows["control"][k]
+            w.message("/control", ns, {"t": tk, "uR": c[0], "uL": c[1]})
+            w.message("/gain", ns, {"t": tk, "P": rows["gP"][k], "C": rows["gC"][k]})
+        w.flush()
+
+
+@dataclass(frozen=True)
+class RunLog:
+    """A run log read back: arrays on the sample grid plus the metadata records."""
+
+    t: Array
+    desired: Array
+    nominal: Array
+    u_nominal: Array
+    truth: Array
+    estimate: Array
+    covariance: Array
+    visible: list[list[int]]
+    readings: list[list[float]]
+    control_t: Array
+    control: Array
+    gain_P: Array
+    gain_C: Array
+    metadata: dict[str, dict[str, str]]
+    attachments: dict[str, bytes]
+
+    @property
+    def model(self) -> dict[str, Any]:
+        """``rfnoc.model`` with every value decoded from its JSON string."""
+        return {k: json.loads(v) if k != "noise_model" else v for k, v in self.metadata["rfnoc.model"].items()}
+
+    @property
+    def summary(self) -> dict[str, Any]:
+        return dict(json.loads(self.metadata["rfnoc.summary"]["json"]))
+
+
+def read_run(path: str | Path) -> RunLog:
+    """Read a run log written by :func:`write_run` (any MCAP reader can open it too)."""
+    cols: dict[str, list[Any]] = {topic: [] for topic in TOPICS}
+    with open(path, "rb") as f:
+        reader = make_reader(f)
+        for _, channel, message in reader.iter_messages(topics=list(TOPICS)):
+            cols[channel.topic].append(json.loads(message.data))
+        metadata = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
+        attachments = {a.name: bytes(a.data) for a in reader.iter_attachments()}
+
+    def pose(rows: list[dict[str, Any]]) -> Array:
+        return np.array([[r["x"], r["y"], r["theta"]] for r in rows]).reshape(-1, 3)
+
+    est, gain, ctrl = cols["/estimate"], cols["/gain"], cols["/control"]
+    return RunLog(
+        t=np.array([r["t"] for r in cols["/truth"]]),
+        desired=pose(cols["/desired"]),
+        nominal=pose(cols["/nominal"]),
+        u_nominal=np.array([[r["uR"], r["uL"]] for r in cols["/nominal"]]).reshape(-1, 2),
+        truth=pose(cols["/truth"]),
+        estimate=pose(est),
+        covariance=np.array([r["P"] for r in est]).reshape(-1, 3, 3),
+        visible=[r["visible"] for r in cols["/sensors"]],
+        readings=[r["z"] for r in cols["/sensors"]],
+        control_t=np.array([r["t"] for r in ctrl]),
+        control=np.array([[r["uR"], r["uL"]] for r in ctrl]).reshape(-1, 2),
+        gain_P=np.array([r["P"] for r in gain]).reshape(-1, 3, 3),
+        gain_C=np.array([r["C"] for r in gain]).reshape(-1, 2, 3),
+        metadata=metadata,
+        attachments=attachments,
+    )

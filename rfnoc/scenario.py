@@ -1,0 +1,394 @@
+"""Scenario files: YAML -> validated, frozen :class:`Scenario` -> the core's objects.
+
+Every field has a unit in its description and a documented default; unknown keys, wrong
+types and non-finite numbers are errors. Errors are :class:`ScenarioError`, carrying the
+file, the field's dotted path and, where YAML gives it, the line.
+"""
+
+from __future__ import annotations
+
+import difflib
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+import numpy as np
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+
+from .core.closed_loop import EstimatorStart, Model
+from .core.kinematics import Robot
+from .core.noise import NoiseModel
+from .core.nominal import TrackingGains
+from .core.riccati import Weights
+from .core.sensing import Sensing
+from .core import trajectories as traj
+
+Pos = Annotated[float, Field(gt=0)]
+Pair = Annotated[list[float], Field(min_length=2, max_length=2)]
+Pose = Annotated[list[float], Field(min_length=3, max_length=3, description="x (m), y (m), theta (rad)")]
+Matrix = list[float] | list[list[float]]
+
+
+class ScenarioError(ValueError):
+    """A scenario that cannot be used, with where and why."""
+
+    def __init__(self, message: str, source: str | None = None, field: str | None = None, line: int | None = None):
+        self.message, self.source, self.field, self.line = message, source, field, line
+        where = ":".join(str(p) for p in (source, line) if p is not None)
+        super().__init__(": ".join(p for p in (where, field, message) if p))
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", strict=True, allow_inf_nan=False, frozen=True)
+
+
+class TimeConfig(_Strict):
+    horizon: Pos = Field(60.0, description="t_f, s")
+    dt: Pos = Field(0.1, description="sample time, s; must divide the horizon")
+
+    @model_validator(mode="after")
+    def _divides(self) -> TimeConfig:
+        n = self.horizon / self.dt
+        if abs(n - round(n)) > 1e-9 * max(1.0, n):
+            raise ValueError(f"dt = {self.dt} does not divide horizon = {self.horizon} (ratio {n:.6g})")
+        return self
+
+    @property
+    def steps(self) -> int:
+        return int(round(self.horizon / self.dt))
+
+
+class RobotConfig(_Strict):
+    wheel_radius: Pos = Field(0.0825, description="r, m")
+    wheel_base: Pos = Field(0.30, description="l, full axle length, m")
+    u_max_right: Pos = Field(10.0, description="right wheel speed limit, rad/s")
+    u_max_left: Pos = Field(10.0, description="left wheel speed limit, rad/s")
+
+
+class GridLayout(_Strict):
+    x: Pair = Field(description="first and last column, m")
+    y: Pair = Field(description="first and last row, m")
+    count: Annotated[int, Field(ge=1)] | Annotated[list[Annotated[int, Field(ge=1)]], Field(min_length=2, max_length=2)] = Field(
+        description="sensors per axis, or [nx, ny]"
+    )
+
+
+class RandomLayout(_Strict):
+    x: Pair = Field(description="x bounds, m")
+    y: Pair = Field(description="y bounds, m")
+    count: Annotated[int, Field(ge=1)] = Field(description="number of sensors")
+    seed: int = Field(0, description="seed of the layout, independent of the run seed")
+
+
+class SensorsConfig(_Strict):
+    """Exactly one of ``grid``, ``positions`` or ``random``."""
+
+    grid: GridLayout | None = None
+    positions: Annotated[list[Pair], Field(min_length=1)] | None = Field(None, description="[[x, y], ...] in m")
+    random: RandomLayout | None = None
+
+    @model_validator(mode="after")
+    def _one(self) -> SensorsConfig:
+        given = [k for k in ("grid", "positions", "random") if getattr(self, k) is not None]
+        if len(given) != 1:
+            raise ValueError(f"give exactly one sensor layout of grid, positions, random (got {given or 'none'})")
+        return self
+
+    def positions_array(self) -> np.ndarray:
+        if self.positions is not None:
+            return np.asarray(self.positions, dtype=float)
+        if self.grid is not None:
+            g = self.grid
+            nx, ny = (g.count, g.count) if isinstance(g.count, int) else g.count
+            xs, ys = np.linspace(*g.x, nx), np.linspace(*g.y, ny)
+            return np.array([[x, y] for y in ys for x in xs])
+        assert self.random is not None
+        r = self.random
+        rng = np.random.default_rng(r.seed)
+        return np.column_stack([rng.uniform(*r.x, r.count), rng.uniform(*r.y, r.count)])
+
+
+class SensingConfig(_Strict):
+    peak: Pos = Field(1.0, description="m_bar, reading at a sensor")
+    range: Pos = Field(4.0, description="d_bar, sensing range, m")
+
+
+class NoiseConfig(_Strict):
+    model: Literal["gaussian", "bounded"] = Field("gaussian", description="gaussian (std) or uniform in a ball (radius)")
+    mean: float = Field(0.0, description="mean of every component (rad/s for wheels)")
+    std: Pos | None = Field(None, description="standard deviation, for gaussian")
+    radius: Pos | None = Field(None, description="ball radius, for bounded")
+
+    @model_validator(mode="after")
+    def _scale(self) -> NoiseConfig:
+        need, other = ("std", "radius") if self.model == "gaussian" else ("radius", "std")
+        if getattr(self, need) is None:
+            raise ValueError(f"{self.model} noise needs '{need}'")
+        if getattr(self, other) is not None:
+            raise ValueError(f"{self.model} noise takes '{need}', not '{other}'")
+        return self
+
+    def to_core(self) -> NoiseModel:
+        scale = self.std if self.model == "gaussian" else self.radius
+        assert scale is not None
+        return NoiseModel(self.model, self.mean, scale)
+
+
+class NoisesConfig(_Strict):
+    actuator: NoiseConfig = Field(NoiseConfig(std=0.1), description="wheel speed noise xi, rad/s")
+    measurement: NoiseConfig = Field(NoiseConfig(std=0.2), description="signal strength noise zeta")
+
+
+class LineTrajectory(_Strict):
+    type: Literal["line"]
+    start: Pair = Field(description="m")
+    heading: float = Field(0.0, description="rad")
+    speed: Pos = Field(description="m/s")
+
+
+class CircleTrajectory(_Strict):
+    type: Literal["circle"]
+    center: Pair = Field(description="m")
+    radius: Pos = Field(description="m")
+    speed: Pos = Field(description="m/s")
+    phase: float = Field(0.0, description="polar angle of the start about the center, rad")
+    clockwise: bool = False
+
+
+class LemniscateTrajectory(_Strict):
+    type: Literal["lemniscate"]
+    center: Pair = Field(description="m")
+    half_width: Pos = Field(description="m")
+    half_height: Pos = Field(description="m")
+    period: Pos = Field(description="s")
+
+
+class SinusoidTrajectory(_Strict):
+    type: Literal["sinusoid"]
+    start: Pair = Field(description="m")
+    heading: float = Field(0.0, description="axis direction, rad")
+    speed: Pos = Field(description="speed along the axis, m/s")
+    amplitude: float = Field(description="lateral offset amplitude, m")
+    wavelength: Pos = Field(description="m")
+
+
+class WaypointsTrajectory(_Strict):
+    type: Literal["waypoints"]
+    points: Annotated[list[Pair], Field(min_length=3)] = Field(description="[[x, y], ...] in m; the path spans the horizon")
+
+
+TrajectoryConfig = Annotated[
+    LineTrajectory | CircleTrajectory | LemniscateTrajectory | SinusoidTrajectory | WaypointsTrajectory,
+    Field(discriminator="type"),
+]
+
+
+class TrackingGainsConfig(_Strict):
+    k_x: Pos = Field(1.0, description="1/s")
+    k_y: Pos = Field(10.0, description="1/m^2")
+    k_theta: Pos = Field(5.0, description="1/m")
+
+
+class NominalConfig(_Strict):
+    method: Literal["flatness", "tracking"] = Field("flatness", description="feed-forward, or Kanayama tracking")
+    start: Pose = Field(description="nominal (and true) start pose")
+    gains: TrackingGainsConfig = TrackingGainsConfig()
+
+
+def _spd(value: Matrix, n: int, name: str) -> list[list[float]]:
+    M = np.diag(value) if np.ndim(value) == 1 else np.asarray(value, dtype=float)
+    if M.shape != (n, n):
+        raise ValueError(f"{name} must be {n} diagonal entries or a {n}x{n} matrix, got shape {np.shape(value)}")
+    if not np.allclose(M, M.T, rtol=1e-12, atol=1e-12):
+        raise ValueError(f"{name} is not symmetric")
+    if np.min(np.linalg.eigvalsh(M)) <= 0:
+        raise ValueError(f"{name} is not positive definite (smallest eigenvalue {np.min(np.linalg.eigvalsh(M)):.3g})")
+    return M.tolist()
+
+
+class ControllerConfig(_Strict):
+    riccati: Literal["continuous", "discrete"] = Field("continuous", description="Riccati flavour")
+    Q: Matrix = Field(description="state weight, 3 diagonal entries or 3x3")
+    R: Matrix = Field(description="input weight, 2 diagonal entries or 2x2")
+    Pf: Matrix = Field(description="terminal weight, 3 diagonal entries or 3x3")
+
+    @field_validator("Q", "Pf")
+    @classmethod
+    def _three(cls, v: Matrix, info: Any) -> list[list[float]]:
+        return _spd(v, 3, info.field_name)
+
+    @field_validator("R")
+    @classmethod
+    def _two(cls, v: Matrix) -> list[list[float]]:
+        return _spd(v, 2, "R")
+
+
+class EstimatorConfig(_Strict):
+    initial_estimate: Pose = Field(description="q_hat(0)")
+    initial_covariance: Matrix = Field(description="P(0), 3 diagonal entries or 3x3 (m^2, rad^2)")
+
+    @field_validator("initial_covariance")
+    @classmethod
+    def _three(cls, v: Matrix) -> list[list[float]]:
+        return _spd(v, 3, "initial_covariance")
+
+
+class Scenario(_Strict):
+    """One experiment: robot, sensors, sensing, noise, trajectory, nominal, controller, estimator."""
+
+    name: Annotated[str, Field(min_length=1, pattern=r"^[A-Za-z0-9_.-]+$")] = Field(description="used in file names")
+    description: str = ""
+    seed: int = Field(0, description="root seed of the run's random stream")
+    time: TimeConfig = TimeConfig()
+    robot: RobotConfig = RobotConfig()
+    sensors: SensorsConfig
+    sensing: SensingConfig = SensingConfig()
+    noise: NoisesConfig = NoisesConfig()
+    trajectory: TrajectoryConfig
+    nominal: NominalConfig
+    controller: ControllerConfig
+    estimator: EstimatorConfig
+
+    # -- conversion to the core, done once per scenario --
+    def model(self) -> Model:
+        rb = self.robot
+        robot = Robot(rb.wheel_radius, rb.wheel_base, (rb.u_max_right, rb.u_max_left))
+        sensing = Sensing(self.sensors.positions_array(), self.sensing.peak, self.sensing.range)
+        return Model(robot, sensing, self.noise.actuator.to_core(), self.noise.measurement.to_core(), self.time.dt)
+
+    def desired(self) -> traj.Trajectory:
+        c = self.trajectory
+        if isinstance(c, LineTrajectory):
+            return traj.Line((c.start[0], c.start[1]), c.heading, c.speed)
+        if isinstance(c, CircleTrajectory):
+            return traj.Circle((c.center[0], c.center[1]), c.radius, c.speed, c.phase, c.clockwise)
+        if isinstance(c, LemniscateTrajectory):
+            return traj.Lemniscate((c.center[0], c.center[1]), c.half_width, c.half_height, c.period)
+        if isinstance(c, SinusoidTrajectory):
+            return traj.Sinusoid((c.start[0], c.start[1]), c.heading, c.speed, c.amplitude, c.wavelength)
+        return traj.Waypoints(tuple((p[0], p[1]) for p in c.points), self.time.horizon)
+
+    def weights(self) -> Weights:
+        c = self.controller
+        return Weights(np.asarray(c.Q), np.asarray(c.R), np.asarray(c.Pf))
+
+    def tracking_gains(self) -> TrackingGains:
+        g = self.nominal.gains
+        return TrackingGains(g.k_x, g.k_y, g.k_theta)
+
+    def estimator_start(self) -> EstimatorStart:
+        e = self.estimator
+        return EstimatorStart(np.asarray(e.initial_estimate), np.asarray(e.initial_covariance))
+
+    def times(self) -> np.ndarray:
+        return np.arange(self.time.steps + 1) * self.time.dt
+
+
+# ---------------------------------------------------------------- loading and errors
+
+
+def _describe(err: dict[str, Any], data: Any) -> tuple[str, list[str]]:
+    """Message and dotted path for one validation error.
+
+    pydantic's ``loc`` also names union members (``sinusoid``, ``list[float]``); only the
+    elements found in the data, and the last one (a missing or unknown key), are kept.
+    """
+    path: list[str] = []
+    node = data
+    loc = list(err["loc"])
+    for i, key in enumerate(loc):
+        if isinstance(node, dict) and key in node:
+            node = node[key]
+        elif isinstance(node, list) and isinstance(key, int) and key < len(node):
+            node = node[key]
+        elif i < len(loc) - 1:
+            continue
+        path.append(str(key))
+    msg = err["msg"]
+    if err["type"] == "extra_forbidden":
+        msg = "unknown key"
+    elif err["type"] == "missing":
+        msg = "required field is missing"
+    elif msg.startswith("Value error, "):
+        msg = msg[len("Value error, ") :]
+    if err["type"] not in ("extra_forbidden", "missing") and not isinstance(err.get("input"), (dict, list, type(None))):
+        msg += f" (got {err['input']!r})"
+    return msg, path
+
+
+def _suggest(path: list[str]) -> str:
+    """'did you mean' for an unknown key, from the fields of the model(s) it sits in."""
+    models: list[Any] = [Scenario]
+    for key in path[:-1]:
+        fields = [m.model_fields[key] for m in models if key in m.model_fields]
+        args = [a for f in fields for a in getattr(f.annotation, "__args__", (f.annotation,))]
+        models = [a for a in args if isinstance(a, type) and issubclass(a, BaseModel)]
+        if not models:
+            return ""
+    names = sorted({n for m in models for n in m.model_fields})
+    close = difflib.get_close_matches(path[-1], names, n=1)
+    return f"; did you mean '{close[0]}'?" if close else f"; expected one of: {', '.join(names)}"
+
+
+def _line_of(root: yaml.Node | None, path: list[str]) -> int | None:
+    """1-based line of the deepest YAML node on ``path``."""
+    node, line = root, None
+    for key in path:
+        if isinstance(node, yaml.MappingNode):
+            for k, v in node.value:
+                if k.value == key:
+                    line, node = k.start_mark.line + 1, v
+                    break
+            else:
+                return line
+        elif isinstance(node, yaml.SequenceNode) and key.isdigit() and int(key) < len(node.value):
+            node = node.value[int(key)]
+            line = node.start_mark.line + 1
+        else:
+            return line
+    return line
+
+
+def validate_data(data: Any, source: str | None = None, root: yaml.Node | None = None) -> Scenario:
+    """Validate parsed scenario data; raise :class:`ScenarioError` with the first error."""
+    if not isinstance(data, dict):
+        raise ScenarioError(
+            "is empty" if data is None else f"must be a mapping of scenario fields, not {type(data).__name__}", source
+        )
+    try:
+        return Scenario.model_validate(data)
+    except ValidationError as e:
+        err = e.errors()[0]
+        msg, path = _describe(dict(err), data)
+        if err["type"] == "extra_forbidden":
+            msg += _suggest(path)
+        more = len(e.errors()) - 1
+        if more:
+            msg += f" (and {more} more error{'s' if more > 1 else ''})"
+        raise ScenarioError(msg, source, ".".join(path) or None, _line_of(root, path)) from None
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Read and validate a scenario file."""
+    p = Path(path)
+    text = read_text(p)
+    try:
+        root = yaml.compose(text)
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as e:
+        mark = getattr(e, "problem_mark", None)
+        problem = getattr(e, "problem", None) or str(e).splitlines()[0]
+        raise ScenarioError(f"invalid YAML: {problem}", str(p), None, mark.line + 1 if mark else None) from None
+    return validate_data(data, str(p), root)
+
+
+def read_text(p: Path) -> str:
+    """A file's text, or a ScenarioError saying why it cannot be read."""
+    try:
+        return p.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise ScenarioError("no such file", str(p)) from None
+    except IsADirectoryError:
+        raise ScenarioError("is a directory, not a scenario file", str(p)) from None
+    except (OSError, UnicodeDecodeError) as e:
+        raise ScenarioError(f"cannot be read: {e}", str(p)) from None
