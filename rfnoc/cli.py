@@ -20,9 +20,18 @@ out = Console()
 err = Console(stderr=True)
 
 UNITS = {
-    "E_desired": "m s", "E_nominal": "m s", "error_nominal_mean": "m", "error_nominal_max": "m",
-    "error_desired_mean": "m", "error_desired_max": "m", "rmse_position": "m", "rmse_heading": "rad",
-    "nees_mean": "", "visible_mean": "sensors", "blind_fraction": "", "saturated_fraction": "",
+    "E_desired": "m s",
+    "E_nominal": "m s",
+    "error_nominal_mean": "m",
+    "error_nominal_max": "m",
+    "error_desired_mean": "m",
+    "error_desired_max": "m",
+    "rmse_position": "m",
+    "rmse_heading": "rad",
+    "nees_mean": "",
+    "visible_mean": "sensors",
+    "blind_fraction": "",
+    "saturated_fraction": "",
 }
 
 

@@ -111,8 +111,19 @@ def run(
     nom, gains = p.plan.nominal, p.plan.gains
     with open_log(path, __version__, force=force) as w:
         write_run(
-            w, nom.t, nom.desired, nom.pose, nom.u, tr.truth[0], tr.estimate[0], tr.covariance[0],
-            tr.heard[0], tr.readings[0], tr.control[0], gains.P, gains.C,
+            w,
+            nom.t,
+            nom.desired,
+            nom.pose,
+            nom.u,
+            tr.truth[0],
+            tr.estimate[0],
+            tr.covariance[0],
+            tr.heard[0],
+            tr.readings[0],
+            tr.control[0],
+            gains.P,
+            gains.C,
         )
         w.metadata("rfnoc.model", model_metadata(p))
         w.metadata(
@@ -136,7 +147,5 @@ def recompute_metrics(log: Any, u_max: tuple[float, float], dt: float) -> dict[s
     unsat = np.array(u_max)
     # A logged command exactly at a wheel limit was clipped there.
     saturated = np.any(np.isclose(np.abs(log.control), unsat, rtol=0, atol=1e-12), axis=1)
-    errors = StepErrors.from_poses(
-        log.desired, log.nominal, log.truth, log.estimate, log.covariance, heard, saturated
-    )
+    errors = StepErrors.from_poses(log.desired, log.nominal, log.truth, log.estimate, log.covariance, heard, saturated)
     return {k: float(v[0]) for k, v in summarize(errors, dt).items()}

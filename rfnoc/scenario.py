@@ -15,18 +15,19 @@ import numpy as np
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
+from .core import trajectories as traj
 from .core.closed_loop import EstimatorStart, Model
 from .core.kinematics import Robot
 from .core.noise import NoiseModel
 from .core.nominal import TrackingGains
 from .core.riccati import Weights
 from .core.sensing import Sensing
-from .core import trajectories as traj
 
 Pos = Annotated[float, Field(gt=0)]
 Pair = Annotated[list[float], Field(min_length=2, max_length=2)]
 Pose = Annotated[list[float], Field(min_length=3, max_length=3, description="x (m), y (m), theta (rad)")]
 Matrix = list[float] | list[list[float]]
+Count = Annotated[int, Field(ge=1)]
 
 
 class ScenarioError(ValueError):
@@ -46,12 +47,15 @@ class TimeConfig(_Strict):
     horizon: Pos = Field(60.0, description="t_f, s")
     dt: Pos = Field(0.1, description="sample time, s; must divide the horizon")
 
-    @model_validator(mode="after")
-    def _divides(self) -> TimeConfig:
-        n = self.horizon / self.dt
-        if abs(n - round(n)) > 1e-9 * max(1.0, n):
-            raise ValueError(f"dt = {self.dt} does not divide horizon = {self.horizon} (ratio {n:.6g})")
-        return self
+    @field_validator("dt")
+    @classmethod
+    def _divides(cls, dt: float, info: Any) -> float:
+        horizon = info.data.get("horizon")
+        if horizon is not None:
+            n = horizon / dt
+            if abs(n - round(n)) > 1e-9 * max(1.0, n) or round(n) < 1:
+                raise ValueError(f"dt = {dt} does not divide horizon = {horizon} (ratio {n:.6g})")
+        return dt
 
     @property
     def steps(self) -> int:
@@ -68,9 +72,9 @@ class RobotConfig(_Strict):
 class GridLayout(_Strict):
     x: Pair = Field(description="first and last column, m")
     y: Pair = Field(description="first and last row, m")
-    count: Annotated[int, Field(ge=1)] | Annotated[list[Annotated[int, Field(ge=1)]], Field(min_length=2, max_length=2)] = Field(
-        description="sensors per axis, or [nx, ny]"
-    )
+    count: (
+        Annotated[int, Field(ge=1)] | Annotated[list[Annotated[int, Field(ge=1)]], Field(min_length=2, max_length=2)]
+    ) = Field(description="sensors per axis, or [nx, ny]")
 
 
 class RandomLayout(_Strict):
@@ -100,12 +104,12 @@ class SensorsConfig(_Strict):
         if self.grid is not None:
             g = self.grid
             nx, ny = (g.count, g.count) if isinstance(g.count, int) else g.count
-            xs, ys = np.linspace(*g.x, nx), np.linspace(*g.y, ny)
+            xs, ys = np.linspace(g.x[0], g.x[1], nx), np.linspace(g.y[0], g.y[1], ny)
             return np.array([[x, y] for y in ys for x in xs])
         assert self.random is not None
         r = self.random
         rng = np.random.default_rng(r.seed)
-        return np.column_stack([rng.uniform(*r.x, r.count), rng.uniform(*r.y, r.count)])
+        return np.column_stack([rng.uniform(r.x[0], r.x[1], r.count), rng.uniform(r.y[0], r.y[1], r.count)])
 
 
 class SensingConfig(_Strict):
@@ -114,7 +118,9 @@ class SensingConfig(_Strict):
 
 
 class NoiseConfig(_Strict):
-    model: Literal["gaussian", "bounded"] = Field("gaussian", description="gaussian (std) or uniform in a ball (radius)")
+    model: Literal["gaussian", "bounded"] = Field(
+        "gaussian", description="gaussian (std) or uniform in a ball (radius)"
+    )
     mean: float = Field(0.0, description="mean of every component (rad/s for wheels)")
     std: Pos | None = Field(None, description="standard deviation, for gaussian")
     radius: Pos | None = Field(None, description="ball radius, for bounded")
@@ -174,7 +180,9 @@ class SinusoidTrajectory(_Strict):
 
 class WaypointsTrajectory(_Strict):
     type: Literal["waypoints"]
-    points: Annotated[list[Pair], Field(min_length=3)] = Field(description="[[x, y], ...] in m; the path spans the horizon")
+    points: Annotated[list[Pair], Field(min_length=3)] = Field(
+        description="[[x, y], ...] in m; the path spans the horizon"
+    )
 
 
 TrajectoryConfig = Annotated[
@@ -301,17 +309,22 @@ def _describe(err: dict[str, Any], data: Any) -> tuple[str, list[str]]:
             node = node[key]
         elif isinstance(node, list) and isinstance(key, int) and key < len(node):
             node = node[key]
-        elif i < len(loc) - 1:
-            continue
+        elif i < len(loc) - 1 or not isinstance(node, dict):
+            continue  # a union member's name, not a key of the file
         path.append(str(key))
     msg = err["msg"]
-    if err["type"] == "extra_forbidden":
+    if err["type"] == "union_tag_invalid":
+        ctx = err["ctx"]
+        path.append(ctx["discriminator"].strip("'"))
+        msg = f"unknown {path[-1]} {ctx['tag']!r}; expected one of {ctx['expected_tags']}"
+    elif err["type"] == "extra_forbidden":
         msg = "unknown key"
     elif err["type"] == "missing":
         msg = "required field is missing"
     elif msg.startswith("Value error, "):
         msg = msg[len("Value error, ") :]
-    if err["type"] not in ("extra_forbidden", "missing") and not isinstance(err.get("input"), (dict, list, type(None))):
+    shown = ("extra_forbidden", "missing", "value_error", "union_tag_invalid")
+    if err["type"] not in shown and not isinstance(err.get("input"), (dict, list, type(None))):
         msg += f" (got {err['input']!r})"
     return msg, path
 
@@ -358,11 +371,13 @@ def validate_data(data: Any, source: str | None = None, root: yaml.Node | None =
     try:
         return Scenario.model_validate(data)
     except ValidationError as e:
-        err = e.errors()[0]
+        # A misspelt key also makes the real one "missing": report the unknown key first.
+        errors = sorted(e.errors(), key=lambda x: x["type"] != "extra_forbidden")
+        err = errors[0]
         msg, path = _describe(dict(err), data)
         if err["type"] == "extra_forbidden":
             msg += _suggest(path)
-        more = len(e.errors()) - 1
+        more = len({tuple(_describe(dict(x), data)[1]) for x in errors} - {tuple(path)})
         if more:
             msg += f" (and {more} more error{'s' if more > 1 else ''})"
         raise ScenarioError(msg, source, ".".join(path) or None, _line_of(root, path)) from None

@@ -13,14 +13,21 @@ ROBOT = Robot(0.0825, 0.30, (10.0, 10.0))
 WEIGHTS = Weights(np.diag([1.0, 2.0, 0.5]), np.diag([0.05, 0.08]), np.diag([3.0, 1.0, 0.2]))
 
 
-@pytest.mark.parametrize("f, g, r, q, pf", [(0.3, 1.0, 2.0, 1.0, 0.5), (-0.5, 0.7, 0.1, 3.0, 10.0), (0.0, 1.0, 1.0, 1.0, 0.0)])
+@pytest.mark.parametrize(
+    "f, g, r, q, pf", [(0.3, 1.0, 2.0, 1.0, 0.5), (-0.5, 0.7, 0.1, 3.0, 10.0), (0.0, 1.0, 1.0, 1.0, 0.0)]
+)
 def test_scalar_riccati_matches_closed_form(f, g, r, q, pf):
     # -p' = 2 f p - (g^2/r) p^2 + q. With b = g^2/r, lam = sqrt(f^2 + b q), p_pm = (f +- lam)/b,
     # y = (p - p+)/(p - p-) decays as exp(-2 lam tau) in tau = T - t.
     T = 4.0
     t = np.linspace(0.0, T, 41)
     P = solve_continuous_riccati(
-        t, lambda k, s: np.array([[f]]), lambda k, s: np.array([[g]]), np.array([[q]]), np.array([[r]]), np.array([[pf]])
+        t,
+        lambda k, s: np.array([[f]]),
+        lambda k, s: np.array([[g]]),
+        np.array([[q]]),
+        np.array([[r]]),
+        np.array([[pf]]),
     )[:, 0, 0]
     b = g**2 / r
     lam = np.sqrt(f**2 + b * q)

@@ -89,9 +89,7 @@ def simulate(
     robot, sensing, dt = model.robot, model.sensing, model.dt
     nom, C = plan.nominal, plan.gains.C
     R, N, S = len(seeds), nom.u.shape[0], sensing.positions.shape[0]
-    streams = NoiseStreams(
-        seeds, S, bounded="bounded" in (model.actuator_noise.kind, model.measurement_noise.kind)
-    )
+    streams = NoiseStreams(seeds, S, bounded="bounded" in (model.actuator_noise.kind, model.measurement_noise.kind))
     u_var = model.actuator_noise.variance(np.full(R, 2))
     z_noise = model.measurement_noise
 
@@ -136,6 +134,3 @@ def simulate(
             tr.control[:, k] = u
 
     return Outcome(err, err.status(sensing.range), tr if record else None)
-
-
-

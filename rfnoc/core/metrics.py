@@ -31,7 +31,7 @@ METRICS = (
 )
 
 
-def nees(err: Array, P: Array) -> tuple[Array, Array]:
+def nees(err: Array, P: Array) -> tuple[Array, NDArray[np.bool_]]:
     """Normalised estimation error squared ``e' P^-1 e`` and whether P is positive definite.
 
     ``err[..., 3]``, ``P[..., 3, 3]`` symmetric; written out with the adjugate, which is

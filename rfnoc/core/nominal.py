@@ -110,9 +110,7 @@ def flatness_nominal(robot: Robot, trajectory: Trajectory, t: Array, start: Arra
     return Nominal(t, desired_poses(trajectory, t), pose, u)
 
 
-def tracking_nominal(
-    robot: Robot, trajectory: Trajectory, t: Array, start: Array, gains: TrackingGains
-) -> Nominal:
+def tracking_nominal(robot: Robot, trajectory: Trajectory, t: Array, start: Array, gains: TrackingGains) -> Nominal:
     """Noise-free Kanayama tracking from pose ``start`` (saturated, sampled, exact arcs).
 
     The feed-forward alone must respect the wheel limits; the feedback may saturate

@@ -131,7 +131,6 @@ def nominal_gains(robot: Robot, nominal: Nominal, weights: Weights, flavour: Fla
     G(t) are known exactly inside every sample for the continuous flavour.
     """
     t, dt = nominal.t, nominal.t[1] - nominal.t[0]
-    N = t.size - 1
     if flavour == "discrete":
         A, B = motion_jacobians(robot, nominal.pose[:-1], nominal.u, dt)
         P, C = solve_discrete_riccati(A, B, weights.Q * dt, weights.R * dt, weights.Pf)
@@ -151,8 +150,8 @@ def nominal_gains(robot: Robot, nominal: Nominal, weights: Weights, flavour: Fla
             return np.array([[c, c], [s, s], [r / l, -r / l]])
 
         P = solve_continuous_riccati(t, F, G, weights.Q, weights.R, weights.Pf)
-        _, G = continuous_jacobians(robot, theta0, v)
-        C = np.linalg.solve(weights.R, np.swapaxes(G, 1, 2) @ P[:-1])
+        _, G_k = continuous_jacobians(robot, theta0, v)
+        C = np.asarray(np.linalg.solve(weights.R, np.swapaxes(G_k, 1, 2) @ P[:-1]), dtype=float)
     if not np.all(np.linalg.eigvalsh(P) > 0):
         raise RiccatiFailure("the Riccati solution lost positive definiteness")
     return Gains(P, C)

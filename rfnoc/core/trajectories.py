@@ -7,10 +7,10 @@ Each trajectory is a frozen object whose ``evaluate(t)`` returns ``(p, dp, ddp)`
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.interpolate import CubicSpline
 
 Array = NDArray[np.float64]
 
@@ -114,7 +114,9 @@ class Waypoints:
     points: tuple[tuple[float, float], ...]
     duration: float
 
-    def _spline(self) -> CubicSpline:
+    def _spline(self) -> Any:
+        from scipy.interpolate import CubicSpline  # imported here: it costs 0.3 s of start-up
+
         pts = np.asarray(self.points, dtype=float)
         chord = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))]
         return CubicSpline(chord / chord[-1] * self.duration, pts, axis=0)

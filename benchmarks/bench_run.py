@@ -1,0 +1,88 @@
+"""Time `rfnoc run` on a scenario: the whole command in fresh processes, and each stage in-process.
+
+    python benchmarks/bench_run.py [configs/paper.yaml] [--repeat 5]
+
+Not a test: run it by hand and read the table. Times are wall seconds, median of repeats.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+
+def median_time(fn, repeat: int) -> float:
+    times = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("scenario", nargs="?", default="configs/paper.yaml")
+    ap.add_argument("--repeat", type=int, default=5)
+    args = ap.parse_args()
+    out = Path(tempfile.mkdtemp())
+
+    def whole() -> None:
+        cmd = [sys.executable, "-m", "rfnoc", "run", args.scenario, "--out", str(out), "--force"]
+        subprocess.run(cmd, check=True, capture_output=True)
+
+    rows = [("rfnoc run, whole process", median_time(whole, args.repeat))]
+    t0 = time.perf_counter()
+    subprocess.run([sys.executable, "-c", "import rfnoc.cli"], check=True)
+    rows.append(("  start-up: python + imports (one process)", time.perf_counter() - t0))
+
+    import numpy as np
+
+    from rfnoc.core.closed_loop import simulate
+    from rfnoc.core.nominal import flatness_nominal, tracking_nominal
+    from rfnoc.core.riccati import nominal_gains
+    from rfnoc.experiment import prepare, run
+    from rfnoc.scenario import load_scenario
+
+    sc = load_scenario(args.scenario)
+    p = prepare(sc)
+    model, t, start = sc.model(), sc.times(), np.asarray(sc.nominal.start)
+
+    def build_nominal() -> object:
+        if sc.nominal.method == "flatness":
+            return flatness_nominal(model.robot, sc.desired(), t, start)
+        return tracking_nominal(model.robot, sc.desired(), t, start, sc.tracking_gains())
+
+    rows += [
+        ("  load + validate scenario", median_time(lambda: load_scenario(args.scenario), args.repeat)),
+        (f"  nominal ({sc.nominal.method})", median_time(build_nominal, args.repeat)),
+        (
+            "  Riccati, continuous",
+            median_time(lambda: nominal_gains(model.robot, p.plan.nominal, sc.weights(), "continuous"), args.repeat),
+        ),
+        (
+            "  Riccati, discrete",
+            median_time(lambda: nominal_gains(model.robot, p.plan.nominal, sc.weights(), "discrete"), args.repeat),
+        ),
+        (
+            "  closed loop, 1 run recorded",
+            median_time(
+                lambda: simulate(p.model, p.plan, p.start, [np.random.SeedSequence(1)], record=True), args.repeat
+            ),
+        ),
+        ("  simulate + write the MCAP log", median_time(lambda: run(p, 1, out, force=True), args.repeat)),
+    ]
+    size = (out / f"{sc.name}-seed1.mcap").stat().st_size
+    print(f"{'stage':48s} {'seconds':>8s}")
+    for name, sec in rows:
+        print(f"{name:48s} {sec:8.3f}")
+    print(f"log size: {size / 1024:.0f} KiB")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,106 @@
+"""The command line end to end: runs in a temporary directory, and every kind of bad input."""
+
+import subprocess
+import sys
+
+import pytest
+import yaml
+from typer.testing import CliRunner
+
+from rfnoc.cli import app
+from rfnoc.log import read_run
+
+from .conftest import CONFIGS, scenario_dict
+
+runner = CliRunner()
+
+
+def test_run_writes_a_log_and_prints_its_summary(tmp_path):
+    res = runner.invoke(app, ["run", str(CONFIGS / "paper.yaml"), "--out", str(tmp_path), "--seed", "2"])
+    assert res.exit_code == 0, res.output
+    path = tmp_path / "paper-seed2.mcap"
+    assert str(path) in res.stdout and "E_nominal" in res.stdout and "status: ok" in res.stdout
+    log = read_run(path)
+    assert log.metadata["rfnoc.scenario"]["seed"] == "2"
+    assert log.attachments["paper.yaml"] == (CONFIGS / "paper.yaml").read_bytes()
+    assert f"{log.summary['E_nominal']:.4g}" in res.stdout
+    assert [p.name for p in tmp_path.iterdir()] == ["paper-seed2.mcap"]  # no .part left behind
+    again = runner.invoke(app, ["run", str(CONFIGS / "paper.yaml"), "--out", str(tmp_path), "--seed", "2"])
+    assert again.exit_code == 2 and "--force" in again.stderr
+    forced = runner.invoke(app, ["run", str(CONFIGS / "paper.yaml"), "--out", str(tmp_path), "--seed", "2", "--force"])
+    assert forced.exit_code == 0
+
+
+@pytest.mark.parametrize("name", ["paper", "sparse", "circle", "figure8"])
+def test_every_shipped_scenario_runs(name, tmp_path):
+    res = runner.invoke(app, ["run", str(CONFIGS / f"{name}.yaml"), "--out", str(tmp_path)])
+    assert res.exit_code == 0, res.output
+    assert "status: ok" in res.stdout
+
+
+def edit(path_value: tuple[str, object] | None = None, drop: str | None = None) -> str:
+    data = scenario_dict()
+    if path_value is not None:
+        *parents, leaf = path_value[0].split(".")
+        node = data
+        for p in parents:
+            node = node[p]
+        node[leaf] = path_value[1]
+    if drop is not None:
+        *parents, leaf = drop.split(".")
+        node = data
+        for p in parents:
+            node = node[p]
+        del node[leaf]
+    return yaml.safe_dump(data, sort_keys=False)
+
+
+BAD = [
+    ("missing file", None, ["no such file"]),
+    ("invalid yaml", "name: [unclosed\n", ["invalid YAML", ":2:"]),
+    ("empty file", "", ["is empty"]),
+    ("not a mapping", "- 1\n- 2\n", ["must be a mapping"]),
+    ("unknown key", edit(("sensing.rnage", 4.0)), ["sensing.rnage", "unknown key", "did you mean 'range'"]),
+    ("wrong type", edit(("noise.measurement.std", "abc")), ["noise.measurement.std", "valid number"]),
+    ("missing field", edit(drop="estimator"), ["estimator", "required field is missing"]),
+    ("non-positive range", edit(("sensing.range", 0.0)), ["sensing.range", "greater than 0"]),
+    ("negative std", edit(("noise.actuator.std", -0.1)), ["noise.actuator.std", "greater than 0"]),
+    ("zero dt", edit(("time.dt", 0.0)), ["time.dt", "greater than 0"]),
+    ("dt not dividing", edit(("time.dt", 0.7)), ["time.dt", "does not divide"]),
+    ("non-positive horizon", edit(("time.horizon", -5.0)), ["time.horizon", "greater than 0"]),
+    ("Q not PD", edit(("controller.Q", [[1, 2, 0], [2, 1, 0], [0, 0, 1]])), ["controller.Q", "not positive definite"]),
+    ("R not symmetric", edit(("controller.R", [[1, 0.5], [0, 1]])), ["controller.R", "not symmetric"]),
+    ("Pf wrong size", edit(("controller.Pf", [1, 1])), ["controller.Pf", "3 diagonal entries"]),
+    ("P0 not PD", edit(("estimator.initial_covariance", [1, 0, 1])), ["estimator.initial_covariance", "positive"]),
+    ("zero sensors", edit(("sensors.grid.count", 0)), ["sensors.grid.count", "greater than or equal to 1"]),
+    ("sensor shape", edit(("sensors", {"positions": [[1, 2, 3]]})), ["sensors.positions.0", "at most 2"]),
+    ("two layouts", edit(("sensors.positions", [[0, 0]])), ["sensors", "exactly one sensor layout"]),
+    ("nan", edit(("noise.actuator.std", float("nan"))), ["noise.actuator.std", "finite"]),
+    ("infinity", edit(("trajectory.speed", float("inf"))), ["trajectory.speed", "finite"]),
+    ("unknown trajectory", edit(("trajectory.type", "spiral")), ["trajectory.type", "unknown type 'spiral'"]),
+    ("unknown method", edit(("nominal.method", "magic")), ["nominal.method", "'flatness' or 'tracking'"]),
+    ("infeasible", edit(("trajectory.speed", 2.0)), ["trajectory", "rad/s", "beyond its limit"]),
+    ("bounded without radius", edit(("noise.actuator", {"model": "bounded", "std": 0.1})), ["needs 'radius'"]),
+]
+
+
+@pytest.mark.parametrize("case, text, expected", BAD, ids=[b[0] for b in BAD])
+def test_bad_input_gives_one_clear_line_and_exit_2(case, text, expected, tmp_path):
+    path = tmp_path / "scenario.yaml"
+    if text is not None:
+        path.write_text(text)
+    res = runner.invoke(app, ["run", str(path), "--out", str(tmp_path / "out")])
+    assert res.exit_code == 2, res.output
+    message = res.stderr.strip()
+    assert message.startswith("error: ") and str(path) in message
+    assert len(message.splitlines()) == 1 and "Traceback" not in res.output
+    for part in expected:
+        assert part in message, (part, message)
+    assert not (tmp_path / "out").exists() or not any((tmp_path / "out").iterdir())
+
+
+def test_two_processes_write_identical_logs(tmp_path):
+    for d in ("a", "b"):
+        cmd = [sys.executable, "-m", "rfnoc", "run", str(CONFIGS / "circle.yaml"), "--out", str(tmp_path / d)]
+        subprocess.run(cmd, check=True, capture_output=True)
+    assert (tmp_path / "a" / "circle-seed1.mcap").read_bytes() == (tmp_path / "b" / "circle-seed1.mcap").read_bytes()
