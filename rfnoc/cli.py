@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import os
 import sys
+import time
 from pathlib import Path
-from typing import Annotated, NoReturn
+from typing import Annotated, Any, NoReturn
 
 import typer
 from rich.console import Console
@@ -14,9 +16,11 @@ from .core.metrics import METRICS
 from .experiment import RunResult, prepare, run
 from .log import LogExists
 from .scenario import ScenarioError, load_scenario, read_text
+from .sweep import AGGREGATED, Axis, SweepError, SweepPlan, finish_sweep, parse_range, parse_set, plan_sweep
 
 app = typer.Typer(add_completion=False, no_args_is_help=True, help=__doc__)
-out = Console()
+# Piped output (files, CI logs) is not cut to 80 columns: tables stay one line per row.
+out = Console(width=None if sys.stdout.isatty() else 160)
 err = Console(stderr=True)
 
 UNITS = {
@@ -78,6 +82,106 @@ def run_command(
         fail(f"cannot write the log: {e}")
     out.print(str(result.path), highlight=False)
     out.print(summary_table(result))
+
+
+@app.command("sweep")
+def sweep_command(
+    scenario: Annotated[Path, typer.Argument(help="scenario YAML file")],
+    range_: Annotated[
+        str | None, typer.Option("--range", help="sensing ranges: start:stop:step (stop included) or a,b,c")
+    ] = None,
+    seeds: Annotated[int, typer.Option(help="Monte Carlo repetitions per grid point")] = 100,
+    set_: Annotated[
+        list[str] | None, typer.Option("--set", help="sweep a field: dotted.path=v1,v2 (repeatable)")
+    ] = None,
+    workers: Annotated[int, typer.Option(help="worker processes [default: the number of cores]")] = 0,
+    executor: Annotated[str, typer.Option(help="local (processes on this machine) or dask")] = "local",
+    scheduler: Annotated[
+        str | None, typer.Option(help="Dask scheduler address, e.g. tcp://host:8786 [default: a local cluster]")
+    ] = None,
+    out_dir: Annotated[
+        Path | None, typer.Option("--out", help="sweep directory [default: runs/NAME-sweep-HASH]")
+    ] = None,
+    logs: Annotated[str, typer.Option(help="MCAP logs to keep: none, first (repetition 0 per point) or all")] = "first",
+    resume: Annotated[bool, typer.Option(help="continue the sweep in --out, running only what is missing")] = False,
+    seed: Annotated[int | None, typer.Option(help="root seed [default: the scenario's]")] = None,
+) -> None:
+    """Run SCENARIO over a grid of sensing ranges (and other fields) x SEEDS repetitions, in parallel."""
+    workers = workers or os.cpu_count() or 1
+    if executor not in ("local", "dask"):
+        fail(f"--executor must be local or dask, not {executor!r}")
+    try:
+        sc = load_scenario(scenario)
+        axes: list[Axis] = ([parse_range(range_)] if range_ else []) + [parse_set(t) for t in set_ or []]
+        plan = plan_sweep(
+            sc, read_text(scenario).encode(), axes, seeds, sc.seed if seed is None else seed,
+            out_dir, logs, resume, workers,
+        )  # fmt: skip
+    except (ScenarioError, SweepError) as e:
+        fail(str(e))
+    try:
+        execute_with_progress(plan, executor, workers, scheduler)
+    except KeyboardInterrupt:
+        rows, _ = finish_sweep(plan)
+        err.print(f"interrupted: {len(rows)} finished runs kept in {plan.out_dir}; continue with --resume")
+        raise typer.Exit(130) from None
+    except RuntimeError as e:
+        fail(str(e))
+    rows, agg = finish_sweep(plan)
+    out.print(str(plan.out_dir / "results.csv"), highlight=False)
+    out.print(aggregate_table(agg, plan))
+
+
+def execute_with_progress(plan: SweepPlan, executor: str, workers: int, scheduler: str | None) -> None:
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
+
+    from . import executors
+
+    todo = plan.total - plan.done
+    columns = (
+        TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
+        TextColumn("{task.fields[rate]} runs/s"), TimeRemainingColumn(),
+    )  # fmt: skip
+    with Progress(*columns, console=err, transient=False) as progress:
+        task = progress.add_task("sweep", total=plan.total, completed=plan.done, rate="-")
+        start, finished = time.perf_counter(), 0
+
+        def on_done(chunk: Any, rows: list[dict[str, Any]]) -> None:
+            nonlocal finished
+            plan.table.append(rows)
+            finished += len(rows)
+            rate = finished / max(time.perf_counter() - start, 1e-9)
+            progress.update(task, advance=len(rows), rate=f"{rate:,.0f}")
+
+        if todo == 0:
+            return
+        if executor == "dask":
+            executors.run_dask(plan.chunks, on_done, workers, scheduler)
+        elif workers == 1:
+            executors.run_serial(plan.chunks, on_done)
+        else:
+            executors.run_local(plan.chunks, on_done, workers)
+
+
+SHORT = {"E_desired": "E_des", "E_nominal": "E_nom", "rmse_position": "RMSE_pos", "visible_mean": "heard",
+         "blind_fraction": "blind", "nees_mean": "NEES"}  # fmt: skip
+
+
+def aggregate_table(agg: list[dict[str, Any]], plan: SweepPlan) -> Table:
+    from rich import box
+
+    axes = [a.path for a in plan.definition.axes]
+    table = Table(
+        title=f"per grid point: mean ± 95 % CI over ok runs ({plan.definition.seeds} seeds)",
+        box=box.SIMPLE_HEAD, pad_edge=False, caption=", ".join(f"{v}: {k}" for k, v in SHORT.items()),
+    )  # fmt: skip
+    for name in [*(a.split(".")[-1] for a in axes), "runs", "failed", *(SHORT[m] for m in AGGREGATED)]:
+        table.add_column(name, justify="right", no_wrap=True)
+    for a in agg:
+        cells = [str(a[p]) for p in axes] + [str(a["runs"]), f"{a['failed']:.0%}"]
+        cells += [f"{a[m]:.3g}±{a[m + '_ci95']:.1g}" for m in AGGREGATED]
+        table.add_row(*cells)
+    return table
 
 
 def main() -> None:

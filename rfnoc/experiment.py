@@ -101,35 +101,37 @@ def run(
     force: bool = False,
 ) -> RunResult:
     """Simulate one run from ``SeedSequence(seed)`` and write its log under ``out_dir``."""
+    path = out_dir / log_name(prepared.scenario, seed)
+    return run_logged(prepared, np.random.SeedSequence(seed), {"seed": str(seed)}, path, scenario_file, force)
+
+
+def run_logged(
+    prepared: Prepared,
+    seed: np.random.SeedSequence,
+    seed_record: dict[str, str],
+    path: Path,
+    scenario_file: tuple[str, bytes] | None = None,
+    force: bool = False,
+) -> RunResult:
+    """Simulate one run from ``seed`` and write its log to ``path``.
+
+    ``seed_record`` says in the ``rfnoc.scenario`` record how to draw the same stream again.
+    """
     p = prepared
-    outcome = simulate(p.model, p.plan, p.start, [np.random.SeedSequence(seed)], record=True)
+    outcome = simulate(p.model, p.plan, p.start, [seed], record=True)
     tr = outcome.trace
     assert tr is not None
     metrics = {k: float(v[0]) for k, v in summarize(outcome.errors, p.model.dt).items()}
     status = outcome.status[0]
-    path = out_dir / log_name(p.scenario, seed)
     nom, gains = p.plan.nominal, p.plan.gains
     with open_log(path, __version__, force=force) as w:
         write_run(
-            w,
-            nom.t,
-            nom.desired,
-            nom.pose,
-            nom.u,
-            tr.truth[0],
-            tr.estimate[0],
-            tr.covariance[0],
-            tr.heard[0],
-            tr.readings[0],
-            tr.control[0],
-            gains.P,
-            gains.C,
-        )
+            w, nom.t, nom.desired, nom.pose, nom.u, tr.truth[0], tr.estimate[0], tr.covariance[0],
+            tr.heard[0], tr.readings[0], tr.control[0], gains.P, gains.C,
+        )  # fmt: skip
         w.metadata("rfnoc.model", model_metadata(p))
-        w.metadata(
-            "rfnoc.scenario",
-            {"json": json.dumps(p.scenario.model_dump(mode="json")), "seed": str(seed), "version": __version__},
-        )
+        scenario_json = json.dumps(p.scenario.model_dump(mode="json"))
+        w.metadata("rfnoc.scenario", {"json": scenario_json, **seed_record, "version": __version__})
         w.metadata("rfnoc.summary", {"json": json.dumps(_finite(metrics)), "status": status})
         if scenario_file is not None:
             w.attachment(scenario_file[0], "application/yaml", scenario_file[1])

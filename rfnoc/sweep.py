@@ -1,0 +1,465 @@
+"""Sweeps: one scenario over a grid of parameters x Monte Carlo repetitions, resumable.
+
+- The grid is the Cartesian product of the axes (``sensing.range`` first, then every
+  ``--set``); each point's scenario is re-validated from the dict, and every invalid
+  point is reported before anything runs.
+- Nominal and Riccati depend only on robot, time, trajectory, nominal and controller,
+  so they are solved once per distinct *plan*, not per point or run.
+- Run (point, rep) draws from ``SeedSequence([root_seed, rep])``: the same stream for
+  rep r at every grid point (common random numbers, so differences between points are
+  paired), and the same whatever the worker count, order or resume.
+- Work goes out in chunks of one point's runs, simulated as one batch. Rows come back
+  to the parent, which alone appends them to ``results.csv`` (one write per chunk,
+  flushed to disk); the finished table is rewritten sorted. Logs are named by run
+  identity and written atomically, so a run executed twice writes the same file twice.
+"""
+
+from __future__ import annotations
+
+import csv
+import hashlib
+import io
+import itertools
+import json
+import math
+import os
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from . import __version__
+from .core.closed_loop import simulate
+from .core.metrics import METRICS, summarize
+from .experiment import Prepared, prepare, run_logged
+from .scenario import Scenario, ScenarioError, validate_data
+
+RANGE_PATH = "sensing.range"
+PLAN_FIELDS = ("time", "robot", "trajectory", "nominal", "controller")  # what the plan depends on
+AGGREGATED = ("E_desired", "E_nominal", "rmse_position", "visible_mean", "blind_fraction", "nees_mean")
+LOG_POLICIES = ("none", "first", "all")
+
+
+class SweepError(ValueError):
+    """A sweep that cannot run as asked (bad axis, invalid points, a directory in use)."""
+
+
+# ---------------------------------------------------------------- axes and the grid
+
+
+@dataclass(frozen=True)
+class Axis:
+    """One swept field: its dotted path and values."""
+
+    path: str
+    values: tuple[Any, ...]
+
+
+def _number(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise SweepError(f"--range: {text!r} is not a number") from None
+    if not math.isfinite(value):
+        raise SweepError(f"--range: {text!r} is not finite")
+    return value
+
+
+def parse_range(text: str) -> Axis:
+    """``start:stop:step`` (stop included) or a comma list, for the sensing range."""
+    if ":" in text:
+        parts = text.split(":")
+        if len(parts) != 3:
+            raise SweepError(f"--range {text!r}: write start:stop:step, e.g. 1:8:0.5")
+        start, stop, step = (_number(p) for p in parts)
+        if step <= 0 or stop < start:
+            raise SweepError(f"--range {text!r}: need step > 0 and stop >= start")
+        n = int(math.floor((stop - start) / step + 1e-9)) + 1
+        values = [float(f"{start + i * step:.12g}") for i in range(n)]
+    else:
+        values = [_number(v) for v in split_values(text)]
+    return Axis(RANGE_PATH, tuple(values))
+
+
+def split_values(text: str) -> list[str]:
+    """Split on commas outside brackets, so ``[1,2],[3,4]`` gives two values."""
+    out, depth, cur = [], 0, ""
+    for ch in text:
+        depth += ch in "[{"
+        depth -= ch in "]}"
+        if ch == "," and depth == 0:
+            out.append(cur)
+            cur = ""
+        else:
+            cur += ch
+    out.append(cur)
+    if any(not v.strip() for v in out):
+        raise SweepError(f"empty value in {text!r}")
+    return [v.strip() for v in out]
+
+
+def parse_set(text: str) -> Axis:
+    """``dotted.path=v1,v2,...``; each value is read as YAML (numbers, lists, strings)."""
+    path, sep, values = text.partition("=")
+    if not sep or not path.strip():
+        raise SweepError(f"--set {text!r}: write FIELD=V1,V2,... e.g. noise.measurement.std=0.1,0.2")
+    try:
+        parsed = tuple(yaml.safe_load(v) for v in split_values(values))
+    except yaml.YAMLError as e:
+        raise SweepError(f"--set {text!r}: a value is not valid YAML ({e})") from None
+    return Axis(path.strip(), parsed)
+
+
+def set_path(data: dict[str, Any], path: str, value: Any) -> None:
+    """Set a dotted path in a resolved scenario dict; the path must already exist."""
+    node: Any = data
+    keys = path.split(".")
+    for i, key in enumerate(keys):
+        if not isinstance(node, dict) or key not in node:
+            import difflib
+
+            where = ".".join(keys[:i]) or "the scenario"
+            options = list(node) if isinstance(node, dict) else []
+            close = difflib.get_close_matches(key, options, n=1)
+            hint = f"; did you mean '{'.'.join(keys[:i] + [close[0]])}'?" if close else ""
+            raise SweepError(f"no field '{path}' in the scenario ('{key}' is not in {where}){hint}")
+        if i == len(keys) - 1:
+            node[key] = value
+        else:
+            node = node[key]
+
+
+@dataclass(frozen=True)
+class SweepDefinition:
+    """Everything that decides a sweep's results; stored as ``sweep.json``."""
+
+    scenario: dict[str, Any]  # the resolved base scenario
+    axes: tuple[Axis, ...]
+    seeds: int
+    root_seed: int
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "scenario": self.scenario,
+            "axes": [{"path": a.path, "values": list(a.values)} for a in self.axes],
+            "seeds": self.seeds,
+            "root_seed": self.root_seed,
+        }
+
+    def digest(self) -> str:
+        return _digest(self.to_json())
+
+
+def _digest(obj: Any) -> str:
+    return hashlib.sha256(json.dumps(obj, sort_keys=True, separators=(",", ":")).encode()).hexdigest()
+
+
+@dataclass(frozen=True)
+class Point:
+    """One grid point: its coordinates, its validated scenario and stable ids."""
+
+    coords: tuple[tuple[str, Any], ...]
+    scenario: Scenario
+    point_id: str
+    plan_key: str
+
+
+def expand(defn: SweepDefinition) -> list[Point]:
+    """All grid points, each re-validated; raise SweepError listing every invalid one."""
+    for axis in defn.axes:
+        set_path(json.loads(json.dumps(defn.scenario)), axis.path, None)  # the path exists
+    points, bad = [], []
+    for combo in itertools.product(*(a.values for a in defn.axes)):
+        coords = tuple(zip((a.path for a in defn.axes), combo, strict=True))
+        data = json.loads(json.dumps(defn.scenario))
+        for path, value in coords:
+            set_path(data, path, value)
+        try:
+            sc = validate_data(data)
+        except ScenarioError as e:
+            bad.append(f"  {_coords_text(coords)}: {e.field}: {e.message}" if e.field else f"  {e.message}")
+            continue
+        resolved = sc.model_dump(mode="json")
+        resolved.pop("seed")
+        plan_key = _digest({k: resolved[k] for k in PLAN_FIELDS})[:16]
+        points.append(Point(coords, sc, _digest(resolved)[:12], plan_key))
+    if bad:
+        raise SweepError(f"{len(bad)} grid point{'s are' if len(bad) > 1 else ' is'} invalid:\n" + "\n".join(bad))
+    return points
+
+
+def _coords_text(coords: Iterable[tuple[str, Any]]) -> str:
+    return ", ".join(f"{p}={v}" for p, v in coords)
+
+
+def prepare_points(points: Sequence[Point]) -> dict[str, Prepared]:
+    """Prepared scenario per point, solving each distinct plan once; infeasible points are errors."""
+    plans: dict[str, Any] = {}
+    out, bad = {}, []
+    for pt in points:
+        try:
+            if pt.plan_key not in plans:
+                plans[pt.plan_key] = prepare(pt.scenario)
+            base = plans[pt.plan_key]
+            out[pt.point_id] = Prepared(pt.scenario, pt.scenario.model(), base.plan, pt.scenario.estimator_start())
+        except ScenarioError as e:
+            bad.append(f"  {_coords_text(pt.coords)}: {e.field}: {e.message}")
+    if bad:
+        raise SweepError(f"{len(bad)} grid point{'s' if len(bad) > 1 else ''} cannot run:\n" + "\n".join(bad))
+    return out
+
+
+# ---------------------------------------------------------------- chunks of work
+
+
+def run_seed(root_seed: int, rep: int) -> np.random.SeedSequence:
+    return np.random.SeedSequence([root_seed, rep])
+
+
+def run_id(point_id: str, rep: int) -> str:
+    return f"{point_id}-r{rep:05d}"
+
+
+@dataclass(frozen=True)
+class Chunk:
+    """Runs of one grid point, executed together as one batch by a worker."""
+
+    point: Point
+    prepared: Prepared
+    reps: tuple[int, ...]
+    root_seed: int
+    log_reps: tuple[int, ...]
+    log_dir: str | None
+
+    @property
+    def key(self) -> str:
+        return f"{self.point.point_id}-{self.reps[0]}-{len(self.reps)}"
+
+
+def run_chunk(chunk: Chunk) -> list[dict[str, Any]]:
+    """Simulate a chunk and write the logs it asks for; one result row per run."""
+    p = chunk.prepared
+    seeds = [run_seed(chunk.root_seed, r) for r in chunk.reps]
+    outcome = simulate(p.model, p.plan, p.start, seeds)
+    metrics = summarize(outcome.errors, p.model.dt)
+    rows = [
+        make_row(chunk.point, rep, chunk.root_seed, outcome.status[i], {k: float(v[i]) for k, v in metrics.items()})
+        for i, rep in enumerate(chunk.reps)
+    ]
+    if chunk.log_dir is not None:
+        for rep in chunk.log_reps:
+            path = Path(chunk.log_dir) / f"{run_id(chunk.point.point_id, rep)}.mcap"
+            record = {"seed": str(chunk.root_seed), "rep": str(rep), "seed_entropy": json.dumps([chunk.root_seed, rep])}
+            run_logged(p, run_seed(chunk.root_seed, rep), record, path, force=True)
+    return rows
+
+
+def make_row(point: Point, rep: int, root_seed: int, status: str, metrics: dict[str, float]) -> dict[str, Any]:
+    row: dict[str, Any] = {"run_id": run_id(point.point_id, rep), "point": point.point_id}
+    row.update({path: value for path, value in point.coords})
+    row.update({"rep": rep, "seed": root_seed, "status": status})
+    row.update(metrics)
+    return row
+
+
+def error_rows(chunk: Chunk, message: str) -> list[dict[str, Any]]:
+    nan = {k: float("nan") for k in METRICS}
+    first_line = message.strip().splitlines()[0] if message.strip() else "unknown error"
+    return [make_row(chunk.point, r, chunk.root_seed, f"error: {first_line}", nan) for r in chunk.reps]
+
+
+def make_chunks(
+    points: Sequence[Point],
+    prepared: dict[str, Prepared],
+    todo: dict[str, list[int]],
+    root_seed: int,
+    chunk_runs: int,
+    logs: str,
+    log_dir: Path,
+) -> list[Chunk]:
+    chunks = []
+    for pt in points:
+        reps = todo.get(pt.point_id, [])
+        for i in range(0, len(reps), chunk_runs):
+            part = tuple(reps[i : i + chunk_runs])
+            wanted = part if logs == "all" else tuple(r for r in part if r == 0) if logs == "first" else ()
+            chunks.append(Chunk(pt, prepared[pt.point_id], part, root_seed, wanted, str(log_dir) if wanted else None))
+    return chunks
+
+
+def chunk_size(total_runs: int, workers: int) -> int:
+    """About four chunks per worker (balance), 16 to 256 runs each (batch efficiency, ~1 s of work)."""
+    return max(16, min(256, math.ceil(total_runs / max(1, 4 * workers))))
+
+
+# ---------------------------------------------------------------- the results table
+
+
+def columns(defn: SweepDefinition) -> list[str]:
+    return ["run_id", "point", *(a.path for a in defn.axes), "rep", "seed", "status", *METRICS]
+
+
+def _cell(v: Any) -> str:
+    if isinstance(v, float):
+        return repr(v)
+    if isinstance(v, (list, dict)):
+        return json.dumps(v)
+    return str(v)
+
+
+class ResultsTable:
+    """``results.csv``: appended one chunk at a time, read back tolerating a torn last line."""
+
+    def __init__(self, path: Path, header: list[str]):
+        self.path, self.header = path, header
+
+    def read(self) -> dict[str, dict[str, str]]:
+        """Rows by run id; a row cut short by a crash is dropped (it will run again)."""
+        if not self.path.exists():
+            return {}
+        text = self.path.read_text()
+        if text and not text.endswith("\n"):
+            text = text[: text.rfind("\n") + 1]
+        rows = list(csv.DictReader(io.StringIO(text)))
+        return {r["run_id"]: r for r in rows if None not in r.values() and len(r) == len(self.header)}
+
+    def append(self, rows: list[dict[str, Any]]) -> None:
+        new = not self.path.exists()
+        buf = io.StringIO()
+        w = csv.writer(buf, lineterminator="\n")
+        if new:
+            w.writerow(self.header)
+        for r in rows:
+            w.writerow([_cell(r[c]) for c in self.header])
+        with open(self.path, "a", encoding="utf-8") as f:
+            f.write(buf.getvalue())
+            f.flush()
+            os.fsync(f.fileno())
+
+    def rewrite_sorted(self, order: dict[str, int]) -> list[dict[str, str]]:
+        """Rewrite atomically, one row per run (the latest), in grid then repetition order."""
+        rows = sorted(self.read().values(), key=lambda r: (order[r["point"]], int(r["rep"])))
+        buf = io.StringIO()
+        w = csv.DictWriter(buf, self.header, lineterminator="\n")
+        w.writeheader()
+        w.writerows(rows)
+        write_atomic(self.path, buf.getvalue())
+        return rows
+
+
+def write_atomic(path: Path, text: str) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    with open(tmp, "w", encoding="utf-8") as f:
+        f.write(text)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+
+
+# ---------------------------------------------------------------- aggregate
+
+
+def t_quantile_975(dof: int) -> float:
+    from scipy.special import stdtrit
+
+    return float(stdtrit(dof, 0.975))
+
+
+def aggregate(rows: Sequence[dict[str, Any]], points: Sequence[Point]) -> list[dict[str, Any]]:
+    """Per grid point: runs, failed share, and mean and 95 % CI half-width of each aggregated metric."""
+    by_point: dict[str, list[dict[str, Any]]] = {}
+    for r in rows:
+        by_point.setdefault(r["point"], []).append(r)
+    out = []
+    for pt in points:
+        runs = by_point.get(pt.point_id, [])
+        ok = [r for r in runs if r["status"] == "ok"]
+        entry: dict[str, Any] = dict(pt.coords)
+        entry.update({"runs": len(runs), "failed": (len(runs) - len(ok)) / len(runs) if runs else float("nan")})
+        for m in AGGREGATED:
+            x = np.array([float(r[m]) for r in ok])
+            mean = float(x.mean()) if x.size else float("nan")
+            half = float(t_quantile_975(x.size - 1) * x.std(ddof=1) / math.sqrt(x.size)) if x.size > 1 else float("nan")
+            entry[m], entry[m + "_ci95"] = mean, half
+        out.append(entry)
+    return out
+
+
+# ---------------------------------------------------------------- the sweep
+
+
+@dataclass(frozen=True)
+class SweepPlan:
+    """A sweep ready to execute: its directory, points and the chunks still to run."""
+
+    out_dir: Path
+    definition: SweepDefinition
+    points: list[Point]
+    chunks: list[Chunk]
+    done: int
+    total: int
+    table: ResultsTable
+
+
+def plan_sweep(
+    scenario: Scenario,
+    scenario_text: bytes | None,
+    axes: Sequence[Axis],
+    seeds: int,
+    root_seed: int,
+    out_dir: Path | None,
+    logs: str,
+    resume: bool,
+    workers: int,
+) -> SweepPlan:
+    """Validate the grid, prepare each plan once, set up (or reopen) the sweep directory."""
+    if seeds < 1:
+        raise SweepError("--seeds must be at least 1")
+    if logs not in LOG_POLICIES:
+        raise SweepError(f"--logs must be one of {', '.join(LOG_POLICIES)}")
+    paths = [a.path for a in axes]
+    if len(set(paths)) != len(paths):
+        raise SweepError(f"a field is swept twice: {', '.join(sorted({p for p in paths if paths.count(p) > 1}))}")
+    base = scenario.model_dump(mode="json")
+    defn = SweepDefinition(base, tuple(axes), seeds, root_seed)
+    points = expand(defn)
+    out = out_dir or Path("runs") / f"{scenario.name}-sweep-{defn.digest()[:8]}"
+    stored = out / "sweep.json"
+    if stored.exists():
+        if not resume:
+            raise SweepError(f"{out} holds a sweep already: pass --resume to continue it, or another --out")
+        if json.loads(stored.read_text()).get("definition") != json.loads(json.dumps(defn.to_json())):
+            raise SweepError(f"{out} holds a different sweep (scenario, axes or seeds differ): use another --out")
+    elif out.exists() and any(out.iterdir()):
+        raise SweepError(f"{out} exists and is not a sweep directory: choose another --out")
+    prepared = prepare_points(points)
+    out.mkdir(parents=True, exist_ok=True)
+    if not stored.exists():
+        write_atomic(stored, json.dumps({"definition": defn.to_json(), "version": __version__}, indent=1))
+        if scenario_text is not None:
+            (out / "scenario.yaml").write_bytes(scenario_text)
+    table = ResultsTable(out / "results.csv", columns(defn))
+    have = {rid for rid, r in table.read().items() if not r["status"].startswith("error")}
+    todo = {pt.point_id: [r for r in range(seeds) if run_id(pt.point_id, r) not in have] for pt in points}
+    remaining = sum(len(v) for v in todo.values())
+    chunks = make_chunks(points, prepared, todo, root_seed, chunk_size(remaining, workers), logs, out / "logs")
+    if any(c.log_reps for c in chunks):
+        (out / "logs").mkdir(exist_ok=True)
+    return SweepPlan(out, defn, points, chunks, len(points) * seeds - remaining, len(points) * seeds, table)
+
+
+def finish_sweep(plan: SweepPlan) -> tuple[list[dict[str, str]], list[dict[str, Any]]]:
+    """Rewrite the results sorted and write ``aggregate.csv``; return both tables."""
+    order = {pt.point_id: i for i, pt in enumerate(plan.points)}
+    rows = plan.table.rewrite_sorted(order) if plan.table.path.exists() else []
+    agg = aggregate(rows, plan.points)
+    if agg:
+        buf = io.StringIO()
+        w = csv.DictWriter(buf, list(agg[0]), lineterminator="\n")
+        w.writeheader()
+        w.writerows({k: _cell(v) for k, v in a.items()} for a in agg)
+        write_atomic(plan.out_dir / "aggregate.csv", buf.getvalue())
+    return rows, agg
