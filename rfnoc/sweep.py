@@ -323,8 +323,16 @@ class ResultsTable:
         text = self.path.read_text()
         if text and not text.endswith("\n"):
             text = text[: text.rfind("\n") + 1]
-        rows = list(csv.DictReader(io.StringIO(text)))
-        return {r["run_id"]: r for r in rows if None not in r.values() and len(r) == len(self.header)}
+        rows = csv.DictReader(io.StringIO(text))  # a short row has None values, a long one a None key
+        return {r["run_id"]: r for r in rows if None not in r.values() and None not in r}
+
+    def cut_torn_tail(self) -> None:
+        """Drop a last line left incomplete by a crash, so appends start on a fresh line."""
+        if self.path.exists():
+            data = self.path.read_bytes()
+            if data and not data.endswith(b"\n"):
+                with open(self.path, "r+b") as f:
+                    f.truncate(data.rfind(b"\n") + 1)
 
     def append(self, rows: list[dict[str, Any]]) -> None:
         new = not self.path.exists()
@@ -442,6 +450,7 @@ def plan_sweep(
         if scenario_text is not None:
             (out / "scenario.yaml").write_bytes(scenario_text)
     table = ResultsTable(out / "results.csv", columns(defn))
+    table.cut_torn_tail()
     have = {rid for rid, r in table.read().items() if not r["status"].startswith("error")}
     todo = {pt.point_id: [r for r in range(seeds) if run_id(pt.point_id, r) not in have] for pt in points}
     remaining = sum(len(v) for v in todo.values())

@@ -55,13 +55,18 @@ def test_same_seed_same_run_and_other_seed_other_run(paper_prepared):
 
 @pytest.mark.parametrize("name", ["paper", "circle", "sparse"])
 def test_a_run_does_not_depend_on_its_batch(name):
+    # Bitwise, not just close: sweeps and resumes batch runs differently and must give the
+    # same table. circle has bounded noise and saturates; sparse goes blind.
     p = prepare(validate_data(scenario_dict(name)))
-    seeds = [np.random.SeedSequence([9, i]) for i in range(7)]
-    batch = simulate(p.model, p.plan, p.start, seeds, record=True).trace
-    for i in (0, 4, 6):
+    seeds = [np.random.SeedSequence([9, i]) for i in range(64)]
+    big = simulate(p.model, p.plan, p.start, seeds, record=True).trace
+    seven = simulate(p.model, p.plan, p.start, seeds[:7], record=True).trace
+    for i in (0, 4, 6, 63):
         single = simulate(p.model, p.plan, p.start, seeds[i : i + 1], record=True).trace
-        assert np.allclose(batch.truth[i], single.truth[0], rtol=0, atol=1e-12)
-        assert np.allclose(batch.covariance[i], single.covariance[0], rtol=0, atol=1e-12)
+        for field in ("truth", "estimate", "covariance", "control", "heard", "readings"):
+            assert np.array_equal(getattr(big, field)[i], getattr(single, field)[0]), field
+            if i < 7:
+                assert np.array_equal(getattr(seven, field)[i], getattr(single, field)[0]), field
 
 
 def test_paper_scenario_reproduces_the_papers_figure(paper_prepared):

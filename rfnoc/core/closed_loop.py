@@ -124,7 +124,10 @@ def simulate(
             break
         dq = x - nom.pose[k]
         dq[:, 2] = wrap_angle(dq[:, 2])
-        u_raw = nom.u[k] - dq @ C[k].T
+        # Written out, not dq @ C.T: BLAS picks gemv for one run and gemm for many, which
+        # round differently, and a run's result must not depend on its batch.
+        Ck = C[k]
+        u_raw = nom.u[k] - (dq[:, :1] * Ck[:, 0] + dq[:, 1:2] * Ck[:, 1] + dq[:, 2:] * Ck[:, 2])
         u = saturate(robot, u_raw)
         err.saturated[:, k] = np.any(u != u_raw, axis=1)
         xi = actuator_noise(model.actuator_noise, normal[:, :2], None if uniform is None else uniform[:, 0])

@@ -1,0 +1,205 @@
+"""rfnoc sweep: the grid, seeds, parallel and Dask equivalence, interruption and resume, errors."""
+
+import csv
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from rfnoc import sweep as sweep_mod
+from rfnoc.cli import app
+from rfnoc.core.closed_loop import simulate
+from rfnoc.core.metrics import METRICS, summarize
+from rfnoc.experiment import prepare
+from rfnoc.log import read_run
+from rfnoc.scenario import load_scenario
+
+from .conftest import CONFIGS
+
+runner = CliRunner()
+PAPER = str(CONFIGS / "paper.yaml")
+
+
+def sweep(out: Path, *args: str) -> list[dict[str, str]]:
+    res = runner.invoke(app, ["sweep", PAPER, "--out", str(out), *args])
+    assert res.exit_code == 0, res.output
+    with open(out / "results.csv") as f:
+        return list(csv.DictReader(f))
+
+
+def metric_table(rows):
+    return [(r["run_id"], r["status"], *(r[m] for m in METRICS)) for r in rows]
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory):
+    """3 ranges x 6 seeds on one worker, logs off: the table the other tests must reproduce."""
+    out = tmp_path_factory.mktemp("ref")
+    return sweep(out, "--range", "2.5,3.5,4.5", "--seeds", "6", "--workers", "1", "--logs", "none")
+
+
+def test_grid_is_the_product_of_the_axes(tmp_path):
+    rows = sweep(tmp_path / "s", "--range", "3:4:1", "--set", "noise.measurement.std=0.1,0.3", "--seeds", "3",
+                 "--workers", "1", "--logs", "none")  # fmt: skip
+    assert len(rows) == 12
+    coords = sorted({(r["sensing.range"], r["noise.measurement.std"]) for r in rows})
+    assert coords == [("3.0", "0.1"), ("3.0", "0.3"), ("4.0", "0.1"), ("4.0", "0.3")]
+    for c in coords:
+        assert sorted(int(r["rep"]) for r in rows if (r["sensing.range"], r["noise.measurement.std"]) == c) == [0, 1, 2]
+    assert len({r["run_id"] for r in rows}) == 12
+    assert all(r["status"] == "ok" for r in rows)
+
+
+def test_rows_are_the_documented_runs(reference):
+    # Run (point, rep) is SeedSequence([root_seed, rep]) on that point's scenario: check two rows.
+    sc = load_scenario(PAPER)
+    for row in (reference[0], reference[-1]):
+        data = sc.model_dump(mode="json")
+        data["sensing"]["range"] = float(row["sensing.range"])
+        p = prepare(sweep_mod.validate_data(data))
+        out = simulate(p.model, p.plan, p.start, [np.random.SeedSequence([1, int(row["rep"])])])
+        m = summarize(out.errors, 0.1)
+        for name in METRICS:
+            assert repr(float(m[name][0])) == row[name], name
+
+
+def test_one_and_two_workers_give_the_same_table(reference, tmp_path):
+    rows = sweep(tmp_path / "s", "--range", "2.5,3.5,4.5", "--seeds", "6", "--workers", "2", "--logs", "none")
+    assert metric_table(rows) == metric_table(reference)
+
+
+def test_a_local_dask_cluster_gives_the_same_table(reference, tmp_path):
+    pytest.importorskip("dask.distributed")
+    rows = sweep(tmp_path / "s", "--range", "2.5,3.5,4.5", "--seeds", "6", "--executor", "dask", "--workers", "2",
+                 "--logs", "none")  # fmt: skip
+    assert metric_table(rows) == metric_table(reference)
+
+
+def test_resume_runs_only_what_is_missing(reference, tmp_path):
+    out = tmp_path / "s"
+    first = sweep(out, "--range", "2.5,3.5,4.5", "--seeds", "3", "--workers", "1", "--logs", "none")
+    assert len(first) == 9
+    # The same sweep with more seeds is a different sweep: refused, not mixed.
+    res = runner.invoke(app, ["sweep", PAPER, "--out", str(out), "--range", "2.5,3.5,4.5", "--seeds", "6", "--resume"])
+    assert res.exit_code == 2 and "different sweep" in res.stderr
+    res = runner.invoke(app, ["sweep", PAPER, "--out", str(out), "--range", "2.5,3.5,4.5", "--seeds", "3"])
+    assert res.exit_code == 2 and "--resume" in res.stderr
+    # Drop some rows and tear the last line, as a crash mid-append would.
+    lines = (out / "results.csv").read_text().splitlines(keepends=True)
+    (out / "results.csv").write_text("".join(lines[:4]) + lines[4][:25])
+    again = sweep(out, "--range", "2.5,3.5,4.5", "--seeds", "3", "--workers", "1", "--logs", "none", "--resume")
+    assert metric_table(again) == metric_table(first)
+
+
+def interrupt_and_resume(tmp_path: Path, sig: int, reference) -> None:
+    out = tmp_path / "s"
+    cmd = [sys.executable, "-m", "rfnoc", "sweep", PAPER, "--out", str(out), "--range", "2.5,3.5,4.5",
+           "--seeds", "6", "--workers", "2", "--logs", "all"]  # fmt: skip
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True)
+    results = out / "results.csv"
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and proc.poll() is None:
+        if results.exists() and len(results.read_text().splitlines()) >= 2:
+            break
+        time.sleep(0.02)
+    assert proc.poll() is None, "the sweep finished before it could be interrupted"
+    if sig == signal.SIGKILL:
+        os.killpg(proc.pid, sig)  # the whole group: parent and workers die at once
+    else:
+        proc.send_signal(sig)
+    _, stderr = proc.communicate(timeout=60)
+    kept = sweep_mod.ResultsTable(results, []).read()
+    assert 0 < len(kept) < 18
+    if sig == signal.SIGINT:
+        assert proc.returncode == 130 and b"--resume" in stderr
+    assert not list(out.glob("logs/*.part"))  # a log killed mid-write never takes its final name
+    rows = sweep(out, "--range", "2.5,3.5,4.5", "--seeds", "6", "--workers", "2", "--logs", "all", "--resume")
+    assert metric_table(rows) == metric_table(reference)
+    for log in out.glob("logs/*.mcap"):
+        row = next(r for r in rows if r["run_id"] == log.stem)
+        assert repr(read_run(log).summary["E_nominal"]) == row["E_nominal"]
+    assert len(list(out.glob("logs/*.mcap"))) == 18
+
+
+def test_ctrl_c_keeps_finished_runs_and_resume_completes(reference, tmp_path):
+    interrupt_and_resume(tmp_path, signal.SIGINT, reference)
+
+
+def test_sigkill_then_resume_ends_with_every_run_once(reference, tmp_path):
+    interrupt_and_resume(tmp_path, signal.SIGKILL, reference)
+
+
+def test_logs_first_writes_repetition_zero_of_each_point(tmp_path):
+    rows = sweep(tmp_path / "s", "--range", "3,4", "--seeds", "2", "--workers", "1")
+    logs = sorted(p.stem for p in (tmp_path / "s" / "logs").iterdir())
+    assert logs == sorted(r["run_id"] for r in rows if r["rep"] == "0")
+    log = read_run(tmp_path / "s" / "logs" / f"{logs[0]}.mcap")
+    assert log.metadata["rfnoc.scenario"]["seed_entropy"] == "[1, 0]"
+
+
+def test_the_plan_is_solved_once_per_distinct_plan(monkeypatch):
+    calls = []
+    real = sweep_mod.prepare
+    monkeypatch.setattr(sweep_mod, "prepare", lambda sc: calls.append(sc) or real(sc))
+    sc = load_scenario(PAPER)
+    axes = [sweep_mod.parse_range("2:5:1"), sweep_mod.parse_set("noise.measurement.std=0.1,0.2")]
+    defn = sweep_mod.SweepDefinition(sc.model_dump(mode="json"), tuple(axes), 2, 1)
+    sweep_mod.prepare_points(sweep_mod.expand(defn))
+    assert len(calls) == 1  # 8 points, one nominal and Riccati solve
+    axes.append(sweep_mod.parse_set("controller.riccati=continuous,discrete"))
+    defn = sweep_mod.SweepDefinition(sc.model_dump(mode="json"), tuple(axes), 2, 1)
+    calls.clear()
+    sweep_mod.prepare_points(sweep_mod.expand(defn))
+    assert len(calls) == 2
+
+
+def test_range_syntax():
+    assert sweep_mod.parse_range("1:8:0.5").values == tuple(np.arange(1, 8.25, 0.5))
+    assert sweep_mod.parse_range("2:6:1").values == (2.0, 3.0, 4.0, 5.0, 6.0)
+    assert sweep_mod.parse_range("0.1:0.3:0.1").values == (0.1, 0.2, 0.3)
+    assert sweep_mod.parse_range("3, 1.5").values == (3.0, 1.5)
+    assert sweep_mod.parse_set("controller.R=[0.1,0.1],[1,1]").values == ([0.1, 0.1], [1, 1])
+
+
+@pytest.mark.parametrize(
+    "args, expected",
+    [
+        (["--set", "sensing.rnage=1,2"], ["no field 'sensing.rnage'", "did you mean 'sensing.range'"]),
+        (["--set", "noise.measurement.std=0.1,-0.2"], ["1 grid point is invalid", "noise.measurement.std=-0.2"]),
+        (["--range", "2,0"], ["sensing.range=0.0", "greater than 0"]),
+        (["--set", "trajectory.speed=0.2,3.0"], ["cannot run", "trajectory.speed=3.0", "beyond its limit"]),
+        (["--range", "1:x:1"], ["'x' is not a number"]),
+        (["--range", "4:1:1"], ["stop >= start"]),
+        (["--set", "nonsense"], ["FIELD=V1,V2"]),
+        (["--seeds", "0"], ["--seeds must be at least 1"]),
+        (["--logs", "some"], ["--logs must be one of"]),
+        (["--range", "2,3", "--set", "sensing.range=1,2"], ["swept twice: sensing.range"]),
+    ],
+)
+def test_bad_sweeps_are_refused_before_anything_runs(args, expected, tmp_path):
+    res = runner.invoke(app, ["sweep", PAPER, "--out", str(tmp_path / "s"), "--seeds", "2", *args])
+    assert res.exit_code == 2, res.output
+    for part in expected:
+        assert part in res.stderr, (part, res.stderr)
+    assert "Traceback" not in res.output and not (tmp_path / "s").exists()
+
+
+def test_a_failing_chunk_becomes_error_rows_and_the_sweep_goes_on(reference):
+    from rfnoc.executors import run_serial
+
+    sc = load_scenario(PAPER)
+    defn = sweep_mod.SweepDefinition(sc.model_dump(mode="json"), (sweep_mod.parse_range("3,4"),), 2, 1)
+    points = sweep_mod.expand(defn)
+    prepared = sweep_mod.prepare_points(points)
+    good = sweep_mod.Chunk(points[1], prepared[points[1].point_id], (0, 1), 1, (), None)
+    broken = sweep_mod.Chunk(points[0], None, (0, 1), 1, (), None)  # type: ignore[arg-type]
+    got: list = []
+    run_serial([broken, good], lambda c, rows: got.extend(rows))
+    assert [r["status"].split(":")[0] for r in got] == ["error", "error", "ok", "ok"]
+    assert "AttributeError" in got[0]["status"] and np.isnan(got[0]["E_nominal"])
