@@ -105,6 +105,7 @@ def sweep_command(
     logs: Annotated[str, typer.Option(help="MCAP logs to keep: none, first (repetition 0 per point) or all")] = "first",
     resume: Annotated[bool, typer.Option(help="continue the sweep in --out, running only what is missing")] = False,
     seed: Annotated[int | None, typer.Option(help="root seed [default: the scenario's]")] = None,
+    chunk: Annotated[int | None, typer.Option(help="runs per task [default: runs / workers, 32 to 1000]")] = None,
 ) -> None:
     """Run SCENARIO over a grid of sensing ranges (and other fields) x SEEDS repetitions, in parallel."""
     workers = workers or os.cpu_count() or 1
@@ -115,7 +116,7 @@ def sweep_command(
         axes: list[Axis] = ([parse_range(range_)] if range_ else []) + [parse_set(t) for t in set_ or []]
         plan = plan_sweep(
             sc, read_text(scenario).encode(), axes, seeds, sc.seed if seed is None else seed,
-            out_dir, logs, resume, workers,
+            out_dir, logs, resume, workers, chunk,
         )  # fmt: skip
     except (ScenarioError, SweepError) as e:
         fail(str(e))

@@ -23,7 +23,7 @@ import itertools
 import json
 import math
 import os
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -32,8 +32,10 @@ import numpy as np
 import yaml
 
 from . import __version__
-from .core.closed_loop import simulate
+from .core.closed_loop import EstimatorStart, Model, simulate
 from .core.metrics import METRICS, summarize
+from .core.noise import NoiseModel
+from .core.sensing import Sensing
 from .experiment import Prepared, prepare, run_logged
 from .scenario import Scenario, ScenarioError, validate_data
 
@@ -165,6 +167,7 @@ class Point:
     scenario: Scenario
     point_id: str
     plan_key: str
+    batch_key: str  # points with the same key can run in one batch (per-run parameters differ)
 
 
 def expand(defn: SweepDefinition) -> list[Point]:
@@ -185,10 +188,22 @@ def expand(defn: SweepDefinition) -> list[Point]:
         resolved = sc.model_dump(mode="json")
         resolved.pop("seed")
         plan_key = _digest({k: resolved[k] for k in PLAN_FIELDS})[:16]
-        points.append(Point(coords, sc, _digest(resolved)[:12], plan_key))
+        points.append(Point(coords, sc, _digest(resolved)[:12], plan_key, _digest(_shared_part(resolved))[:16]))
     if bad:
         raise SweepError(f"{len(bad)} grid point{'s are' if len(bad) > 1 else ' is'} invalid:\n" + "\n".join(bad))
     return points
+
+
+def _shared_part(resolved: dict[str, Any]) -> dict[str, Any]:
+    """What runs of one batch must share: all but the parameters the engine takes per run."""
+    shared = json.loads(json.dumps(resolved))
+    shared.pop("estimator")
+    shared.pop("name")
+    shared.pop("description")
+    shared["sensing"] = None
+    for noise in shared["noise"].values():
+        noise["mean"] = noise["std"] = noise["radius"] = None
+    return shared
 
 
 def _coords_text(coords: Iterable[tuple[str, Any]]) -> str:
@@ -225,35 +240,58 @@ def run_id(point_id: str, rep: int) -> str:
 
 @dataclass(frozen=True)
 class Chunk:
-    """Runs of one grid point, executed together as one batch by a worker."""
+    """Runs ``(point, rep)`` of grid points that share a batch key, simulated as one batch."""
 
-    point: Point
-    prepared: Prepared
-    reps: tuple[int, ...]
+    runs: tuple[tuple[Point, int], ...]
+    prepared: dict[str, Prepared]  # by point id; the points share one plan
     root_seed: int
-    log_reps: tuple[int, ...]
+    logs: tuple[tuple[Point, int], ...]
     log_dir: str | None
 
     @property
     def key(self) -> str:
-        return f"{self.point.point_id}-{self.reps[0]}-{len(self.reps)}"
+        point, rep = self.runs[0]
+        return f"{run_id(point.point_id, rep)}-{len(self.runs)}"
+
+
+def batch_inputs(runs: Sequence[tuple[Point, int]], prepared: dict[str, Prepared]) -> tuple[Model, EstimatorStart]:
+    """One model and start for a batch: the shared parts, plus the per-run parameters as arrays."""
+    preps = [prepared[pt.point_id] for pt, _ in runs]
+    first = preps[0].model
+
+    def per_run(get: Callable[[Prepared], Any]) -> np.ndarray:
+        return np.array([get(p) for p in preps], dtype=float)
+
+    sensing = Sensing(first.sensing.positions, per_run(lambda p: p.model.sensing.peak),
+                      per_run(lambda p: p.model.sensing.range))  # fmt: skip
+
+    def noise(name: str) -> NoiseModel:
+        return NoiseModel(
+            getattr(first, name).kind,
+            per_run(lambda p: getattr(p.model, name).mean),
+            per_run(lambda p: getattr(p.model, name).scale),
+        )
+
+    model = Model(first.robot, sensing, noise("actuator_noise"), noise("measurement_noise"), first.dt)
+    start = EstimatorStart(per_run(lambda p: p.start.estimate), per_run(lambda p: p.start.covariance))
+    return model, start
 
 
 def run_chunk(chunk: Chunk) -> list[dict[str, Any]]:
     """Simulate a chunk and write the logs it asks for; one result row per run."""
-    p = chunk.prepared
-    seeds = [run_seed(chunk.root_seed, r) for r in chunk.reps]
-    outcome = simulate(p.model, p.plan, p.start, seeds)
-    metrics = summarize(outcome.errors, p.model.dt)
+    model, start = batch_inputs(chunk.runs, chunk.prepared)
+    plan = chunk.prepared[chunk.runs[0][0].point_id].plan
+    outcome = simulate(model, plan, start, [run_seed(chunk.root_seed, rep) for _, rep in chunk.runs])
+    metrics = summarize(outcome.errors, model.dt)
     rows = [
-        make_row(chunk.point, rep, chunk.root_seed, outcome.status[i], {k: float(v[i]) for k, v in metrics.items()})
-        for i, rep in enumerate(chunk.reps)
+        make_row(pt, rep, chunk.root_seed, outcome.status[i], {k: float(v[i]) for k, v in metrics.items()})
+        for i, (pt, rep) in enumerate(chunk.runs)
     ]
     if chunk.log_dir is not None:
-        for rep in chunk.log_reps:
-            path = Path(chunk.log_dir) / f"{run_id(chunk.point.point_id, rep)}.mcap"
+        for pt, rep in chunk.logs:
+            path = Path(chunk.log_dir) / f"{run_id(pt.point_id, rep)}.mcap"
             record = {"seed": str(chunk.root_seed), "rep": str(rep), "seed_entropy": json.dumps([chunk.root_seed, rep])}
-            run_logged(p, run_seed(chunk.root_seed, rep), record, path, force=True)
+            run_logged(chunk.prepared[pt.point_id], run_seed(chunk.root_seed, rep), record, path, force=True)
     return rows
 
 
@@ -268,7 +306,7 @@ def make_row(point: Point, rep: int, root_seed: int, status: str, metrics: dict[
 def error_rows(chunk: Chunk, message: str) -> list[dict[str, Any]]:
     nan = {k: float("nan") for k in METRICS}
     first_line = message.strip().splitlines()[0] if message.strip() else "unknown error"
-    return [make_row(chunk.point, r, chunk.root_seed, f"error: {first_line}", nan) for r in chunk.reps]
+    return [make_row(pt, r, chunk.root_seed, f"error: {first_line}", nan) for pt, r in chunk.runs]
 
 
 def make_chunks(
@@ -280,19 +318,24 @@ def make_chunks(
     logs: str,
     log_dir: Path,
 ) -> list[Chunk]:
-    chunks = []
+    """Chunks of at most ``chunk_runs`` runs, each from points of one batch key."""
+    groups: dict[str, list[tuple[Point, int]]] = {}
     for pt in points:
-        reps = todo.get(pt.point_id, [])
-        for i in range(0, len(reps), chunk_runs):
-            part = tuple(reps[i : i + chunk_runs])
-            wanted = part if logs == "all" else tuple(r for r in part if r == 0) if logs == "first" else ()
-            chunks.append(Chunk(pt, prepared[pt.point_id], part, root_seed, wanted, str(log_dir) if wanted else None))
+        groups.setdefault(pt.batch_key, []).extend((pt, r) for r in todo.get(pt.point_id, []))
+    chunks = []
+    for runs in groups.values():
+        for i in range(0, len(runs), chunk_runs):
+            part = tuple(runs[i : i + chunk_runs])
+            wanted = tuple((pt, r) for pt, r in part if logs == "all" or (logs == "first" and r == 0))
+            used = {pt.point_id: prepared[pt.point_id] for pt, _ in part}
+            chunks.append(Chunk(part, used, root_seed, wanted, str(log_dir) if wanted else None))
     return chunks
 
 
 def chunk_size(total_runs: int, workers: int) -> int:
-    """About four chunks per worker (balance), 16 to 256 runs each (batch efficiency, ~1 s of work)."""
-    return max(16, min(256, math.ceil(total_runs / max(1, 4 * workers))))
+    """One chunk per worker when that is 32 to 1000 runs: the batch engine's throughput rises
+    with the batch up to about 1000 runs, so large chunks beat fine-grained balance here."""
+    return max(32, min(1000, math.ceil(total_runs / max(1, workers))))
 
 
 # ---------------------------------------------------------------- the results table
@@ -422,10 +465,13 @@ def plan_sweep(
     logs: str,
     resume: bool,
     workers: int,
+    chunk_runs: int | None = None,
 ) -> SweepPlan:
     """Validate the grid, prepare each plan once, set up (or reopen) the sweep directory."""
     if seeds < 1:
         raise SweepError("--seeds must be at least 1")
+    if chunk_runs is not None and chunk_runs < 1:
+        raise SweepError("--chunk must be at least 1")
     if logs not in LOG_POLICIES:
         raise SweepError(f"--logs must be one of {', '.join(LOG_POLICIES)}")
     paths = [a.path for a in axes]
@@ -454,8 +500,9 @@ def plan_sweep(
     have = {rid for rid, r in table.read().items() if not r["status"].startswith("error")}
     todo = {pt.point_id: [r for r in range(seeds) if run_id(pt.point_id, r) not in have] for pt in points}
     remaining = sum(len(v) for v in todo.values())
-    chunks = make_chunks(points, prepared, todo, root_seed, chunk_size(remaining, workers), logs, out / "logs")
-    if any(c.log_reps for c in chunks):
+    size = chunk_runs or chunk_size(remaining, workers)
+    chunks = make_chunks(points, prepared, todo, root_seed, size, logs, out / "logs")
+    if any(c.logs for c in chunks):
         (out / "logs").mkdir(exist_ok=True)
     return SweepPlan(out, defn, points, chunks, len(points) * seeds - remaining, len(points) * seeds, table)
 

@@ -69,8 +69,10 @@ def test_rows_are_the_documented_runs(reference):
             assert repr(float(m[name][0])) == row[name], name
 
 
-def test_one_and_two_workers_give_the_same_table(reference, tmp_path):
-    rows = sweep(tmp_path / "s", "--range", "2.5,3.5,4.5", "--seeds", "6", "--workers", "2", "--logs", "none")
+@pytest.mark.parametrize("chunk", ["1", "4", "18"])
+def test_one_and_two_workers_and_any_chunking_give_the_same_table(reference, tmp_path, chunk):
+    rows = sweep(tmp_path / "s", "--range", "2.5,3.5,4.5", "--seeds", "6", "--workers", "2", "--logs", "none",
+                 "--chunk", chunk)  # fmt: skip
     assert metric_table(rows) == metric_table(reference)
 
 
@@ -100,7 +102,7 @@ def test_resume_runs_only_what_is_missing(reference, tmp_path):
 def interrupt_and_resume(tmp_path: Path, sig: int, reference) -> None:
     out = tmp_path / "s"
     cmd = [sys.executable, "-m", "rfnoc", "sweep", PAPER, "--out", str(out), "--range", "2.5,3.5,4.5",
-           "--seeds", "6", "--workers", "2", "--logs", "all"]  # fmt: skip
+           "--seeds", "6", "--workers", "2", "--logs", "all", "--chunk", "2"]  # fmt: skip
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True)
     results = out / "results.csv"
     deadline = time.monotonic() + 60
@@ -119,7 +121,8 @@ def interrupt_and_resume(tmp_path: Path, sig: int, reference) -> None:
     if sig == signal.SIGINT:
         assert proc.returncode == 130 and b"--resume" in stderr
     assert not list(out.glob("logs/*.part"))  # a log killed mid-write never takes its final name
-    rows = sweep(out, "--range", "2.5,3.5,4.5", "--seeds", "6", "--workers", "2", "--logs", "all", "--resume")
+    rows = sweep(out, "--range", "2.5,3.5,4.5", "--seeds", "6", "--workers", "2", "--logs", "all", "--resume",
+                 "--chunk", "5")  # fmt: skip
     assert metric_table(rows) == metric_table(reference)
     for log in out.glob("logs/*.mcap"):
         row = next(r for r in rows if r["run_id"] == log.stem)
@@ -197,9 +200,9 @@ def test_a_failing_chunk_becomes_error_rows_and_the_sweep_goes_on(reference):
     defn = sweep_mod.SweepDefinition(sc.model_dump(mode="json"), (sweep_mod.parse_range("3,4"),), 2, 1)
     points = sweep_mod.expand(defn)
     prepared = sweep_mod.prepare_points(points)
-    good = sweep_mod.Chunk(points[1], prepared[points[1].point_id], (0, 1), 1, (), None)
-    broken = sweep_mod.Chunk(points[0], None, (0, 1), 1, (), None)  # type: ignore[arg-type]
+    good = sweep_mod.Chunk(((points[1], 0), (points[1], 1)), prepared, 1, (), None)
+    broken = sweep_mod.Chunk(((points[0], 0), (points[0], 1)), {}, 1, (), None)
     got: list = []
     run_serial([broken, good], lambda c, rows: got.extend(rows))
     assert [r["status"].split(":")[0] for r in got] == ["error", "error", "ok", "ok"]
-    assert "AttributeError" in got[0]["status"] and np.isnan(got[0]["E_nominal"])
+    assert "KeyError" in got[0]["status"] and np.isnan(got[0]["E_nominal"])

@@ -16,19 +16,24 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import ekf
-from .kinematics import Robot, motion, saturate, wrap_angle
+from .ekf import Belief
+from .kinematics import Robot, arc, wrap_angle
 from .metrics import StepErrors
 from .noise import NoiseModel, NoiseStreams, actuator_noise, measurement_noise
 from .nominal import Nominal
 from .riccati import Gains
-from .sensing import Sensing, offsets, signal_strength
+from .sensing import Sensing, rho
 
 Array = NDArray[np.float64]
 
 
 @dataclass(frozen=True)
 class Model:
-    """Everything physical about a scenario: robot, sensors, noise, sample time (s)."""
+    """Everything physical about a scenario: robot, sensors, noise, sample time (s).
+
+    Sensing peak and range and the noise means and scales may be ``[R]`` arrays: one
+    batch then runs several grid points that share robot, sensors and plan.
+    """
 
     robot: Robot
     sensing: Sensing
@@ -47,7 +52,7 @@ class Plan:
 
 @dataclass(frozen=True)
 class EstimatorStart:
-    """Initial estimate ``[3]`` or ``[R, 3]`` and covariance ``[3, 3]``."""
+    """Initial estimate ``[3]`` or ``[R, 3]`` and covariance ``[3, 3]`` or ``[R, 3, 3]``."""
 
     estimate: Array
     covariance: Array
@@ -85,17 +90,32 @@ def simulate(
     seeds: Sequence[np.random.SeedSequence],
     record: bool = False,
 ) -> Outcome:
-    """Run ``len(seeds)`` independent closed loops; run i draws only from ``seeds[i]``."""
+    """Run ``len(seeds)`` independent closed loops; run i draws only from ``seeds[i]``.
+
+    Every operation is elementwise over the runs (no matrix product mixes them, and
+    none changes kernel with the batch size), so a run's numbers are the same to the
+    bit alone or in a batch of any size.
+    """
     robot, sensing, dt = model.robot, model.sensing, model.dt
     nom, C = plan.nominal, plan.gains.C
     R, N, S = len(seeds), nom.u.shape[0], sensing.positions.shape[0]
     streams = NoiseStreams(seeds, S, bounded="bounded" in (model.actuator_noise.kind, model.measurement_noise.kind))
+    # Every scenario parameter that may differ between runs of a batch, as an [R, 1] column.
+    column = lambda v: np.broadcast_to(np.asarray(v, dtype=float), (R,))[:, None].copy()  # noqa: E731
+    rng = column(sensing.range)
+    range2 = rng * rng
+    rho_gain = column(sensing.peak) / (range2 * range2)  # peak / range^4
+    actuator, measurement = model.actuator_noise.per_run(R), model.measurement_noise.per_run(R)
     u_var = model.actuator_noise.variance(np.full(R, 2))
-    z_noise = model.measurement_noise
+    xi_mean, z_mean = np.asarray(actuator.mean)[:, 0], np.asarray(measurement.mean)
+    sx, sy = sensing.positions[:, 0], sensing.positions[:, 1]
+    uR_max, uL_max = robot.u_max
+    desired, nominal, u_nom = nom.desired.T, nom.pose.T, nom.u
 
-    truth = np.repeat(nom.pose[:1], R, axis=0)
-    x = np.broadcast_to(start.estimate, (R, 3)).astype(float)
-    P = np.repeat(np.asarray(start.covariance, dtype=float)[None], R, axis=0)
+    tx, ty, tth = (np.full(R, v) for v in nom.pose[0])
+    x0 = np.broadcast_to(np.asarray(start.estimate, dtype=float), (R, 3))
+    b = Belief.from_arrays(x0, np.broadcast_to(np.asarray(start.covariance, dtype=float), (R, 3, 3)))
+    b = Belief(*(np.array(v, dtype=float) for v in b))  # own, contiguous arrays
     err = StepErrors.empty(R, N)
     if record:
         tr = Trace(
@@ -109,31 +129,32 @@ def simulate(
 
     for k in range(N + 1):
         normal, uniform = streams.sample(k)
-        delta = offsets(sensing, truth[:, :2])
-        d2 = np.sum(delta**2, axis=-1)
-        heard = d2 <= sensing.range**2
+        dx, dy = tx[:, None] - sx, ty[:, None] - sy
+        d2 = dx * dx + dy * dy
+        heard = d2 <= range2
         count = heard.sum(axis=1)
-        z = np.where(heard, signal_strength(sensing, d2), 0.0)
-        z += measurement_noise(z_noise, normal[:, 2:], None if uniform is None else uniform[:, 1], heard)
-        x, P = ekf.update(sensing, x, P, z, heard, z_noise.mean, z_noise.variance(count))
-        err.record(k, truth, x, P, nom.desired[k], nom.pose[k], count)
+        z: Array = np.where(heard, rho(d2, range2, rho_gain), 0.0)
+        z += measurement_noise(measurement, normal[:, 2:], None if uniform is None else uniform[:, 1], heard)
+        z_var = model.measurement_noise.variance(count)
+        b = ekf.update_belief(sensing.positions, b, z, heard, range2, rho_gain, z_mean, z_var)
+        err.record(k, (tx, ty, tth), b, desired[:, k], nominal[:, k], count)
         if record:
-            tr.truth[:, k], tr.estimate[:, k], tr.covariance[:, k] = truth, x, P
+            tr.truth[:, k] = np.stack([tx, ty, tth], axis=-1)
+            tr.estimate[:, k], tr.covariance[:, k] = b.pose(), b.covariance()
             tr.heard[:, k], tr.readings[:, k] = heard, z
         if k == N:
             break
-        dq = x - nom.pose[k]
-        dq[:, 2] = wrap_angle(dq[:, 2])
-        # Written out, not dq @ C.T: BLAS picks gemv for one run and gemm for many, which
-        # round differently, and a run's result must not depend on its batch.
+        # u = sat(u_o - C (q_hat - q_o)), the 3-term products written out per wheel.
+        e0, e1, e2 = b.x - nominal[0, k], b.y - nominal[1, k], wrap_angle(b.th - nominal[2, k])
         Ck = C[k]
-        u_raw = nom.u[k] - (dq[:, :1] * Ck[:, 0] + dq[:, 1:2] * Ck[:, 1] + dq[:, 2:] * Ck[:, 2])
-        u = saturate(robot, u_raw)
-        err.saturated[:, k] = np.any(u != u_raw, axis=1)
-        xi = actuator_noise(model.actuator_noise, normal[:, :2], None if uniform is None else uniform[:, 0])
-        truth = motion(robot, truth, u + xi, dt)
-        x, P = ekf.predict(robot, x, P, u + model.actuator_noise.mean, dt, u_var)
+        uR_raw = u_nom[k, 0] - (e0 * Ck[0, 0] + e1 * Ck[0, 1] + e2 * Ck[0, 2])
+        uL_raw = u_nom[k, 1] - (e0 * Ck[1, 0] + e1 * Ck[1, 1] + e2 * Ck[1, 2])
+        uR, uL = np.clip(uR_raw, -uR_max, uR_max), np.clip(uL_raw, -uL_max, uL_max)
+        err.saturated[:, k] = (uR != uR_raw) | (uL != uL_raw)
+        xi = actuator_noise(actuator, normal[:, :2], None if uniform is None else uniform[:, 0])
+        tx, ty, tth = arc(robot, tx, ty, tth, uR + xi[:, 0], uL + xi[:, 1], dt)
+        b = ekf.predict_belief(robot, b, uR + xi_mean, uL + xi_mean, dt, u_var)
         if record:
-            tr.control[:, k] = u
+            tr.control[:, k, 0], tr.control[:, k, 1] = uR, uL
 
-    return Outcome(err, err.status(sensing.range), tr if record else None)
+    return Outcome(err, err.status(rng[:, 0]), tr if record else None)

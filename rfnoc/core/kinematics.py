@@ -66,46 +66,68 @@ def _sinc_half(a: Array) -> tuple[Array, Array]:
     return s, ds
 
 
-def motion(robot: Robot, q: Array, u: Array, dt: float) -> Array:
-    """Pose after ``dt`` seconds at constant wheel speeds ``u``: the exact arc.
+def arc(robot: Robot, x: Array, y: Array, theta: Array, uR: Array, uL: Array, dt: float) -> tuple[Array, Array, Array]:
+    """Pose after ``dt`` seconds at constant wheel speeds, per component (the batch kernel).
 
     With v, omega constant the unicycle moves on a circular arc; written with
-    sinc(omega*dt/2) the same formula covers the straight line without a branch.
+    sinc(omega dt / 2) the same formula covers the straight line without a branch.
     """
-    v, w = body_rates(robot, u)
+    r, l = robot.wheel_radius, robot.wheel_base
+    v, w = 0.5 * r * (uR + uL), (r / l) * (uR - uL)
     half = 0.5 * w * dt
-    s, _ = _sinc_half(half)
-    heading = q[..., 2] + half
-    step = v * dt * s
-    return np.stack(
-        [q[..., 0] + step * np.cos(heading), q[..., 1] + step * np.sin(heading), wrap_angle(q[..., 2] + w * dt)],
-        axis=-1,
+    step = v * dt * np.sinc(half / np.pi)
+    heading = theta + half
+    return x + step * np.cos(heading), y + step * np.sin(heading), wrap_angle(theta + w * dt)
+
+
+def arc_with_jacobians(
+    robot: Robot, x: Array, y: Array, theta: Array, uR: Array, uL: Array, dt: float
+) -> tuple[tuple[Array, Array, Array], tuple[Array, ...]]:
+    """:func:`arc` and the non-trivial entries of its Jacobians, sharing one evaluation.
+
+    ``A = d q+/d q`` is the identity but for ``A[0, 2] = a02`` and ``A[1, 2] = a12``;
+    ``B = d q+/d u`` has columns ``(bx_R, by_R, bt)`` and ``(bx_L, by_L, -bt)``.
+    Returns ``(x+, y+, theta+), (a02, a12, bx_R, by_R, bx_L, by_L, bt)``.
+    """
+    r, l = robot.wheel_radius, robot.wheel_base
+    v, w = 0.5 * r * (uR + uL), (r / l) * (uR - uL)
+    half = 0.5 * w * dt
+    s, ds = _sinc_half(half)
+    heading = theta + half
+    c, sn = np.cos(heading), np.sin(heading)
+    vds = v * dt * s
+    pose = (x + vds * c, y + vds * sn, wrap_angle(theta + w * dt))
+    # d/dv and d/domega of the new position, then the chain rule through (v, omega)(u).
+    dx_dv, dy_dv = dt * s * c, dt * s * sn
+    dstep_dw = v * dt * ds * 0.5 * dt
+    dx_dw = dstep_dw * c - vds * sn * 0.5 * dt
+    dy_dw = dstep_dw * sn + vds * c * 0.5 * dt
+    kv, kw = 0.5 * r, r / l
+    jac = (
+        -vds * sn,
+        vds * c,
+        kv * dx_dv + kw * dx_dw,
+        kv * dy_dv + kw * dy_dw,
+        kv * dx_dv - kw * dx_dw,
+        kv * dy_dv - kw * dy_dw,
+        np.broadcast_to(kw * dt, np.shape(theta)),
     )
+    return pose, jac
+
+
+def motion(robot: Robot, q: Array, u: Array, dt: float) -> Array:
+    """:func:`arc` on poses ``q[..., 3]`` and wheel speeds ``u[..., 2]``."""
+    return np.stack(arc(robot, q[..., 0], q[..., 1], q[..., 2], u[..., 0], u[..., 1], dt), axis=-1)
 
 
 def motion_jacobians(robot: Robot, q: Array, u: Array, dt: float) -> tuple[Array, Array]:
     """Jacobians of :func:`motion`: ``A = d q+/d q`` ``[..., 3, 3]`` and ``B = d q+/d u`` ``[..., 3, 2]``."""
-    r, l = robot.wheel_radius, robot.wheel_base
-    v, w = body_rates(robot, u)
-    half = 0.5 * w * dt
-    s, ds = _sinc_half(half)
-    heading = q[..., 2] + half
-    c, sn = np.cos(heading), np.sin(heading)
-    shape = q.shape[:-1]
-    A = np.zeros(shape + (3, 3))
+    _, jac = arc_with_jacobians(robot, q[..., 0], q[..., 1], q[..., 2], u[..., 0], u[..., 1], dt)
+    a02, a12, bxR, byR, bxL, byL, bt = jac
+    A = np.zeros(q.shape[:-1] + (3, 3))
     A[..., 0, 0] = A[..., 1, 1] = A[..., 2, 2] = 1.0
-    A[..., 0, 2] = -v * dt * s * sn
-    A[..., 1, 2] = v * dt * s * c
-    # d/dv and d/domega of the new pose, then the chain rule through (v, omega)(u).
-    dx_dv, dy_dv = dt * s * c, dt * s * sn
-    dstep_dw = v * dt * ds * 0.5 * dt
-    dx_dw = dstep_dw * c - v * dt * s * sn * 0.5 * dt
-    dy_dw = dstep_dw * sn + v * dt * s * c * 0.5 * dt
-    B = np.zeros(shape + (3, 2))
-    for col, sign in ((0, 1.0), (1, -1.0)):
-        B[..., 0, col] = 0.5 * r * dx_dv + sign * (r / l) * dx_dw
-        B[..., 1, col] = 0.5 * r * dy_dv + sign * (r / l) * dy_dw
-        B[..., 2, col] = sign * (r / l) * dt
+    A[..., 0, 2], A[..., 1, 2] = a02, a12
+    B = np.stack([np.stack([bxR, bxL], -1), np.stack([byR, byL], -1), np.stack([bt, -bt], -1)], axis=-2)
     return A, B
 
 

@@ -7,10 +7,12 @@ object from logged poses, so both reach the numbers through :func:`summarize`.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
+from .ekf import Belief
 from .kinematics import wrap_angle
 
 Array = NDArray[np.float64]
@@ -31,18 +33,16 @@ METRICS = (
 )
 
 
-def nees(err: Array, P: Array) -> tuple[Array, NDArray[np.bool_]]:
+def nees(ex: Array, ey: Array, et: Array, b: Belief) -> tuple[Array, NDArray[np.bool_]]:
     """Normalised estimation error squared ``e' P^-1 e`` and whether P is positive definite.
 
-    ``err[..., 3]``, ``P[..., 3, 3]`` symmetric; written out with the adjugate, which is
-    far cheaper than a batched solve for 3x3 matrices.
+    Written out with the adjugate of the symmetric P, far cheaper than a batched solve.
     """
-    a, b, c = P[..., 0, 0], P[..., 0, 1], P[..., 0, 2]
-    d, e, f = P[..., 1, 1], P[..., 1, 2], P[..., 2, 2]
-    c00, c01, c02 = d * f - e * e, c * e - b * f, b * e - c * d
-    c11, c12, c22 = a * f - c * c, b * c - a * e, a * d - b * b
-    det = a * c00 + b * c01 + c * c02
-    ex, ey, et = err[..., 0], err[..., 1], err[..., 2]
+    a, c_, c = b.p00, b.p01, b.p02
+    d, e, f = b.p11, b.p12, b.p22
+    c00, c01, c02 = d * f - e * e, c * e - c_ * f, c_ * e - c * d
+    c11, c12, c22 = a * f - c * c, c_ * c - a * e, a * d - c_ * c_
+    det = a * c00 + c_ * c01 + c * c02
     quad = c00 * ex * ex + c11 * ey * ey + c22 * et * et + 2 * (c01 * ex * ey + c02 * ex * et + c12 * ey * et)
     pd = (a > 0) & (c22 > 0) & (det > 0)
     return quad / np.where(pd, det, np.nan), pd
@@ -71,29 +71,29 @@ class StepErrors:
         f = lambda: np.zeros((runs, steps + 1))  # noqa: E731
         return cls(f(), f(), f(), f(), f(), np.ones((runs, steps + 1), bool), f(), np.zeros((runs, steps), bool))
 
-    def record(self, k: int, truth: Array, est: Array, P: Array, desired: Array, nominal: Array, heard: Array) -> None:
-        """Fill column k from poses ``[R, 3]``, covariances ``[R, 3, 3]`` and counts ``[R]``."""
-        self.to_desired[:, k] = np.hypot(*(truth[:, :2] - desired[:2]).T)
-        self.to_nominal[:, k] = np.hypot(*(truth[:, :2] - nominal[:2]).T)
-        e = truth - est
-        e[:, 2] = wrap_angle(e[:, 2])
-        self.est_position_sq[:, k] = e[:, 0] ** 2 + e[:, 1] ** 2
-        self.est_heading_sq[:, k] = e[:, 2] ** 2
-        self.nees[:, k], self.covariance_ok[:, k] = nees(e, P)
+    def record(self, k: int, truth: tuple[Array, Array, Array], b: Belief, desired: Array, nominal: Array,
+               heard: Array) -> None:  # fmt: skip
+        """Fill column k from the true pose components, the belief and the counts heard, all ``[R]``."""
+        for name, value in _errors(truth, b, desired, nominal).items():
+            getattr(self, name)[:, k] = value
         self.heard[:, k] = heard
 
     @classmethod
     def from_poses(
         cls, desired: Array, nominal: Array, truth: Array, est: Array, P: Array, heard: Array, saturated: Array
     ) -> StepErrors:
-        """Build from whole logged arrays of one run (``[N+1, 3]`` etc.) as a batch of one."""
-        out = cls.empty(1, truth.shape[0] - 1)
-        for k in range(truth.shape[0]):
-            out.record(k, truth[k][None], est[k][None], P[k][None], desired[k], nominal[k], heard[k][None])
-        out.saturated[0] = saturated
-        return out
+        """Build from one run's logged arrays (``[N+1, 3]`` etc.): time takes the batch's place."""
+        b = Belief.from_arrays(est, P)
+        c = {
+            name: v[None]
+            for name, v in _errors((truth[:, 0], truth[:, 1], truth[:, 2]), b, desired.T, nominal.T).items()
+        }
+        return cls(
+            c["to_desired"], c["to_nominal"], c["est_position_sq"], c["est_heading_sq"], c["nees"],
+            c["covariance_ok"].astype(bool), heard[None].astype(float), saturated[None].astype(bool),
+        )  # fmt: skip
 
-    def status(self, sensing_range: float) -> list[str]:
+    def status(self, sensing_range: float | Array) -> list[str]:
         """``ok``, or the first fault of each run.
 
         ``nonfinite``: a NaN or infinity appeared; ``covariance``: the EKF covariance
@@ -102,7 +102,8 @@ class StepErrors:
         match where it thinks it is.
         """
         finite = np.isfinite(self.est_position_sq) & np.isfinite(self.to_nominal)
-        diverged = self.est_position_sq > (2.0 * sensing_range) ** 2
+        limit = 2.0 * np.broadcast_to(np.asarray(sensing_range, dtype=float), self.to_nominal.shape[:1])
+        diverged = self.est_position_sq > (limit * limit)[:, None]
         out = []
         for r in range(self.to_nominal.shape[0]):
             if not finite[r].all():
@@ -114,6 +115,21 @@ class StepErrors:
             else:
                 out.append("ok")
         return out
+
+
+def _errors(truth: tuple[Array, Array, Array], b: Belief, desired: Array, nominal: Array) -> dict[str, Any]:
+    """Elementwise error signals; ``desired`` and ``nominal`` index their components first."""
+    tx, ty, tth = truth
+    ex, ey, et = tx - b.x, ty - b.y, wrap_angle(tth - b.th)
+    value, pd = nees(ex, ey, et, b)
+    return {
+        "to_desired": np.hypot(tx - desired[0], ty - desired[1]),
+        "to_nominal": np.hypot(tx - nominal[0], ty - nominal[1]),
+        "est_position_sq": ex * ex + ey * ey,
+        "est_heading_sq": et * et,
+        "nees": value,
+        "covariance_ok": pd,
+    }
 
 
 def summarize(errors: StepErrors, dt: float) -> dict[str, Array]:

@@ -25,14 +25,20 @@ class NoiseModel:
     """
 
     kind: Literal["gaussian", "bounded"]
-    mean: float
-    scale: float
+    mean: float | Array  # scalars, or one value per run of a batch
+    scale: float | Array
 
     def variance(self, dim: Array | int) -> Array:
         """Per-component variance of a ``dim``-dimensional draw (ball: radius^2 / (dim + 2))."""
+        s2 = np.asarray(self.scale, dtype=float) * self.scale
         if self.kind == "gaussian":
-            return np.broadcast_to(np.float64(self.scale**2), np.shape(dim)).copy()
-        return self.scale**2 / (np.asarray(dim, dtype=float) + 2.0)
+            return np.broadcast_to(s2, np.shape(dim)).copy()
+        return s2 / (np.asarray(dim, dtype=float) + 2.0)
+
+    def per_run(self, runs: int) -> NoiseModel:
+        """The same model with mean and scale as ``[R, 1]`` arrays, for a batch."""
+        as_col = lambda v: np.broadcast_to(np.asarray(v, dtype=float), (runs,))[:, None]  # noqa: E731
+        return NoiseModel(self.kind, as_col(self.mean), as_col(self.scale))
 
 
 class NoiseStreams:
@@ -45,22 +51,24 @@ class NoiseStreams:
 
     def __init__(self, seeds: Sequence[np.random.SeedSequence], n_sensors: int, bounded: bool):
         self._rngs = [np.random.Generator(np.random.PCG64(s)) for s in seeds]
-        self._width = 2 + n_sensors
-        self._bounded = bounded
+        self._normal = np.empty((len(seeds), BLOCK, 2 + n_sensors))
+        self._uniform = np.empty((len(seeds), BLOCK, 2)) if bounded else None
         self._start = -BLOCK
 
     def _refill(self, k: int) -> None:
         self._start = k
-        self._normal = np.stack([g.standard_normal((BLOCK, self._width)) for g in self._rngs], axis=1)
-        if self._bounded:
-            self._uniform = np.stack([g.random((BLOCK, 2)) for g in self._rngs], axis=1)
+        for g, normal, i in zip(self._rngs, self._normal, range(len(self._rngs)), strict=True):
+            g.standard_normal(out=normal)
+            if self._uniform is not None:
+                g.random(out=self._uniform[i])
 
     def sample(self, k: int) -> tuple[Array, Array | None]:
         """Standard normals ``[R, 2 + S]`` and uniforms ``[R, 2]`` (or None) for sample ``k``."""
         if k >= self._start + BLOCK:
             self._refill(k)
         i = k - self._start
-        return self._normal[i], (self._uniform[i] if self._bounded else None)
+        # copies: contiguous arrays make every later operation on them faster
+        return self._normal[:, i].copy(), (None if self._uniform is None else self._uniform[:, i].copy())
 
 
 def actuator_noise(model: NoiseModel, normal: Array, uniform: Array | None) -> Array:
@@ -69,10 +77,10 @@ def actuator_noise(model: NoiseModel, normal: Array, uniform: Array | None) -> A
         return model.mean + model.scale * normal
     assert uniform is not None
     direction = normal / np.linalg.norm(normal, axis=-1, keepdims=True)
-    return model.mean + model.scale * np.sqrt(uniform)[:, None] * direction
+    return model.mean + (model.scale * np.sqrt(uniform)[:, None]) * direction
 
 
-def measurement_noise(model: NoiseModel, normal: Array, uniform: Array | None, heard: Array) -> Array:
+def measurement_noise(model: NoiseModel, normal: Array, uniform: Array | None, heard: NDArray[np.bool_]) -> Array:
     """Noise zeta ``[R, S]`` for the heard sensors (zero elsewhere).
 
     For the ball model the heard components of a run form one draw, uniform in the
@@ -84,6 +92,6 @@ def measurement_noise(model: NoiseModel, normal: Array, uniform: Array | None, h
     g = np.where(heard, normal, 0.0)
     s = heard.sum(axis=-1)
     norm = np.linalg.norm(g, axis=-1)
-    radius = model.scale * uniform ** (1.0 / np.maximum(s, 1))
+    radius = np.ravel(model.scale * (uniform ** (1.0 / np.maximum(s, 1)))[:, None])
     scale = np.where(s > 0, radius / np.where(norm > 0, norm, 1.0), 0.0)
     return np.where(heard, model.mean + scale[:, None] * g, 0.0)

@@ -18,7 +18,6 @@ from typing import Literal
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.integrate import solve_ivp
 
 from .kinematics import Robot, body_rates, continuous_jacobians, motion_jacobians
 from .nominal import Nominal
@@ -77,6 +76,8 @@ def solve_continuous_riccati(
     -------
     ndarray, shape (T, n, n)
     """
+    from scipy.integrate import solve_ivp  # here, not at the top: it costs 0.45 s of start-up
+
     n = Q.shape[0]
     R_inv = np.linalg.inv(R)
     P = np.empty((t.size, n, n))
