@@ -120,14 +120,17 @@ def interrupt_and_resume(tmp_path: Path, sig: int, reference) -> None:
     assert 0 < len(kept) < 18
     if sig == signal.SIGINT:
         assert proc.returncode == 130 and b"--resume" in stderr
-    assert not list(out.glob("logs/*.part"))  # a log killed mid-write never takes its final name
+    for log in out.glob("logs/*.mcap"):  # a log killed mid-write never takes its final name
+        read_run(log)
+    if sig == signal.SIGINT:
+        assert not list(out.glob("logs/*.part"))  # workers finish their chunk, then stop
     rows = sweep(out, "--range", "2.5,3.5,4.5", "--seeds", "6", "--workers", "2", "--logs", "all", "--resume",
                  "--chunk", "5")  # fmt: skip
     assert metric_table(rows) == metric_table(reference)
     for log in out.glob("logs/*.mcap"):
         row = next(r for r in rows if r["run_id"] == log.stem)
         assert repr(read_run(log).summary["E_nominal"]) == row["E_nominal"]
-    assert len(list(out.glob("logs/*.mcap"))) == 18
+    assert len(list(out.glob("logs/*.mcap"))) == 18 and not list(out.glob("logs/*.part"))
 
 
 def test_ctrl_c_keeps_finished_runs_and_resume_completes(reference, tmp_path):
