@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import sys
 import time
@@ -183,6 +184,147 @@ def aggregate_table(agg: list[dict[str, Any]], plan: SweepPlan) -> Table:
         cells += [f"{a[m]:.3g}±{a[m + '_ci95']:.1g}" for m in AGGREGATED]
         table.add_row(*cells)
     return table
+
+
+@app.command("report")
+def report_command(
+    paths: Annotated[list[Path], typer.Argument(help="run logs, directories of logs, or sweep directories")],
+    format_: Annotated[str, typer.Option("--format", help="table, json or csv (json and csv to stdout)")] = "table",
+    compare: Annotated[bool, typer.Option(help="runs side by side, one column each, differences highlighted")] = False,
+    plot: Annotated[Path | None, typer.Option(help="write PNG figures into this directory")] = None,
+    animate: Annotated[Path | None, typer.Option(help="replay one run into a GIF file")] = None,
+    frame_every: Annotated[float, typer.Option(help="simulated seconds between animation frames")] = 1.0,
+    tolerance: Annotated[float, typer.Option(help="critical range: median E_nominal within this x the best")] = 2.0,
+) -> None:
+    """Metrics, comparisons and figures from run logs and sweeps (recomputed from what they hold)."""
+    from . import report as rep
+
+    if format_ not in ("table", "json", "csv"):
+        fail(f"--format must be table, json or csv, not {format_!r}")
+    if tolerance < 1.0:
+        fail("--tolerance must be at least 1 (a multiple of the best median E_nominal)")
+    try:
+        logs, sweeps = rep.classify(paths)
+        runs = [rep.run_report(p) for p in logs]
+        sweep_reports = [rep.sweep_report(p, tolerance) for p in sweeps]
+    except (rep.ReportError, OSError, ValueError, KeyError) as e:
+        fail(str(e) if isinstance(e, rep.ReportError) else f"cannot read the report's input: {e}")
+    for r in runs:
+        for k, (recorded, again) in r.disagreements.items():
+            err.print(f"[yellow]warning:[/] {r.path}: {k} is {recorded} in the summary record, "
+                      f"{again} from the messages", highlight=False)  # fmt: skip
+    if format_ == "json":
+        print(json.dumps({"runs": [r.to_json() for r in runs], "sweeps": [s.to_json() for s in sweep_reports]}))
+    elif format_ == "csv":
+        if runs and sweep_reports:
+            fail("--format csv takes run logs or sweeps, not both at once")
+        print(report_csv(runs, sweep_reports), end="")
+    else:
+        if runs:
+            for table in run_tables(runs, compare):
+                out.print(table)
+        for sr in sweep_reports:
+            out.print(sweep_table(sr))
+    if plot is not None or animate is not None:
+        write_figures(runs, sweep_reports, plot, animate, frame_every)
+
+
+def run_tables(runs: list[Any], compare: bool) -> list[Table]:
+    if not compare:
+        tables = []
+        for r in runs:
+            t = Table(title=f"{r.path}  (status: {r.status})")
+            t.add_column("")
+            t.add_column("value", justify="right")
+            for k, v in r.parameters.items():
+                t.add_row(k, str(v), style="dim")
+            for k in METRICS:
+                t.add_row(k, f"{r.metrics[k]:.4g}")
+            tables.append(t)
+        return tables
+    t = Table(title="runs compared (rows that differ in bold)")
+    t.add_column("")
+    for r in runs:
+        t.add_column(r.path.name, justify="right")
+    for k in runs[0].parameters:
+        cells = [str(r.parameters.get(k)) for r in runs]
+        t.add_row(k, *cells, style="bold yellow" if len(set(cells)) > 1 else "dim")
+    for k in METRICS:
+        values = [r.metrics[k] for r in runs]
+        differ = max(values) - min(values) > 1e-9 * max(1.0, max(abs(v) for v in values))
+        t.add_row(k, *(f"{v:.4g}" for v in values), style="bold" if differ else None)
+    return [t]
+
+
+def sweep_table(sr: Any) -> Table:
+    t = Table(title=f"{sr.path}: mean ± 95 % CI over ok runs ({sr.seeds} seeds per point)")
+    axes = sr.axes
+    for name in [*(a.split(".")[-1] for a in axes), "runs", "failed", "E_nom median", *(SHORT[m] for m in AGGREGATED)]:
+        t.add_column(name, justify="right", no_wrap=True)
+    for p in sr.points:
+        cells = [str(p[a]) for a in axes] + [str(p["runs"]), f"{p['failed']:.0%}", f"{p['E_nominal_median']:.3g}"]
+        cells += [f"{p[m]:.3g}±{p[m + '_ci95']:.1g}" for m in AGGREGATED]
+        t.add_row(*cells)
+    captions = []
+    for c in sr.critical:
+        where = ", ".join(
+            f"{k}={v}" for k, v in c.items() if k not in ("critical_range", "interval", "best_median_E_nominal")
+        )
+        lo, hi = c["interval"]
+        span = "none on the grid" if hi is None else (f"in ({lo}, {hi}] m" if lo is not None else f"at or below {hi} m")
+        best = c["best_median_E_nominal"]
+        rule = f"median E_nominal within {sr.tolerance:g}x the best, {best:.3g}"
+        captions.append(f"critical range{' (' + where + ')' if where else ''}: {span} ({rule})")
+    t.caption = "\n".join(captions) or None
+    return t
+
+
+def report_csv(runs: list[Any], sweeps: list[Any]) -> str:
+    import csv
+    import io
+
+    buf = io.StringIO()
+    if runs:
+        fields = ["path", "status", *runs[0].parameters, *METRICS]
+        w = csv.DictWriter(buf, fields, lineterminator="\n")
+        w.writeheader()
+        for r in runs:
+            w.writerow({"path": str(r.path), "status": r.status, **r.parameters, **r.metrics})
+    elif sweeps:
+        rows = [{"sweep": str(s.path), **p} for s in sweeps for p in s.points]
+        w = csv.DictWriter(buf, list(rows[0]), lineterminator="\n")
+        w.writeheader()
+        w.writerows(rows)
+    return buf.getvalue()
+
+
+def write_figures(
+    runs: list[Any], sweeps: list[Any], plot: Path | None, animate: Path | None, frame_every: float
+) -> None:
+    try:
+        from . import figures
+    except ImportError as e:
+        fail(str(e))
+    from .log import read_run
+
+    if plot is not None:
+        plot.mkdir(parents=True, exist_ok=True)
+        for r in runs:
+            log = read_run(r.path)
+            out.print(str(figures.save(figures.run_figure(log), plot / f"{r.path.stem}-fig2.png")), highlight=False)
+            out.print(str(figures.save(figures.estimation_figure(log), plot / f"{r.path.stem}-estimation.png")),
+                      highlight=False)  # fmt: skip
+        for s in sweeps:
+            out.print(str(figures.save(figures.sweep_figure(s), plot / f"{s.path.name}-sweep.png")), highlight=False)
+    if animate is not None:
+        if len(runs) != 1:
+            fail(f"--animate replays one run log; {len(runs)} were given")
+        if animate.suffix.lower() != ".gif":
+            fail(f"--animate writes a GIF: name the file .gif, not {animate.name!r}")
+        if frame_every <= 0:
+            fail("--frame-every must be positive")
+        frames = figures.animate(read_run(runs[0].path), animate, seconds_per_frame=frame_every)
+        out.print(f"{animate} ({frames} frames)", highlight=False)
 
 
 def main() -> None:

@@ -15,7 +15,7 @@ import numpy as np
 
 from . import __version__
 from .core.closed_loop import EstimatorStart, Model, Plan, simulate
-from .core.metrics import StepErrors, summarize
+from .core.metrics import summarize
 from .core.nominal import InfeasibleTrajectory, flatness_nominal, tracking_nominal
 from .core.riccati import RiccatiFailure, nominal_gains
 from .log import open_log, write_run
@@ -141,13 +141,3 @@ def run_logged(
 def _finite(metrics: dict[str, float]) -> dict[str, float | None]:
     """JSON has no NaN: a metric that is not finite is written as null."""
     return {k: (v if np.isfinite(v) else None) for k, v in metrics.items()}
-
-
-def recompute_metrics(log: Any, u_max: tuple[float, float], dt: float) -> dict[str, float]:
-    """The metrics of a run from its logged messages alone (see :class:`rfnoc.log.RunLog`)."""
-    heard = np.array([len(v) for v in log.visible], dtype=float)
-    unsat = np.array(u_max)
-    # A logged command exactly at a wheel limit was clipped there.
-    saturated = np.any(np.isclose(np.abs(log.control), unsat, rtol=0, atol=1e-12), axis=1)
-    errors = StepErrors.from_poses(log.desired, log.nominal, log.truth, log.estimate, log.covariance, heard, saturated)
-    return {k: float(v[0]) for k, v in summarize(errors, dt).items()}

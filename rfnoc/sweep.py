@@ -419,24 +419,26 @@ def t_quantile_975(dof: int) -> float:
     return float(stdtrit(dof, 0.975))
 
 
+def summarize_group(coords: dict[str, Any], runs: Sequence[dict[str, Any]]) -> dict[str, Any]:
+    """One grid point: runs, failed share, and mean and 95 % CI half-width of each aggregated metric
+    over the runs that did not fail (Student t, n - 1 degrees of freedom)."""
+    ok = [r for r in runs if r["status"] == "ok"]
+    entry: dict[str, Any] = dict(coords)
+    entry.update({"runs": len(runs), "failed": (len(runs) - len(ok)) / len(runs) if runs else float("nan")})
+    for m in AGGREGATED:
+        x = np.array([float(r[m]) for r in ok])
+        mean = float(x.mean()) if x.size else float("nan")
+        half = float(t_quantile_975(x.size - 1) * x.std(ddof=1) / math.sqrt(x.size)) if x.size > 1 else float("nan")
+        entry[m], entry[m + "_ci95"] = mean, half
+    return entry
+
+
 def aggregate(rows: Sequence[dict[str, Any]], points: Sequence[Point]) -> list[dict[str, Any]]:
-    """Per grid point: runs, failed share, and mean and 95 % CI half-width of each aggregated metric."""
+    """:func:`summarize_group` for every grid point, in grid order."""
     by_point: dict[str, list[dict[str, Any]]] = {}
     for r in rows:
         by_point.setdefault(r["point"], []).append(r)
-    out = []
-    for pt in points:
-        runs = by_point.get(pt.point_id, [])
-        ok = [r for r in runs if r["status"] == "ok"]
-        entry: dict[str, Any] = dict(pt.coords)
-        entry.update({"runs": len(runs), "failed": (len(runs) - len(ok)) / len(runs) if runs else float("nan")})
-        for m in AGGREGATED:
-            x = np.array([float(r[m]) for r in ok])
-            mean = float(x.mean()) if x.size else float("nan")
-            half = float(t_quantile_975(x.size - 1) * x.std(ddof=1) / math.sqrt(x.size)) if x.size > 1 else float("nan")
-            entry[m], entry[m + "_ci95"] = mean, half
-        out.append(entry)
-    return out
+    return [summarize_group(dict(pt.coords), by_point.get(pt.point_id, [])) for pt in points]
 
 
 # ---------------------------------------------------------------- the sweep

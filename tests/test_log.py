@@ -8,8 +8,9 @@ from mcap.reader import make_reader
 
 from rfnoc.core.closed_loop import simulate
 from rfnoc.core.metrics import METRICS
-from rfnoc.experiment import recompute_metrics, run
+from rfnoc.experiment import run
 from rfnoc.log import LogExists, open_log, read_run
+from rfnoc.report import recompute_metrics
 
 
 @pytest.fixture(scope="module")
@@ -88,7 +89,7 @@ def test_log_layout_follows_the_contract(logged):
 def test_metrics_recomputed_from_the_log_equal_the_runs(logged):
     result, _ = logged
     log = read_run(result.path)
-    again = recompute_metrics(log, (10.0, 10.0), 0.1)
+    again = recompute_metrics(log)
     for name in METRICS:
         assert np.isclose(again[name], result.metrics[name], rtol=1e-12, atol=1e-15), name
     assert log.summary == result.metrics

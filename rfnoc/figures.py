@@ -1,0 +1,221 @@
+"""Figures from run logs and sweep reports (matplotlib, headless; the ``plot`` extra).
+
+Each function returns a Figure (for tests and notebooks) and does no I/O; the CLI saves them.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .core.kinematics import wrap_angle
+from .log import RunLog
+from .report import SweepReport
+
+try:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.figure import Figure
+    from matplotlib.patches import Circle, Ellipse
+except ImportError as e:  # pragma: no cover - exercised only without the extra
+    raise ImportError("figures need matplotlib: pip install 'rfnoc[plot]'") from e
+
+COLORS = {"desired": "0.55", "nominal": "tab:blue", "truth": "tab:red", "estimate": "tab:green"}
+DPI = 150
+
+
+def _sensor_field(ax: Any, log: RunLog) -> np.ndarray:
+    sensors = np.asarray(log.model["sensors"])
+    ax.scatter(sensors[:, 0], sensors[:, 1], marker="x", color="k", s=30, lw=1.2, label="RF sensor", zorder=3)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    return sensors
+
+
+def _paths(ax: Any, log: RunLog, until: int | None = None) -> None:
+    k = slice(None, None if until is None else until + 1)
+    ax.plot(log.desired[k, 0], log.desired[k, 1], color=COLORS["desired"], lw=1.2, ls=":", label="desired")
+    ax.plot(log.nominal[k, 0], log.nominal[k, 1], color=COLORS["nominal"], lw=1.6, label="nominal")
+    ax.plot(log.truth[k, 0], log.truth[k, 1], color=COLORS["truth"], lw=1.2, ls="--", label="true")
+    ax.plot(log.estimate[k, 0], log.estimate[k, 1], color=COLORS["estimate"], lw=0.9, alpha=0.8, label="estimate")
+
+
+def _snapshot(ax: Any, log: RunLog, k: int) -> None:
+    sensors = _sensor_field(ax, log)
+    _paths(ax, log, until=k)
+    heard = log.visible[k]
+    ax.scatter(sensors[heard, 0], sensors[heard, 1], s=90, facecolors="none", edgecolors="tab:orange", lw=1.8,
+               label="heard", zorder=4)  # fmt: skip
+    x, y = log.truth[k, :2]
+    ax.add_patch(Circle((x, y), log.model["sensing_range"], fill=False, color="tab:orange", lw=1, ls="-."))
+    for j in heard:
+        ax.plot([x, sensors[j, 0]], [y, sensors[j, 1]], color="tab:orange", lw=0.6, alpha=0.7)
+    ax.plot([x], [y], "o", color=COLORS["truth"], ms=6)
+    _field_limits(ax, sensors, log)
+    ax.set_title(f"t = {log.t[k]:.1f} s, {len(heard)} sensors heard")
+
+
+def _field_limits(ax: Any, sensors: np.ndarray, log: RunLog) -> None:
+    pts = np.vstack([sensors, log.truth[:, :2], log.nominal[:, :2]])
+    lo, hi = pts.min(axis=0) - 1.0, pts.max(axis=0) + 1.0
+    ax.set_xlim(lo[0], hi[0])
+    ax.set_ylim(lo[1], hi[1])
+
+
+def run_figure(log: RunLog, snapshot_times: Sequence[float] | None = None) -> Figure:
+    """The paper's Fig. 2: (a) paths, (c) pose error to the nominal, (e) wheel speeds; (b, d, f) snapshots."""
+    horizon = float(log.t[-1])
+    times = snapshot_times or (min(0.2, horizon), horizon / 2, max(horizon - 1.0, 0.0))
+    fig, axes = plt.subplots(3, 2, figsize=(12, 14), layout="constrained")
+    ax = axes[0, 0]
+    sensors = _sensor_field(ax, log)
+    _paths(ax, log)
+    _field_limits(ax, sensors, log)
+    ax.set_title("(a) paths over the sensor field")
+    ax.legend(loc="best", fontsize=8)
+
+    err = log.truth - log.nominal
+    err[:, 2] = wrap_angle(err[:, 2])
+    ax = axes[1, 0]
+    ax.plot(log.t, err[:, 0], label="x - x_o (m)")
+    ax.plot(log.t, err[:, 1], label="y - y_o (m)")
+    ax.plot(log.t, err[:, 2], label="θ - θ_o (rad)")
+    ax.axhline(0, color="0.7", lw=0.8)
+    ax.set_xlabel("t (s)")
+    ax.set_ylabel("pose error to the nominal")
+    ax.set_title("(c) tracking error")
+    ax.legend(fontsize=8)
+
+    ax = axes[2, 0]
+    ax.plot(log.control_t, log.control[:, 0], label="u_R", lw=1)
+    ax.plot(log.control_t, log.control[:, 1], label="u_L", lw=1)
+    ax.plot(log.t, log.u_nominal[:, 0], color="tab:blue", lw=0.8, ls=":", label="u_R nominal")
+    ax.plot(log.t, log.u_nominal[:, 1], color="tab:orange", lw=0.8, ls=":", label="u_L nominal")
+    for limit, name in ((log.model["u_max_right"], "u_max"), (-log.model["u_max_left"], None)):
+        ax.axhline(limit, color="tab:red", lw=1, ls="--", label=name)
+    ax.set_xlabel("t (s)")
+    ax.set_ylabel("wheel speed (rad/s)")
+    ax.set_title("(e) wheel speeds and their limits")
+    ax.legend(fontsize=8, ncol=3)
+
+    for ax, when, tag in zip(axes[:, 1], times, "bdf", strict=True):
+        k = int(np.argmin(np.abs(log.t - when)))
+        _snapshot(ax, log, k)
+        ax.set_title(f"({tag}) " + ax.get_title())
+    scenario = json.loads(log.metadata["rfnoc.scenario"]["json"])["name"]
+    fig.suptitle(f"{scenario}, seed {log.metadata['rfnoc.scenario'].get('seed')}: range {log.model['sensing_range']} m")
+    return fig
+
+
+def estimation_figure(log: RunLog) -> Figure:
+    """Sensors heard against time, and the estimate's error with its 2-sigma band."""
+    fig, axes = plt.subplots(4, 1, figsize=(10, 11), sharex=True, layout="constrained")
+    heard = np.array([len(v) for v in log.visible])
+    axes[0].step(log.t, heard, where="post", color="k", lw=1)
+    axes[0].fill_between(log.t, 0, heard, step="post", color="tab:orange", alpha=0.3)
+    axes[0].set_ylabel("sensors heard")
+    axes[0].set_title("sensors heard, and the estimate's error with its 2σ band")
+    err = log.truth - log.estimate
+    err[:, 2] = wrap_angle(err[:, 2])
+    for i, (ax, name, unit) in enumerate(zip(axes[1:], ("x", "y", "θ"), ("m", "m", "rad"), strict=True)):
+        sigma2 = 2 * np.sqrt(log.covariance[:, i, i])
+        ax.fill_between(log.t, -sigma2, sigma2, color="tab:green", alpha=0.25, label="±2σ")
+        ax.plot(log.t, err[:, i], color="k", lw=0.9, label="true − estimate")
+        ax.set_ylabel(f"{name} error ({unit})")
+        ax.legend(fontsize=8, loc="upper right")
+    axes[-1].set_xlabel("t (s)")
+    return fig
+
+
+def sweep_figure(report: SweepReport) -> Figure:
+    """E_nominal, estimate RMSE and blind fraction against sensing range, mean with 95 % CI,
+    one line per combination of the other swept fields."""
+    from .sweep import RANGE_PATH
+
+    others = [a for a in report.axes if a != RANGE_PATH]
+    groups: dict[str, list[dict[str, Any]]] = {}
+    for p in report.points:
+        label = ", ".join(f"{a.split('.')[-1]}={p[a]}" for a in others) or "all"
+        groups.setdefault(label, []).append(p)
+    panels = (("E_nominal", "E_nominal (m·s)"), ("rmse_position", "estimate RMSE (m)"),
+              ("blind_fraction", "fraction of time blind"))  # fmt: skip
+    fig, axes = plt.subplots(1, 3, figsize=(15, 4.6), layout="constrained")
+    for ax, (metric, ylabel) in zip(axes, panels, strict=True):
+        for label, pts in groups.items():
+            pts = sorted(pts, key=lambda p: p[RANGE_PATH])
+            r = np.array([p[RANGE_PATH] for p in pts], dtype=float)
+            m = np.array([p[metric] for p in pts], dtype=float)
+            ci = np.nan_to_num(np.array([p[metric + "_ci95"] for p in pts], dtype=float))
+            (line,) = ax.plot(r, m, "o-", ms=4, label=label)
+            ax.fill_between(r, m - ci, m + ci, color=line.get_color(), alpha=0.2)
+        ax.set_xlabel("sensing range d̄ (m)")
+        ax.set_ylabel(ylabel)
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=8, title=", ".join(o.split(".")[-1] for o in others) or None)
+    fig.suptitle(f"{report.path.name}: mean ± 95 % CI over {report.seeds} seeds per point (ok runs)")
+    return fig
+
+
+def _ellipse(P: np.ndarray, center: np.ndarray) -> Ellipse:
+    """The 2-sigma ellipse of the position block of P."""
+    vals, vecs = np.linalg.eigh(P[:2, :2])
+    vals = np.maximum(vals, 0.0)
+    angle = float(np.degrees(np.arctan2(vecs[1, 1], vecs[0, 1])))
+    xy = (float(center[0]), float(center[1]))
+    return Ellipse(xy, 4 * np.sqrt(vals[1]), 4 * np.sqrt(vals[0]), angle=angle, fill=False, color="tab:green")
+
+
+def animate(log: RunLog, path: Path, seconds_per_frame: float = 1.0, fps: int = 10) -> int:
+    """Replay the run into a GIF: robot, estimate with its 2σ ellipse, heard sensors lit, trails.
+
+    Returns the number of frames.
+    """
+    from matplotlib.animation import FuncAnimation, PillowWriter
+
+    fig, ax = plt.subplots(figsize=(7, 7))  # no constrained layout: it would be re-solved every frame
+    fig.subplots_adjust(left=0.1, right=0.97, bottom=0.08, top=0.94)
+    sensors = _sensor_field(ax, log)
+    _field_limits(ax, sensors, log)
+    ax.plot(log.nominal[:, 0], log.nominal[:, 1], color=COLORS["nominal"], lw=1, alpha=0.6, label="nominal")
+    lit = ax.scatter([], [], s=120, color="tab:orange", alpha=0.6, label="heard", zorder=2)
+    (trail,) = ax.plot([], [], color=COLORS["truth"], lw=1.2, label="true")
+    (est_trail,) = ax.plot([], [], color=COLORS["estimate"], lw=1, label="estimate")
+    (robot,) = ax.plot([], [], "o", color=COLORS["truth"], ms=7)
+    (est,) = ax.plot([], [], "s", color=COLORS["estimate"], ms=5)
+    ring = Circle((0, 0), log.model["sensing_range"], fill=False, color="tab:orange", ls="-.")
+    ax.add_patch(ring)
+    ell = ax.add_patch(_ellipse(log.covariance[0], log.estimate[0, :2]))
+    ax.legend(loc="upper right", fontsize=8)
+    step = max(1, int(round(seconds_per_frame / float(log.model["dt"]))))
+    frames = list(range(0, log.t.size, step))
+
+    def draw(k: int) -> list[Any]:
+        nonlocal ell
+        heard = log.visible[k]
+        lit.set_offsets(sensors[heard] if heard else np.empty((0, 2)))
+        trail.set_data(log.truth[: k + 1, 0], log.truth[: k + 1, 1])
+        est_trail.set_data(log.estimate[: k + 1, 0], log.estimate[: k + 1, 1])
+        robot.set_data([log.truth[k, 0]], [log.truth[k, 1]])
+        est.set_data([log.estimate[k, 0]], [log.estimate[k, 1]])
+        ring.center = tuple(log.truth[k, :2])
+        ell.remove()
+        ell = ax.add_patch(_ellipse(log.covariance[k], log.estimate[k, :2]))
+        ax.set_title(f"t = {log.t[k]:5.1f} s   heard: {len(heard)}")
+        return [lit, trail, est_trail, robot, est, ring, ell]
+
+    FuncAnimation(fig, draw, frames=frames, blit=False).save(str(path), writer=PillowWriter(fps=fps), dpi=80)
+    plt.close(fig)
+    return len(frames)
+
+
+def save(fig: Figure, path: Path) -> Path:
+    fig.savefig(path, dpi=DPI)
+    plt.close(fig)
+    return path

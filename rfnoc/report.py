@@ -1,0 +1,192 @@
+"""Reports: metrics from run logs and sweep directories, read only from what run and sweep wrote.
+
+A run's metrics are recomputed from its logged messages (the log is the source of truth)
+and checked against its ``rfnoc.summary`` record. A sweep is summarised from its
+``results.csv``; the critical range is the smallest sensing range from which on the
+median E_nominal stays within a tolerance of the best.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .core.metrics import METRICS, StepErrors, summarize
+from .log import RunLog, read_run
+from .sweep import RANGE_PATH, summarize_group
+
+
+class ReportError(ValueError):
+    """A path that is not a run log, a directory of logs or a sweep directory."""
+
+
+def recompute_metrics(log: RunLog) -> dict[str, float]:
+    """The metrics of a run from its logged messages alone."""
+    model = log.model
+    u_max = np.array([model["u_max_right"], model["u_max_left"]])
+    heard = np.array([len(v) for v in log.visible], dtype=float)
+    # A logged command exactly at a wheel limit was clipped there.
+    saturated = np.any(np.isclose(np.abs(log.control), u_max, rtol=0, atol=1e-12), axis=1)
+    errors = StepErrors.from_poses(log.desired, log.nominal, log.truth, log.estimate, log.covariance, heard, saturated)
+    return {k: float(v[0]) for k, v in summarize(errors, float(model["dt"])).items()}
+
+
+@dataclass(frozen=True)
+class RunReport:
+    path: Path
+    parameters: dict[str, Any]
+    metrics: dict[str, float]
+    status: str
+    disagreements: dict[str, tuple[float | None, float]]  # metric -> (summary record, recomputed)
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "path": str(self.path),
+            "parameters": self.parameters,
+            "status": self.status,
+            "metrics": {k: _finite(v) for k, v in self.metrics.items()},
+            "disagreements": {k: {"summary": a, "recomputed": _finite(b)} for k, (a, b) in self.disagreements.items()},
+        }
+
+
+def _finite(v: float) -> float | None:
+    return v if math.isfinite(v) else None
+
+
+def run_report(path: Path) -> RunReport:
+    try:
+        log = read_run(path)
+    except Exception as e:  # any reader failure means "not a complete rfnoc log"
+        raise ReportError(f"{path}: not a readable rfnoc log ({type(e).__name__}: {e})") from None
+    if "rfnoc.model" not in log.metadata or "rfnoc.scenario" not in log.metadata:
+        raise ReportError(f"{path}: an MCAP file, but not an rfnoc run log (no rfnoc.model record)")
+    scenario = json.loads(log.metadata["rfnoc.scenario"]["json"])
+    metrics = recompute_metrics(log)
+    summary = log.summary
+    disagreements = {}
+    for k in METRICS:
+        recorded, again = summary.get(k), metrics[k]
+        same = (recorded is None and not math.isfinite(again)) or (
+            recorded is not None and math.isclose(recorded, again, rel_tol=1e-9, abs_tol=1e-12)
+        )
+        if not same:
+            disagreements[k] = (recorded, again)
+    model = log.model
+    parameters = {
+        "scenario": scenario["name"],
+        "seed": log.metadata["rfnoc.scenario"].get("seed"),
+        "trajectory": scenario["trajectory"]["type"],
+        "nominal": scenario["nominal"]["method"],
+        "riccati": model["riccati"],
+        "sensors": len(model["sensors"]),
+        "sensing_range": model["sensing_range"],
+        "noise": model["noise_model"],
+        "dt": model["dt"],
+        "horizon": model["horizon"],
+    }
+    return RunReport(path, parameters, metrics, log.metadata["rfnoc.summary"].get("status", "?"), disagreements)
+
+
+@dataclass(frozen=True)
+class SweepReport:
+    path: Path
+    axes: list[str]
+    seeds: int
+    points: list[dict[str, Any]]
+    critical: list[dict[str, Any]]
+    tolerance: float
+
+    def to_json(self) -> dict[str, Any]:
+        clean = lambda d: {k: (_finite(v) if isinstance(v, float) else v) for k, v in d.items()}  # noqa: E731
+        return {
+            "path": str(self.path),
+            "axes": self.axes,
+            "seeds": self.seeds,
+            "tolerance": self.tolerance,
+            "points": [clean(p) for p in self.points],
+            "critical_range": [clean(c) for c in self.critical],
+        }
+
+
+def _value(text: str) -> Any:
+    """A grid coordinate as written in results.csv: a number where it is one."""
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError:
+        return text
+
+
+def sweep_report(path: Path, tolerance: float = 2.0) -> SweepReport:
+    definition = json.loads((path / "sweep.json").read_text())["definition"]
+    axes = [a["path"] for a in definition["axes"]]
+    results = path / "results.csv"
+    if not results.exists():
+        raise ReportError(f"{path}: the sweep has no results yet")
+    with open(results, newline="") as f:
+        rows = list(csv.DictReader(f))
+    groups: dict[tuple[Any, ...], list[dict[str, Any]]] = {}
+    for r in rows:
+        groups.setdefault(tuple(_value(r[a]) for a in axes), []).append(r)
+    points = []
+    for key in sorted(groups, key=lambda k: [(str(type(v)), v if not isinstance(v, list) else str(v)) for v in k]):
+        entry = summarize_group(dict(zip(axes, key, strict=True)), groups[key])
+        finite = [float(r["E_nominal"]) for r in groups[key] if math.isfinite(float(r["E_nominal"]))]
+        entry["E_nominal_median"] = float(np.median(finite)) if finite else float("nan")
+        points.append(entry)
+    critical = critical_ranges(points, axes, tolerance)
+    return SweepReport(path, axes, int(definition["seeds"]), points, critical, tolerance)
+
+
+def critical_ranges(points: list[dict[str, Any]], axes: list[str], tolerance: float) -> list[dict[str, Any]]:
+    """Per combination of the other swept fields: the smallest grid range r such that at r and every
+    larger range the median E_nominal is at most ``tolerance`` x the best median.
+
+    The true threshold lies in ``interval`` = (the next smaller grid range, r]; its lower end is None
+    when even the smallest range on the grid qualifies.
+    """
+    if RANGE_PATH not in axes:
+        return []
+    others = [a for a in axes if a != RANGE_PATH]
+    by_other: dict[str, list[dict[str, Any]]] = {}
+    for p in points:
+        by_other.setdefault(json.dumps([p[a] for a in others]), []).append(p)
+    out = []
+    for group in by_other.values():
+        group = sorted(group, key=lambda p: p[RANGE_PATH])
+        medians = [p["E_nominal_median"] for p in group]
+        best = min((m for m in medians if math.isfinite(m)), default=float("nan"))
+        critical, lower = None, None
+        for i in range(len(group) - 1, -1, -1):
+            if math.isfinite(medians[i]) and medians[i] <= tolerance * best:
+                critical = group[i][RANGE_PATH]
+                lower = group[i - 1][RANGE_PATH] if i > 0 else None
+            else:
+                break
+        entry = {a: group[0][a] for a in others}
+        entry.update({"critical_range": critical, "interval": [lower, critical], "best_median_E_nominal": best})
+        out.append(entry)
+    return out
+
+
+def classify(paths: list[Path]) -> tuple[list[Path], list[Path]]:
+    """Run logs and sweep directories named by ``paths`` (a directory of logs gives its logs)."""
+    logs, sweeps = [], []
+    for p in paths:
+        if p.is_dir() and (p / "sweep.json").exists():
+            sweeps.append(p)
+        elif p.is_dir():
+            found = sorted(p.glob("*.mcap"))
+            if not found:
+                raise ReportError(f"{p}: a directory with no .mcap logs and no sweep.json")
+            logs.extend(found)
+        elif p.is_file():
+            logs.append(p)
+        else:
+            raise ReportError(f"{p}: no such file or directory")
+    return logs, sweeps
