@@ -14,12 +14,13 @@ from rich.console import Console
 from rich.table import Table
 
 from .core.metrics import METRICS
-from .experiment import RunResult, prepare, run
+from .core.riccati import RiccatiFailure
+from .experiment import RunResult, prepare, run, write_failed_run
 from .log import LogExists
 from .scenario import ScenarioError, load_scenario, read_text
 from .sweep import AGGREGATED, Axis, SweepError, SweepPlan, finish_sweep, parse_range, parse_set, plan_sweep
 
-app = typer.Typer(add_completion=False, no_args_is_help=True, help=__doc__)
+app = typer.Typer(add_completion=False, no_args_is_help=True, help=__doc__, pretty_exceptions_enable=False)
 # Piped output (files, CI logs) is not cut to 80 columns: tables stay one line per row.
 out = Console(width=None if sys.stdout.isatty() else 160)
 err = Console(stderr=True)
@@ -40,9 +41,16 @@ UNITS = {
 }
 
 
+DEBUG = False
+
+
 @app.callback()
-def _root() -> None:
+def _root(
+    debug: Annotated[bool, typer.Option("--debug", help="show the traceback of an unexpected error")] = False,
+) -> None:
     """rfnoc: the paper's closed loop as an experiment runner. See `rfnoc COMMAND --help`."""
+    global DEBUG
+    DEBUG = debug
 
 
 def fail(message: str, code: int = 2) -> NoReturn:
@@ -51,7 +59,8 @@ def fail(message: str, code: int = 2) -> NoReturn:
 
 
 def summary_table(result: RunResult) -> Table:
-    table = Table(title=f"{result.path.name}  (status: {result.status})")
+    title = f"{result.path.name}  (status: {result.status}{': ' + result.reason if result.reason else ''})"
+    table = Table(title=title)
     table.add_column("metric")
     table.add_column("value", justify="right")
     table.add_column("unit")
@@ -70,9 +79,14 @@ def run_command(
     """Run the closed loop of SCENARIO once, write its MCAP log and print its metrics."""
     try:
         sc = load_scenario(scenario)
-        prepared = prepare(sc)
         text = read_text(scenario).encode()
-        result = run(prepared, sc.seed if seed is None else seed, out_dir, (scenario.name, text), force)
+        run_seed = sc.seed if seed is None else seed
+        try:
+            prepared = prepare(sc)
+        except RiccatiFailure as e:
+            failed = write_failed_run(sc, run_seed, out_dir, "riccati", str(e), (scenario.name, text), force)
+            fail(f"{scenario}: {e}; the log {failed.path} records it", code=1)
+        result = run(prepared, run_seed, out_dir, (scenario.name, text), force)
     except ScenarioError as e:
         if e.source is None:
             e = ScenarioError(e.message, str(scenario), e.field, e.line)
@@ -195,6 +209,7 @@ def report_command(
     animate: Annotated[Path | None, typer.Option(help="replay one run into a GIF file")] = None,
     frame_every: Annotated[float, typer.Option(help="simulated seconds between animation frames")] = 1.0,
     tolerance: Annotated[float, typer.Option(help="critical range: median E_nominal within this x the best")] = 2.0,
+    force: Annotated[bool, typer.Option(help="overwrite existing figure files")] = False,
 ) -> None:
     """Metrics, comparisons and figures from run logs and sweeps (recomputed from what they hold)."""
     from . import report as rep
@@ -226,7 +241,7 @@ def report_command(
         for sr in sweep_reports:
             out.print(sweep_table(sr))
     if plot is not None or animate is not None:
-        write_figures(runs, sweep_reports, plot, animate, frame_every)
+        write_figures(runs, sweep_reports, plot, animate, frame_every, force)
 
 
 def run_tables(runs: list[Any], compare: bool) -> list[Table]:
@@ -299,7 +314,7 @@ def report_csv(runs: list[Any], sweeps: list[Any]) -> str:
 
 
 def write_figures(
-    runs: list[Any], sweeps: list[Any], plot: Path | None, animate: Path | None, frame_every: float
+    runs: list[Any], sweeps: list[Any], plot: Path | None, animate: Path | None, frame_every: float, force: bool
 ) -> None:
     try:
         from . import figures
@@ -307,6 +322,11 @@ def write_figures(
         fail(str(e))
     from .log import read_run
 
+    targets = [plot / f"{r.path.stem}-{kind}.png" for r in runs for kind in ("fig2", "estimation")] if plot else []
+    targets += [plot / f"{s.path.name}-sweep.png" for s in sweeps] if plot else []
+    taken = [t for t in [*targets, *([animate] if animate else [])] if t.exists()]
+    if taken and not force:
+        fail(f"{taken[0]} exists{f' (and {len(taken) - 1} more)' if len(taken) > 1 else ''}; pass --force to overwrite")
     if plot is not None:
         plot.mkdir(parents=True, exist_ok=True)
         for r in runs:
@@ -327,9 +347,64 @@ def write_figures(
         out.print(f"{animate} ({frames} frames)", highlight=False)
 
 
+@app.command("recover")
+def recover_command(
+    part: Annotated[Path, typer.Argument(help="a log cut short, e.g. runs/NAME-seedN.mcap.part")],
+    out_path: Annotated[
+        Path | None, typer.Option("--out", help="[default: NAME-seedN.recovered.mcap beside it]")
+    ] = None,
+    force: Annotated[bool, typer.Option(help="overwrite an existing output file")] = False,
+) -> None:
+    """Salvage the complete samples of a log that a crash cut short into a readable log."""
+    from . import __version__
+    from .log import recover
+
+    if not part.is_file():
+        fail(f"{part}: no such file")
+    name = part.name.removesuffix(".part").removesuffix(".mcap")
+    target = out_path or part.with_name(f"{name}.recovered.mcap")
+    try:
+        kept, last = recover(part, target, __version__, force)
+    except (ValueError, LogExists) as e:
+        fail(str(e))
+    out.print(f"{target}: {kept} complete samples recovered (up to t = {last} s)", highlight=False)
+
+
+@app.command("validate")
+def validate_command(
+    scenario: Annotated[Path, typer.Argument(help="scenario YAML file")],
+) -> None:
+    """Check SCENARIO (schema, wheel limits, Riccati) and print it resolved, every default filled in."""
+    import yaml
+
+    try:
+        sc = load_scenario(scenario)
+        prepare(sc)
+    except ScenarioError as e:
+        fail(str(e) if e.source else f"{scenario}: {e}")
+    except RiccatiFailure as e:
+        fail(f"{scenario}: valid, but the Riccati solve fails: {e}", code=1)
+    print(yaml.safe_dump(sc.model_dump(mode="json"), sort_keys=False), end="")
+    err.print(f"{scenario}: valid", highlight=False)
+
+
+@app.command("schema")
+def schema_command() -> None:
+    """Print the scenario file's JSON Schema (for editor completion and validation)."""
+    from .scenario import Scenario
+
+    print(json.dumps(Scenario.model_json_schema(), indent=2))
+
+
 def main() -> None:
     try:
-        app()
+        app()  # usage errors, Exit and Abort are handled by typer; anything else comes here
     except KeyboardInterrupt:
         err.print("interrupted")
         sys.exit(130)
+    except Exception as e:
+        if DEBUG:
+            raise
+        err.print(f"[bold red]internal error:[/] {type(e).__name__}: {e} (run with --debug for the traceback)",
+                  highlight=False)  # fmt: skip
+        sys.exit(1)

@@ -15,10 +15,10 @@ import numpy as np
 
 from . import __version__
 from .core.closed_loop import EstimatorStart, Model, Plan, simulate
-from .core.metrics import summarize
+from .core.metrics import METRICS, summarize
 from .core.nominal import InfeasibleTrajectory, flatness_nominal, tracking_nominal
-from .core.riccati import RiccatiFailure, nominal_gains
-from .log import open_log, write_run
+from .core.riccati import nominal_gains
+from .log import LogWriter, open_log, write_run
 from .scenario import Scenario, ScenarioError
 
 
@@ -43,16 +43,13 @@ def prepare(scenario: Scenario) -> Prepared:
             nominal = tracking_nominal(model.robot, scenario.desired(), t, start, scenario.tracking_gains())
     except InfeasibleTrajectory as e:
         raise ScenarioError(str(e), field="trajectory") from None
-    try:
-        gains = nominal_gains(model.robot, nominal, scenario.weights(), scenario.controller.riccati)
-    except RiccatiFailure as e:
-        raise ScenarioError(str(e), field="controller") from None
+    # A RiccatiFailure is a numerical fault, not a bad file: callers record it as a result.
+    gains = nominal_gains(model.robot, nominal, scenario.weights(), scenario.controller.riccati)
     return Prepared(scenario, model, Plan(nominal, gains), scenario.estimator_start())
 
 
-def model_metadata(p: Prepared) -> dict[str, str]:
+def model_metadata(s: Scenario, m: Model) -> dict[str, str]:
     """The ``rfnoc.model`` record: every value a JSON string."""
-    s, m = p.scenario, p.model
     a, z = s.noise.actuator, s.noise.measurement
     rec: dict[str, Any] = {
         "wheel_radius": s.robot.wheel_radius,
@@ -87,6 +84,7 @@ class RunResult:
     path: Path
     metrics: dict[str, float]
     status: str
+    reason: str = ""
 
 
 def log_name(scenario: Scenario, seed: int) -> str:
@@ -122,20 +120,44 @@ def run_logged(
     tr = outcome.trace
     assert tr is not None
     metrics = {k: float(v[0]) for k, v in summarize(outcome.errors, p.model.dt).items()}
-    status = outcome.status[0]
+    status, reason = outcome.status[0], outcome.reason[0]
     nom, gains = p.plan.nominal, p.plan.gains
     with open_log(path, __version__, force=force) as w:
+        # What the run is comes first, so a log cut short still says it (see rfnoc recover).
+        _describe_run(w, p.scenario, p.model, seed_record, scenario_file)
         write_run(
             w, nom.t, nom.desired, nom.pose, nom.u, tr.truth[0], tr.estimate[0], tr.covariance[0],
             tr.heard[0], tr.readings[0], tr.control[0], gains.P, gains.C,
         )  # fmt: skip
-        w.metadata("rfnoc.model", model_metadata(p))
-        scenario_json = json.dumps(p.scenario.model_dump(mode="json"))
-        w.metadata("rfnoc.scenario", {"json": scenario_json, **seed_record, "version": __version__})
-        w.metadata("rfnoc.summary", {"json": json.dumps(_finite(metrics)), "status": status})
-        if scenario_file is not None:
-            w.attachment(scenario_file[0], "application/yaml", scenario_file[1])
-    return RunResult(path, metrics, status)
+        w.metadata("rfnoc.summary", summary_record(metrics, status, reason))
+    return RunResult(path, metrics, status, reason)
+
+
+def _describe_run(
+    w: LogWriter, scenario: Scenario, model: Model, seed_record: dict[str, str], scenario_file: tuple[str, bytes] | None
+) -> None:
+    w.metadata("rfnoc.model", model_metadata(scenario, model))
+    scenario_json = json.dumps(scenario.model_dump(mode="json"))
+    w.metadata("rfnoc.scenario", {"json": scenario_json, **seed_record, "version": __version__})
+    if scenario_file is not None:
+        w.attachment(scenario_file[0], "application/yaml", scenario_file[1])
+
+
+def summary_record(metrics: dict[str, float], status: str, reason: str) -> dict[str, str]:
+    return {"json": json.dumps(_finite(metrics)), "status": status, "reason": reason}
+
+
+def write_failed_run(
+    scenario: Scenario, seed: int, out_dir: Path, status: str, reason: str,
+    scenario_file: tuple[str, bytes] | None = None, force: bool = False,
+) -> RunResult:  # fmt: skip
+    """A log for a run that could not start (its Riccati solve failed): what it was, and why not."""
+    path = out_dir / log_name(scenario, seed)
+    metrics = {k: float("nan") for k in METRICS}
+    with open_log(path, __version__, force=force) as w:
+        _describe_run(w, scenario, scenario.model(), {"seed": str(seed)}, scenario_file)
+        w.metadata("rfnoc.summary", summary_record(metrics, status, reason))
+    return RunResult(path, metrics, status, reason)
 
 
 def _finite(metrics: dict[str, float]) -> dict[str, float | None]:

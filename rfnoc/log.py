@@ -23,8 +23,8 @@ Array = np.ndarray
 NS = 1_000_000_000
 CHUNK_BYTES = 64 * 1024
 
-_NUM = {"type": "number"}
-_ARR = {"type": "array", "items": {"type": "number"}}
+_NUM = {"type": ["number", "null"]}  # null: not finite (a run that blew up)
+_ARR = {"type": "array", "items": _NUM}
 _POSE = {"t": _NUM, "x": _NUM, "y": _NUM, "theta": _NUM}
 TOPICS: dict[str, dict[str, Any]] = {
     "/desired": _POSE,
@@ -63,7 +63,14 @@ class LogWriter:
     def message(self, topic: str, t_ns: int, payload: dict[str, Any]) -> None:
         if topic not in self._channels:
             self.channel(topic, schema_of(topic), "rfnoc" + topic.replace("/", "."))
-        self._w.add_message(self._channels[topic], t_ns, _dumps(payload), t_ns)
+        self.raw(topic, t_ns, _dumps(payload))
+
+    def raw(self, topic: str, t_ns: int, data: bytes) -> None:
+        """An already encoded message on a registered channel (log_time = publish_time)."""
+        self._w.add_message(self._channels[topic], t_ns, data, t_ns)
+
+    def has_channel(self, topic: str) -> bool:
+        return topic in self._channels
 
     def flush(self) -> None:
         self._stream.flush()
@@ -126,16 +133,16 @@ def write_run(
     """
     N = control.shape[0]
     rows = {
-        "t": t.tolist(),
-        "desired": desired.tolist(),
-        "nominal": nominal.tolist(),
-        "u_nom": np.vstack([u_nominal, u_nominal[-1:]]).tolist(),
-        "truth": truth.tolist(),
-        "estimate": estimate.tolist(),
-        "cov": covariance.reshape(-1, 9).tolist(),
-        "control": control.tolist(),
-        "gP": gain_P[:N].reshape(-1, 9).tolist(),
-        "gC": gain_C.reshape(-1, 6).tolist(),
+        "t": _json_rows(t),
+        "desired": _json_rows(desired),
+        "nominal": _json_rows(nominal),
+        "u_nom": _json_rows(np.vstack([u_nominal, u_nominal[-1:]])),
+        "truth": _json_rows(truth),
+        "estimate": _json_rows(estimate),
+        "cov": _json_rows(covariance.reshape(-1, 9)),
+        "control": _json_rows(control),
+        "gP": _json_rows(gain_P[:N].reshape(-1, 9)),
+        "gC": _json_rows(gain_C.reshape(-1, 6)),
     }
     ids = np.arange(heard.shape[1])
     for k in range(t.size):
@@ -147,12 +154,21 @@ def write_run(
         w.message("/truth", ns, {"t": tk, "x": q[0], "y": q[1], "theta": q[2]})
         w.message("/estimate", ns, {"t": tk, "x": e[0], "y": e[1], "theta": e[2], "P": rows["cov"][k]})
         vis = ids[heard[k]]
-        w.message("/sensors", ns, {"t": tk, "visible": vis.tolist(), "z": readings[k, vis].tolist()})
+        w.message("/sensors", ns, {"t": tk, "visible": vis.tolist(), "z": _json_rows(readings[k, vis])})
         if k < N:
             c = rows["control"][k]
             w.message("/control", ns, {"t": tk, "uR": c[0], "uL": c[1]})
             w.message("/gain", ns, {"t": tk, "P": rows["gP"][k], "C": rows["gC"][k]})
         w.flush()
+
+
+def _json_rows(a: Array) -> Any:
+    """``a.tolist()``, with NaN and infinities as null (JSON has neither; the reader gives NaN back)."""
+    if np.all(np.isfinite(a)):
+        return a.tolist()
+    out = a.astype(object)
+    out[~np.isfinite(a)] = None
+    return out.tolist()
 
 
 @dataclass(frozen=True)
@@ -196,23 +212,76 @@ def read_run(path: str | Path) -> RunLog:
         attachments = {a.name: bytes(a.data) for a in reader.iter_attachments()}
 
     def pose(rows: list[dict[str, Any]]) -> Array:
-        return np.array([[r["x"], r["y"], r["theta"]] for r in rows]).reshape(-1, 3)
+        return np.array([[r["x"], r["y"], r["theta"]] for r in rows], dtype=float).reshape(-1, 3)
 
     est, gain, ctrl = cols["/estimate"], cols["/gain"], cols["/control"]
     return RunLog(
-        t=np.array([r["t"] for r in cols["/truth"]]),
+        t=np.array([r["t"] for r in cols["/truth"]], dtype=float),
         desired=pose(cols["/desired"]),
         nominal=pose(cols["/nominal"]),
-        u_nominal=np.array([[r["uR"], r["uL"]] for r in cols["/nominal"]]).reshape(-1, 2),
+        u_nominal=np.array([[r["uR"], r["uL"]] for r in cols["/nominal"]], dtype=float).reshape(-1, 2),
         truth=pose(cols["/truth"]),
         estimate=pose(est),
-        covariance=np.array([r["P"] for r in est]).reshape(-1, 3, 3),
+        covariance=np.array([r["P"] for r in est], dtype=float).reshape(-1, 3, 3),
         visible=[r["visible"] for r in cols["/sensors"]],
-        readings=[r["z"] for r in cols["/sensors"]],
-        control_t=np.array([r["t"] for r in ctrl]),
-        control=np.array([[r["uR"], r["uL"]] for r in ctrl]).reshape(-1, 2),
-        gain_P=np.array([r["P"] for r in gain]).reshape(-1, 3, 3),
-        gain_C=np.array([r["C"] for r in gain]).reshape(-1, 2, 3),
+        readings=[[np.nan if z is None else z for z in r["z"]] for r in cols["/sensors"]],
+        control_t=np.array([r["t"] for r in ctrl], dtype=float),
+        control=np.array([[r["uR"], r["uL"]] for r in ctrl], dtype=float).reshape(-1, 2),
+        gain_P=np.array([r["P"] for r in gain], dtype=float).reshape(-1, 3, 3),
+        gain_C=np.array([r["C"] for r in gain], dtype=float).reshape(-1, 2, 3),
         metadata=metadata,
         attachments=attachments,
     )
+
+
+def recover(part: Path, out: Path, version: str, force: bool = False) -> tuple[int, float]:
+    """Salvage a log cut short (a ``.part`` left by a crash) into a complete log at ``out``.
+
+    Keeps every sample that is complete on all topics (a crash loses at most the chunk being
+    written), the metadata and the attachments; the summary says the log was recovered.
+    Returns the number of samples kept and the time of the last one.
+    """
+    from mcap.records import Attachment, Channel, Message, Metadata, Schema
+    from mcap.stream_reader import StreamReader
+
+    schemas: dict[int, Schema] = {}
+    channels: dict[int, Channel] = {}
+    messages: dict[str, list[Message]] = {}
+    metadata: dict[str, dict[str, str]] = {}
+    attachments: list[Attachment] = []
+    with open(part, "rb") as f:
+        try:
+            for rec in StreamReader(f).records:
+                if isinstance(rec, Schema):
+                    schemas[rec.id] = rec
+                elif isinstance(rec, Channel):
+                    channels[rec.id] = rec
+                elif isinstance(rec, Message):
+                    messages.setdefault(channels[rec.channel_id].topic, []).append(rec)
+                elif isinstance(rec, Metadata):
+                    metadata[rec.name] = dict(rec.metadata)
+                elif isinstance(rec, Attachment):
+                    attachments.append(rec)
+        except Exception:  # noqa: BLE001 - EndOfFile, a torn record, garbage: where the salvageable part ends
+            pass
+    if "rfnoc.model" not in metadata:
+        raise ValueError(f"{part}: holds no rfnoc.model record: not an rfnoc log, or cut before anything was written")
+    kept = min((len(messages.get(t, [])) for t in TOPICS), default=0)
+    with open_log(out, version, force=force) as w:
+        for name in ("rfnoc.model", "rfnoc.scenario"):
+            if name in metadata:
+                w.metadata(name, metadata[name])
+        for a in attachments:
+            w.attachment(a.name, a.media_type, a.data)
+        by_topic = {c.topic: c for c in channels.values()}
+        for k in range(kept):
+            for topic in TOPICS:
+                m = messages[topic][k]
+                if not w.has_channel(topic):
+                    s = schemas[by_topic[topic].schema_id]
+                    w.channel(topic, json.loads(s.data), s.name)
+                w.raw(topic, m.log_time, m.data)
+        last = json.loads(messages["/truth"][kept - 1].data)["t"] if kept else float("nan")
+        reason = f"recovered from {part.name}: {kept} complete samples, up to t = {last} s"
+        w.metadata("rfnoc.summary", {"json": "{}", "status": "recovered", "reason": reason})
+    return kept, last

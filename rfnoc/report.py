@@ -67,10 +67,16 @@ def run_report(path: Path) -> RunReport:
     if "rfnoc.model" not in log.metadata or "rfnoc.scenario" not in log.metadata:
         raise ReportError(f"{path}: an MCAP file, but not an rfnoc run log (no rfnoc.model record)")
     scenario = json.loads(log.metadata["rfnoc.scenario"]["json"])
-    metrics = recompute_metrics(log)
-    summary = log.summary
+    summary_meta = log.metadata.get("rfnoc.summary", {})
+    if log.t.size == 0:  # a run that never started (its Riccati solve failed): nothing to recompute
+        metrics = {k: float("nan") for k in METRICS}
+    else:
+        metrics = recompute_metrics(log)
+    summary = log.summary if "json" in summary_meta else {}
     disagreements = {}
     for k in METRICS:
+        if not summary:
+            break
         recorded, again = summary.get(k), metrics[k]
         same = (recorded is None and not math.isfinite(again)) or (
             recorded is not None and math.isclose(recorded, again, rel_tol=1e-9, abs_tol=1e-12)
@@ -90,7 +96,10 @@ def run_report(path: Path) -> RunReport:
         "dt": model["dt"],
         "horizon": model["horizon"],
     }
-    return RunReport(path, parameters, metrics, log.metadata["rfnoc.summary"].get("status", "?"), disagreements)
+    status = summary_meta.get("status", "incomplete")
+    if summary_meta.get("reason"):
+        status += f": {summary_meta['reason']}"
+    return RunReport(path, parameters, metrics, status, disagreements)
 
 
 @dataclass(frozen=True)

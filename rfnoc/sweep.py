@@ -35,9 +35,10 @@ from . import __version__
 from .core.closed_loop import EstimatorStart, Model, simulate
 from .core.metrics import METRICS, summarize
 from .core.noise import NoiseModel
+from .core.riccati import RiccatiFailure
 from .core.sensing import Sensing
 from .experiment import Prepared, prepare, run_logged
-from .scenario import Scenario, ScenarioError, validate_data
+from .scenario import Scenario, ScenarioError, validate_data, yaml_load
 
 RANGE_PATH = "sensing.range"
 PLAN_FIELDS = ("time", "robot", "trajectory", "nominal", "controller")  # what the plan depends on
@@ -109,7 +110,7 @@ def parse_set(text: str) -> Axis:
     if not sep or not path.strip():
         raise SweepError(f"--set {text!r}: write FIELD=V1,V2,... e.g. noise.measurement.std=0.1,0.2")
     try:
-        parsed = tuple(yaml.safe_load(v) for v in split_values(values))
+        parsed = tuple(yaml_load(v) for v in split_values(values))
     except yaml.YAMLError as e:
         raise SweepError(f"--set {text!r}: a value is not valid YAML ({e})") from None
     return Axis(path.strip(), parsed)
@@ -210,21 +211,31 @@ def _coords_text(coords: Iterable[tuple[str, Any]]) -> str:
     return ", ".join(f"{p}={v}" for p, v in coords)
 
 
-def prepare_points(points: Sequence[Point]) -> dict[str, Prepared]:
-    """Prepared scenario per point, solving each distinct plan once; infeasible points are errors."""
-    plans: dict[str, Any] = {}
-    out, bad = {}, []
+def prepare_points(points: Sequence[Point]) -> tuple[dict[str, Prepared], dict[str, str]]:
+    """Prepared scenario per point, solving each distinct plan once.
+
+    A point the wheels cannot follow is an error (reported before anything runs); a point
+    whose Riccati solve fails is a result: its reason is returned by point id.
+    """
+    plans: dict[str, Prepared | RiccatiFailure] = {}
+    out, failed, bad = {}, {}, []
     for pt in points:
         try:
             if pt.plan_key not in plans:
-                plans[pt.plan_key] = prepare(pt.scenario)
+                try:
+                    plans[pt.plan_key] = prepare(pt.scenario)
+                except RiccatiFailure as e:
+                    plans[pt.plan_key] = e
             base = plans[pt.plan_key]
+            if isinstance(base, RiccatiFailure):
+                failed[pt.point_id] = str(base)
+                continue
             out[pt.point_id] = Prepared(pt.scenario, pt.scenario.model(), base.plan, pt.scenario.estimator_start())
         except ScenarioError as e:
             bad.append(f"  {_coords_text(pt.coords)}: {e.field}: {e.message}")
     if bad:
         raise SweepError(f"{len(bad)} grid point{'s' if len(bad) > 1 else ''} cannot run:\n" + "\n".join(bad))
-    return out
+    return out, failed
 
 
 # ---------------------------------------------------------------- chunks of work
@@ -284,7 +295,9 @@ def run_chunk(chunk: Chunk) -> list[dict[str, Any]]:
     outcome = simulate(model, plan, start, [run_seed(chunk.root_seed, rep) for _, rep in chunk.runs])
     metrics = summarize(outcome.errors, model.dt)
     rows = [
-        make_row(pt, rep, chunk.root_seed, outcome.status[i], {k: float(v[i]) for k, v in metrics.items()})
+        make_row(
+            pt, rep, chunk.root_seed, outcome.status[i], {k: float(v[i]) for k, v in metrics.items()}, outcome.reason[i]
+        )  # fmt: skip
         for i, (pt, rep) in enumerate(chunk.runs)
     ]
     if chunk.log_dir is not None:
@@ -295,10 +308,12 @@ def run_chunk(chunk: Chunk) -> list[dict[str, Any]]:
     return rows
 
 
-def make_row(point: Point, rep: int, root_seed: int, status: str, metrics: dict[str, float]) -> dict[str, Any]:
+def make_row(
+    point: Point, rep: int, root_seed: int, status: str, metrics: dict[str, float], reason: str = ""
+) -> dict[str, Any]:
     row: dict[str, Any] = {"run_id": run_id(point.point_id, rep), "point": point.point_id}
     row.update({path: value for path, value in point.coords})
-    row.update({"rep": rep, "seed": root_seed, "status": status})
+    row.update({"rep": rep, "seed": root_seed, "status": status, "reason": reason})
     row.update(metrics)
     return row
 
@@ -306,7 +321,7 @@ def make_row(point: Point, rep: int, root_seed: int, status: str, metrics: dict[
 def error_rows(chunk: Chunk, message: str) -> list[dict[str, Any]]:
     nan = {k: float("nan") for k in METRICS}
     first_line = message.strip().splitlines()[0] if message.strip() else "unknown error"
-    return [make_row(pt, r, chunk.root_seed, f"error: {first_line}", nan) for pt, r in chunk.runs]
+    return [make_row(pt, r, chunk.root_seed, "error", nan, first_line) for pt, r in chunk.runs]
 
 
 def make_chunks(
@@ -342,7 +357,7 @@ def chunk_size(total_runs: int, workers: int) -> int:
 
 
 def columns(defn: SweepDefinition) -> list[str]:
-    return ["run_id", "point", *(a.path for a in defn.axes), "rep", "seed", "status", *METRICS]
+    return ["run_id", "point", *(a.path for a in defn.axes), "rep", "seed", "status", "reason", *METRICS]
 
 
 def _cell(v: Any) -> str:
@@ -491,7 +506,7 @@ def plan_sweep(
             raise SweepError(f"{out} holds a different sweep (scenario, axes or seeds differ): use another --out")
     elif out.exists() and any(out.iterdir()):
         raise SweepError(f"{out} exists and is not a sweep directory: choose another --out")
-    prepared = prepare_points(points)
+    prepared, failed = prepare_points(points)
     out.mkdir(parents=True, exist_ok=True)
     if not stored.exists():
         write_atomic(stored, json.dumps({"definition": defn.to_json(), "version": __version__}, indent=1))
@@ -499,8 +514,13 @@ def plan_sweep(
             (out / "scenario.yaml").write_bytes(scenario_text)
     table = ResultsTable(out / "results.csv", columns(defn))
     table.cut_torn_tail()
-    have = {rid for rid, r in table.read().items() if not r["status"].startswith("error")}
+    have = {rid for rid, r in table.read().items() if r["status"] != "error"}
     todo = {pt.point_id: [r for r in range(seeds) if run_id(pt.point_id, r) not in have] for pt in points}
+    nan = {k: float("nan") for k in METRICS}
+    for pt in points:  # a failed Riccati solve fails every run of its points: rows now, no work
+        if pt.point_id in failed and todo[pt.point_id]:
+            table.append([make_row(pt, r, root_seed, "riccati", nan, failed[pt.point_id]) for r in todo[pt.point_id]])
+            todo[pt.point_id] = []
     remaining = sum(len(v) for v in todo.values())
     size = chunk_runs or chunk_size(remaining, workers)
     chunks = make_chunks(points, prepared, todo, root_seed, size, logs, out / "logs")

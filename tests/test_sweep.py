@@ -202,10 +202,10 @@ def test_a_failing_chunk_becomes_error_rows_and_the_sweep_goes_on(reference):
     sc = load_scenario(PAPER)
     defn = sweep_mod.SweepDefinition(sc.model_dump(mode="json"), (sweep_mod.parse_range("3,4"),), 2, 1)
     points = sweep_mod.expand(defn)
-    prepared = sweep_mod.prepare_points(points)
+    prepared, _ = sweep_mod.prepare_points(points)
     good = sweep_mod.Chunk(((points[1], 0), (points[1], 1)), prepared, 1, (), None)
     broken = sweep_mod.Chunk(((points[0], 0), (points[0], 1)), {}, 1, (), None)
     got: list = []
     run_serial([broken, good], lambda c, rows: got.extend(rows))
-    assert [r["status"].split(":")[0] for r in got] == ["error", "error", "ok", "ok"]
-    assert "KeyError" in got[0]["status"] and np.isnan(got[0]["E_nominal"])
+    assert [r["status"] for r in got] == ["error", "error", "ok", "ok"]
+    assert "KeyError" in got[0]["reason"] and np.isnan(got[0]["E_nominal"])

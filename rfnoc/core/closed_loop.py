@@ -76,10 +76,11 @@ class Trace:
 
 @dataclass(frozen=True)
 class Outcome:
-    """Per-step errors for metrics, per-run status, and the full trace when recorded."""
+    """Per-step errors for metrics, per-run status and its reason, and the full trace when recorded."""
 
     errors: StepErrors
     status: list[str]
+    reason: list[str]
     trace: Trace | None
 
 
@@ -127,34 +128,37 @@ def simulate(
             np.empty((R, N, 2)),
         )
 
-    for k in range(N + 1):
-        normal, uniform = streams.sample(k)
-        dx, dy = tx[:, None] - sx, ty[:, None] - sy
-        d2 = dx * dx + dy * dy
-        heard = d2 <= range2
-        count = heard.sum(axis=1)
-        z: Array = np.where(heard, rho(d2, range2, rho_gain), 0.0)
-        z += measurement_noise(measurement, normal[:, 2:], None if uniform is None else uniform[:, 1], heard)
-        z_var = model.measurement_noise.variance(count)
-        b = ekf.update_belief(sensing.positions, b, z, heard, range2, rho_gain, z_mean, z_var)
-        err.record(k, (tx, ty, tth), b, desired[:, k], nominal[:, k], count)
-        if record:
-            tr.truth[:, k] = np.stack([tx, ty, tth], axis=-1)
-            tr.estimate[:, k], tr.covariance[:, k] = b.pose(), b.covariance()
-            tr.heard[:, k], tr.readings[:, k] = heard, z
-        if k == N:
-            break
-        # u = sat(u_o - C (q_hat - q_o)), the 3-term products written out per wheel.
-        e0, e1, e2 = b.x - nominal[0, k], b.y - nominal[1, k], wrap_angle(b.th - nominal[2, k])
-        Ck = C[k]
-        uR_raw = u_nom[k, 0] - (e0 * Ck[0, 0] + e1 * Ck[0, 1] + e2 * Ck[0, 2])
-        uL_raw = u_nom[k, 1] - (e0 * Ck[1, 0] + e1 * Ck[1, 1] + e2 * Ck[1, 2])
-        uR, uL = np.clip(uR_raw, -uR_max, uR_max), np.clip(uL_raw, -uL_max, uL_max)
-        err.saturated[:, k] = (uR != uR_raw) | (uL != uL_raw)
-        xi = actuator_noise(actuator, normal[:, :2], None if uniform is None else uniform[:, 0])
-        tx, ty, tth = arc(robot, tx, ty, tth, uR + xi[:, 0], uL + xi[:, 1], dt)
-        b = ekf.predict_belief(robot, b, uR + xi_mean, uL + xi_mean, dt, u_var)
-        if record:
-            tr.control[:, k, 0], tr.control[:, k, 1] = uR, uL
+    # A run that blows up is reported by its status (see StepErrors.status), not by numpy warnings.
+    with np.errstate(all="ignore"):
+        for k in range(N + 1):
+            normal, uniform = streams.sample(k)
+            dx, dy = tx[:, None] - sx, ty[:, None] - sy
+            d2 = dx * dx + dy * dy
+            heard = d2 <= range2
+            count = heard.sum(axis=1)
+            z: Array = np.where(heard, rho(d2, range2, rho_gain), 0.0)
+            z += measurement_noise(measurement, normal[:, 2:], None if uniform is None else uniform[:, 1], heard)
+            z_var = model.measurement_noise.variance(count)
+            b = ekf.update_belief(sensing.positions, b, z, heard, range2, rho_gain, z_mean, z_var)
+            err.record(k, (tx, ty, tth), b, desired[:, k], nominal[:, k], count)
+            if record:
+                tr.truth[:, k] = np.stack([tx, ty, tth], axis=-1)
+                tr.estimate[:, k], tr.covariance[:, k] = b.pose(), b.covariance()
+                tr.heard[:, k], tr.readings[:, k] = heard, z
+            if k == N:
+                break
+            # u = sat(u_o - C (q_hat - q_o)), the 3-term products written out per wheel.
+            e0, e1, e2 = b.x - nominal[0, k], b.y - nominal[1, k], wrap_angle(b.th - nominal[2, k])
+            Ck = C[k]
+            uR_raw = u_nom[k, 0] - (e0 * Ck[0, 0] + e1 * Ck[0, 1] + e2 * Ck[0, 2])
+            uL_raw = u_nom[k, 1] - (e0 * Ck[1, 0] + e1 * Ck[1, 1] + e2 * Ck[1, 2])
+            uR, uL = np.clip(uR_raw, -uR_max, uR_max), np.clip(uL_raw, -uL_max, uL_max)
+            err.saturated[:, k] = (np.abs(uR_raw) > uR_max) | (np.abs(uL_raw) > uL_max)  # NaN: not clipped
+            xi = actuator_noise(actuator, normal[:, :2], None if uniform is None else uniform[:, 0])
+            tx, ty, tth = arc(robot, tx, ty, tth, uR + xi[:, 0], uL + xi[:, 1], dt)
+            b = ekf.predict_belief(robot, b, uR + xi_mean, uL + xi_mean, dt, u_var)
+            if record:
+                tr.control[:, k, 0], tr.control[:, k, 1] = uR, uL
 
-    return Outcome(err, err.status(rng[:, 0]), tr if record else None)
+    verdicts = err.status(rng[:, 0], dt)
+    return Outcome(err, [v[0] for v in verdicts], [v[1] for v in verdicts], tr if record else None)

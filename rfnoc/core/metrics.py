@@ -93,8 +93,8 @@ class StepErrors:
             c["covariance_ok"].astype(bool), heard[None].astype(float), saturated[None].astype(bool),
         )  # fmt: skip
 
-    def status(self, sensing_range: float | Array) -> list[str]:
-        """``ok``, or the first fault of each run.
+    def status(self, sensing_range: float | Array, dt: float) -> list[tuple[str, str]]:
+        """``(status, reason)`` of each run: ``("ok", "")`` or its first fault.
 
         ``nonfinite``: a NaN or infinity appeared; ``covariance``: the EKF covariance
         stopped being positive definite; ``diverged``: the position estimate strayed more
@@ -103,17 +103,23 @@ class StepErrors:
         """
         finite = np.isfinite(self.est_position_sq) & np.isfinite(self.to_nominal)
         limit = 2.0 * np.broadcast_to(np.asarray(sensing_range, dtype=float), self.to_nominal.shape[:1])
-        diverged = self.est_position_sq > (limit * limit)[:, None]
+        with np.errstate(invalid="ignore"):
+            diverged = self.est_position_sq > (limit * limit)[:, None]
         out = []
         for r in range(self.to_nominal.shape[0]):
             if not finite[r].all():
-                out.append("nonfinite")
+                k = int(np.argmin(finite[r]))
+                out.append(("nonfinite", f"the state or estimate became NaN or infinite at t = {k * dt:.1f} s"))
             elif not self.covariance_ok[r].all():
-                out.append("covariance")
+                k = int(np.argmin(self.covariance_ok[r]))
+                out.append(("covariance", f"the EKF covariance stopped being positive definite at t = {k * dt:.1f} s"))
             elif diverged[r].any():
-                out.append("diverged")
+                k = int(np.argmax(diverged[r]))
+                off = float(np.sqrt(self.est_position_sq[r, k]))
+                out.append(("diverged", f"the position estimate was {off:.2f} m off at t = {k * dt:.1f} s "
+                                        f"(limit: twice the sensing range, {limit[r]:.2f} m)"))  # fmt: skip
             else:
-                out.append("ok")
+                out.append(("ok", ""))
         return out
 
 

@@ -89,7 +89,8 @@ def solve_continuous_riccati(
             Fk, Gk = F(k, time), G(k, time)
             return -(Fk.T @ Pm + Pm @ Fk - Pm @ Gk @ R_inv @ Gk.T @ Pm + Q).ravel()
 
-        sol = solve_ivp(rhs, (t[k + 1], t[k]), P[k + 1].ravel(), rtol=rtol, atol=atol, method="RK45")
+        with np.errstate(all="ignore"):  # an overflow ends in the failure below, not in warnings
+            sol = solve_ivp(rhs, (t[k + 1], t[k]), P[k + 1].ravel(), rtol=rtol, atol=atol, method="RK45")
         if not sol.success or not np.all(np.isfinite(sol.y[:, -1])):
             raise RiccatiFailure(f"backward Riccati integration failed at t = {t[k]:.3f} s: {sol.message}")
         Pk = sol.y[:, -1].reshape(n, n)
