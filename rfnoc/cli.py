@@ -75,6 +75,7 @@ def run_command(
     seed: Annotated[int | None, typer.Option(help="seed of the run's random stream [default: the scenario's]")] = None,
     out_dir: Annotated[Path, typer.Option("--out", help="directory for the log")] = Path("runs"),
     force: Annotated[bool, typer.Option(help="overwrite an existing log of the same name")] = False,
+    viz: Annotated[bool, typer.Option(help="add the Foxglove channels (/tf, /scene, /events, ...) to the log")] = True,
 ) -> None:
     """Run the closed loop of SCENARIO once, write its MCAP log and print its metrics."""
     try:
@@ -86,7 +87,7 @@ def run_command(
         except RiccatiFailure as e:
             failed = write_failed_run(sc, run_seed, out_dir, "riccati", str(e), (scenario.name, text), force)
             fail(f"{scenario}: {e}; the log {failed.path} records it", code=1)
-        result = run(prepared, run_seed, out_dir, (scenario.name, text), force)
+        result = run(prepared, run_seed, out_dir, (scenario.name, text), force, viz)
     except ScenarioError as e:
         if e.source is None:
             e = ScenarioError(e.message, str(scenario), e.field, e.line)
@@ -121,6 +122,7 @@ def sweep_command(
     resume: Annotated[bool, typer.Option(help="continue the sweep in --out, running only what is missing")] = False,
     seed: Annotated[int | None, typer.Option(help="root seed [default: the scenario's]")] = None,
     chunk: Annotated[int | None, typer.Option(help="runs per task [default: runs / workers, 32 to 1000]")] = None,
+    viz: Annotated[bool, typer.Option(help="add the Foxglove channels to the logs kept")] = False,
 ) -> None:
     """Run SCENARIO over a grid of sensing ranges (and other fields) x SEEDS repetitions, in parallel."""
     workers = workers or os.cpu_count() or 1
@@ -131,7 +133,7 @@ def sweep_command(
         axes: list[Axis] = ([parse_range(range_)] if range_ else []) + [parse_set(t) for t in set_ or []]
         plan = plan_sweep(
             sc, read_text(scenario).encode(), axes, seeds, sc.seed if seed is None else seed,
-            out_dir, logs, resume, workers, chunk,
+            out_dir, logs, resume, workers, chunk, viz,
         )  # fmt: skip
     except (ScenarioError, SweepError) as e:
         fail(str(e))

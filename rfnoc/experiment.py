@@ -20,6 +20,8 @@ from .core.nominal import InfeasibleTrajectory, flatness_nominal, tracking_nomin
 from .core.riccati import nominal_gains
 from .log import LogWriter, open_log, write_run
 from .scenario import Scenario, ScenarioError
+from .viz import SCHEMAS, Painter, RunView
+from .viz import TOPICS as VIZ_TOPICS
 
 
 @dataclass(frozen=True)
@@ -97,10 +99,11 @@ def run(
     out_dir: Path,
     scenario_file: tuple[str, bytes] | None = None,
     force: bool = False,
+    viz: bool = True,
 ) -> RunResult:
     """Simulate one run from ``SeedSequence(seed)`` and write its log under ``out_dir``."""
     path = out_dir / log_name(prepared.scenario, seed)
-    return run_logged(prepared, np.random.SeedSequence(seed), {"seed": str(seed)}, path, scenario_file, force)
+    return run_logged(prepared, np.random.SeedSequence(seed), {"seed": str(seed)}, path, scenario_file, force, viz)
 
 
 def run_logged(
@@ -110,8 +113,9 @@ def run_logged(
     path: Path,
     scenario_file: tuple[str, bytes] | None = None,
     force: bool = False,
+    viz: bool = False,
 ) -> RunResult:
-    """Simulate one run from ``seed`` and write its log to ``path``.
+    """Simulate one run from ``seed`` and write its log to ``path`` (with the Foxglove channels if ``viz``).
 
     ``seed_record`` says in the ``rfnoc.scenario`` record how to draw the same stream again.
     """
@@ -125,9 +129,17 @@ def run_logged(
     with open_log(path, __version__, force=force) as w:
         # What the run is comes first, so a log cut short still says it (see rfnoc recover).
         _describe_run(w, p.scenario, p.model, seed_record, scenario_file)
+        topics, extra = None, None
+        if viz:
+            view = RunView(
+                nom.t, nom.desired, nom.pose, tr.truth[0], tr.estimate[0], tr.covariance[0], tr.heard[0],
+                outcome.errors.saturated[0], p.model.sensing.positions, float(p.model.sensing.range), status, reason,
+            )  # fmt: skip
+            topics = {topic: (name, SCHEMAS[name]) for topic, name in VIZ_TOPICS.items()}
+            extra = Painter(view).messages
         write_run(
             w, nom.t, nom.desired, nom.pose, nom.u, tr.truth[0], tr.estimate[0], tr.covariance[0],
-            tr.heard[0], tr.readings[0], tr.control[0], gains.P, gains.C,
+            tr.heard[0], tr.readings[0], tr.control[0], gains.P, gains.C, topics, extra,
         )  # fmt: skip
         w.metadata("rfnoc.summary", summary_record(metrics, status, reason))
     return RunResult(path, metrics, status, reason)

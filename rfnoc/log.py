@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import json
 import os
-from collections.abc import Iterator
+from collections.abc import Callable, Iterable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
@@ -124,8 +124,13 @@ def write_run(
     control: Array,
     gain_P: Array,
     gain_C: Array,
+    extra_topics: dict[str, tuple[str, dict[str, Any]]] | None = None,
+    extra: Callable[[int], Iterable[tuple[str, dict[str, Any]]]] | None = None,
 ) -> None:
     """Write one run's analysis topics, one message per topic per sample, in time order.
+
+    ``extra_topics`` (topic -> schema name, JSON schema) and ``extra(k)`` add channels, written
+    after the analysis messages of each sample (the Foxglove view, see :mod:`rfnoc.viz`).
 
     ``u_nominal`` and ``control`` have N rows; the nominal's input at t_N repeats the
     last one (it is held), while /control and /gain stop at t_N-1, the last sample
@@ -145,6 +150,8 @@ def write_run(
         "gC": _json_rows(gain_C.reshape(-1, 6)),
     }
     ids = np.arange(heard.shape[1])
+    for topic, (name, schema) in (extra_topics or {}).items():
+        w.channel(topic, schema, name)
     for k in range(t.size):
         tk, ns = rows["t"][k], int(round(t[k] * NS))
         d, q, e, u = rows["desired"][k], rows["truth"][k], rows["estimate"][k], rows["u_nom"][k]
@@ -159,6 +166,9 @@ def write_run(
             c = rows["control"][k]
             w.message("/control", ns, {"t": tk, "uR": c[0], "uL": c[1]})
             w.message("/gain", ns, {"t": tk, "P": rows["gP"][k], "C": rows["gC"][k]})
+        if extra is not None:
+            for topic, payload in extra(k):
+                w.message(topic, ns, payload)
         w.flush()
 
 
@@ -246,7 +256,7 @@ def recover(part: Path, out: Path, version: str, force: bool = False) -> tuple[i
 
     schemas: dict[int, Schema] = {}
     channels: dict[int, Channel] = {}
-    messages: dict[str, list[Message]] = {}
+    messages: list[Message] = []  # in file order, which is the order they were written
     metadata: dict[str, dict[str, str]] = {}
     attachments: list[Attachment] = []
     with open(part, "rb") as f:
@@ -257,7 +267,7 @@ def recover(part: Path, out: Path, version: str, force: bool = False) -> tuple[i
                 elif isinstance(rec, Channel):
                     channels[rec.id] = rec
                 elif isinstance(rec, Message):
-                    messages.setdefault(channels[rec.channel_id].topic, []).append(rec)
+                    messages.append(rec)
                 elif isinstance(rec, Metadata):
                     metadata[rec.name] = dict(rec.metadata)
                 elif isinstance(rec, Attachment):
@@ -266,22 +276,32 @@ def recover(part: Path, out: Path, version: str, force: bool = False) -> tuple[i
             pass
     if "rfnoc.model" not in metadata:
         raise ValueError(f"{part}: holds no rfnoc.model record: not an rfnoc log, or cut before anything was written")
-    kept = min((len(messages.get(t, [])) for t in TOPICS), default=0)
+    by_topic: dict[str, list[Message]] = {}
+    for m in messages:
+        by_topic.setdefault(channels[m.channel_id].topic, []).append(m)
+    kept = min((len(by_topic.get(t, [])) for t in TOPICS), default=0)
+    # Analysis topics up to the last sample complete on all of them; other channels up to its time.
+    until = by_topic["/truth"][kept - 1].log_time if kept else -1
+    counts = dict.fromkeys(TOPICS, 0)
     with open_log(out, version, force=force) as w:
         for name in ("rfnoc.model", "rfnoc.scenario"):
             if name in metadata:
                 w.metadata(name, metadata[name])
         for a in attachments:
             w.attachment(a.name, a.media_type, a.data)
-        by_topic = {c.topic: c for c in channels.values()}
-        for k in range(kept):
-            for topic in TOPICS:
-                m = messages[topic][k]
-                if not w.has_channel(topic):
-                    s = schemas[by_topic[topic].schema_id]
-                    w.channel(topic, json.loads(s.data), s.name)
-                w.raw(topic, m.log_time, m.data)
-        last = json.loads(messages["/truth"][kept - 1].data)["t"] if kept else float("nan")
+        for m in messages:
+            topic = channels[m.channel_id].topic
+            if topic in counts:
+                if counts[topic] >= kept:
+                    continue
+                counts[topic] += 1
+            elif m.log_time > until:
+                continue
+            if not w.has_channel(topic):
+                schema = schemas[channels[m.channel_id].schema_id]
+                w.channel(topic, json.loads(schema.data), schema.name)
+            w.raw(topic, m.log_time, m.data)
+        last = json.loads(by_topic["/truth"][kept - 1].data)["t"] if kept else float("nan")
         reason = f"recovered from {part.name}: {kept} complete samples, up to t = {last} s"
         w.metadata("rfnoc.summary", {"json": "{}", "status": "recovered", "reason": reason})
     return kept, last

@@ -258,6 +258,7 @@ class Chunk:
     root_seed: int
     logs: tuple[tuple[Point, int], ...]
     log_dir: str | None
+    viz: bool = False
 
     @property
     def key(self) -> str:
@@ -304,7 +305,8 @@ def run_chunk(chunk: Chunk) -> list[dict[str, Any]]:
         for pt, rep in chunk.logs:
             path = Path(chunk.log_dir) / f"{run_id(pt.point_id, rep)}.mcap"
             record = {"seed": str(chunk.root_seed), "rep": str(rep), "seed_entropy": json.dumps([chunk.root_seed, rep])}
-            run_logged(chunk.prepared[pt.point_id], run_seed(chunk.root_seed, rep), record, path, force=True)
+            seed = run_seed(chunk.root_seed, rep)
+            run_logged(chunk.prepared[pt.point_id], seed, record, path, force=True, viz=chunk.viz)
     return rows
 
 
@@ -332,6 +334,7 @@ def make_chunks(
     chunk_runs: int,
     logs: str,
     log_dir: Path,
+    viz: bool = False,
 ) -> list[Chunk]:
     """Chunks of at most ``chunk_runs`` runs, each from points of one batch key."""
     groups: dict[str, list[tuple[Point, int]]] = {}
@@ -343,7 +346,7 @@ def make_chunks(
             part = tuple(runs[i : i + chunk_runs])
             wanted = tuple((pt, r) for pt, r in part if logs == "all" or (logs == "first" and r == 0))
             used = {pt.point_id: prepared[pt.point_id] for pt, _ in part}
-            chunks.append(Chunk(part, used, root_seed, wanted, str(log_dir) if wanted else None))
+            chunks.append(Chunk(part, used, root_seed, wanted, str(log_dir) if wanted else None, viz))
     return chunks
 
 
@@ -483,6 +486,7 @@ def plan_sweep(
     resume: bool,
     workers: int,
     chunk_runs: int | None = None,
+    viz: bool = False,
 ) -> SweepPlan:
     """Validate the grid, prepare each plan once, set up (or reopen) the sweep directory."""
     if seeds < 1:
@@ -523,7 +527,7 @@ def plan_sweep(
             todo[pt.point_id] = []
     remaining = sum(len(v) for v in todo.values())
     size = chunk_runs or chunk_size(remaining, workers)
-    chunks = make_chunks(points, prepared, todo, root_seed, size, logs, out / "logs")
+    chunks = make_chunks(points, prepared, todo, root_seed, size, logs, out / "logs", viz)
     if any(c.logs for c in chunks):
         (out / "logs").mkdir(exist_ok=True)
     return SweepPlan(out, defn, points, chunks, len(points) * seeds - remaining, len(points) * seeds, table)

@@ -16,7 +16,7 @@ from rfnoc.report import recompute_metrics
 @pytest.fixture(scope="module")
 def logged(paper_prepared, tmp_path_factory):
     out = tmp_path_factory.mktemp("runs")
-    return run(paper_prepared, 5, out, ("paper.yaml", b"name: paper\n")), out
+    return run(paper_prepared, 5, out, ("paper.yaml", b"name: paper\n"), viz=False), out
 
 
 def test_log_reads_back_equal_to_the_simulation(paper_prepared, logged):
@@ -97,7 +97,7 @@ def test_metrics_recomputed_from_the_log_equal_the_runs(logged):
 
 def test_same_seed_gives_a_byte_identical_log(paper_prepared, logged, tmp_path):
     result, _ = logged
-    again = run(paper_prepared, 5, tmp_path, ("paper.yaml", b"name: paper\n"))
+    again = run(paper_prepared, 5, tmp_path, ("paper.yaml", b"name: paper\n"), viz=False)
     assert again.path.read_bytes() == result.path.read_bytes()
 
 

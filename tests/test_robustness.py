@@ -10,6 +10,7 @@ import pytest
 import yaml
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from mcap.reader import make_reader
 from typer.testing import CliRunner
 
 from rfnoc import cli
@@ -35,7 +36,7 @@ def raw(self, topic, t_ns, data):
     global written
     real(self, topic, t_ns, data)
     written += 1
-    if written == 3000:  # about 430 of 601 samples in: die as a power cut would
+    if written == 3000:  # about 230 of 601 samples in (13 messages each): die as a power cut would
         os.kill(os.getpid(), signal.SIGKILL)
 log.LogWriter.raw = raw
 run(prepare(load_scenario(sys.argv[1])), 7, __import__("pathlib").Path(sys.argv[2]))
@@ -52,12 +53,15 @@ def test_a_run_killed_mid_write_leaves_no_final_log_and_recover_salvages_it(tmp_
     assert res.exit_code == 0, res.output
     log = read_run(tmp_path / "paper-seed7.recovered.mcap")
     kept = log.t.size
-    assert 300 < kept < 430  # what the flushed chunks held; the chunk being written is lost
+    assert 150 < kept < 300  # what the flushed chunks held (3000 messages, viz on); the open chunk is lost
     tr = simulate(paper_prepared.model, paper_prepared.plan, paper_prepared.start, [np.random.SeedSequence(7)],
                   record=True).trace  # fmt: skip
     assert np.array_equal(log.truth, tr.truth[0, :kept]) and np.array_equal(log.control, tr.control[0, :kept])
     assert log.metadata["rfnoc.summary"]["status"] == "recovered"
     assert "rfnoc.model" in log.metadata and log.attachments == {}
+    with open(tmp_path / "paper-seed7.recovered.mcap", "rb") as f:  # the Foxglove channels come along
+        topics = {c.topic for c in make_reader(f).get_summary().channels.values()}
+    assert {"/tf", "/scene", "/metrics"} <= topics
     again = runner.invoke(app, ["recover", str(part)])
     assert again.exit_code == 2 and "--force" in again.stderr
     report = runner.invoke(app, ["report", str(tmp_path / "paper-seed7.recovered.mcap")])

@@ -22,7 +22,10 @@ let last = -1n, ordered = true;
 for await (const m of reader.readMessages({ validateCrcs: true })) {
   const topic = reader.channelsById.get(m.channelId).topic;
   const body = JSON.parse(new TextDecoder().decode(m.data));
-  if (BigInt(Math.round(body.t * 1e9)) !== m.logTime) throw new Error(`bad time on ${topic}`);
+  // analysis topics carry t in seconds; Foxglove ones a {sec, nsec} timestamp (or one per transform)
+  const stamp = body.timestamp ?? body.transforms?.[0]?.timestamp;
+  const ns = body.t !== undefined ? BigInt(Math.round(body.t * 1e9)) : stamp ? BigInt(stamp.sec) * 1000000000n + BigInt(stamp.nsec) : m.logTime;
+  if (ns !== m.logTime) throw new Error(`bad time on ${topic}`);
   if (m.logTime < last) ordered = false;
   last = m.logTime;
   counts[topic] = (counts[topic] ?? 0) + 1;
