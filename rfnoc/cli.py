@@ -83,7 +83,7 @@ def run_command(
         text = read_text(scenario).encode()
         run_seed = sc.seed if seed is None else seed
         try:
-            prepared = prepare(sc)
+            prepared = prepare(sc, cache=True)
         except RiccatiFailure as e:
             failed = write_failed_run(sc, run_seed, out_dir, "riccati", str(e), (scenario.name, text), force)
             fail(f"{scenario}: {e}; the log {failed.path} records it", code=1)

@@ -34,8 +34,20 @@ class Prepared:
     start: EstimatorStart
 
 
-def prepare(scenario: Scenario) -> Prepared:
-    """Nominal trajectory and Riccati gains for a scenario (no randomness involved)."""
+def prepare(scenario: Scenario, cache: bool = False) -> Prepared:
+    """Nominal trajectory and Riccati gains for a scenario (no randomness involved).
+
+    With ``cache``, a plan solved before for the same plan fields is read from the disk
+    cache (:mod:`rfnoc.plan_cache`) instead of solved again.
+    """
+    if cache:
+        from . import plan_cache
+
+        plan = plan_cache.load(scenario)
+        if plan is None:
+            plan = prepare(scenario).plan
+            plan_cache.store(scenario, plan)
+        return Prepared(scenario, scenario.model(), plan, scenario.estimator_start())
     model = scenario.model()
     t, start = scenario.times(), np.asarray(scenario.nominal.start)
     try:

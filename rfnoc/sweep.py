@@ -38,10 +38,10 @@ from .core.noise import NoiseModel
 from .core.riccati import RiccatiFailure
 from .core.sensing import Sensing
 from .experiment import Prepared, prepare, run_logged
+from .plan_cache import PLAN_FIELDS
 from .scenario import Scenario, ScenarioError, validate_data, yaml_load
 
 RANGE_PATH = "sensing.range"
-PLAN_FIELDS = ("time", "robot", "trajectory", "nominal", "controller")  # what the plan depends on
 AGGREGATED = ("E_desired", "E_nominal", "rmse_position", "visible_mean", "blind_fraction", "nees_mean")
 LOG_POLICIES = ("none", "first", "all")
 
@@ -223,7 +223,7 @@ def prepare_points(points: Sequence[Point]) -> tuple[dict[str, Prepared], dict[s
         try:
             if pt.plan_key not in plans:
                 try:
-                    plans[pt.plan_key] = prepare(pt.scenario)
+                    plans[pt.plan_key] = prepare(pt.scenario, cache=True)
                 except RiccatiFailure as e:
                     plans[pt.plan_key] = e
             base = plans[pt.plan_key]

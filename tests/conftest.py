@@ -1,6 +1,11 @@
+import os
+import tempfile
 from pathlib import Path
 
 import pytest
+
+# The plan cache of the tests (and of the processes they start) is their own, not the user's.
+os.environ["RFNOC_CACHE_DIR"] = tempfile.mkdtemp(prefix="rfnoc-test-cache-")
 
 from rfnoc.experiment import Prepared, prepare
 from rfnoc.scenario import Scenario, load_scenario

@@ -152,7 +152,7 @@ def test_logs_first_writes_repetition_zero_of_each_point(tmp_path):
 def test_the_plan_is_solved_once_per_distinct_plan(monkeypatch):
     calls = []
     real = sweep_mod.prepare
-    monkeypatch.setattr(sweep_mod, "prepare", lambda sc: calls.append(sc) or real(sc))
+    monkeypatch.setattr(sweep_mod, "prepare", lambda sc, **kw: calls.append(sc) or real(sc, **kw))
     sc = load_scenario(PAPER)
     axes = [sweep_mod.parse_range("2:5:1"), sweep_mod.parse_set("noise.measurement.std=0.1,0.2")]
     defn = sweep_mod.SweepDefinition(sc.model_dump(mode="json"), tuple(axes), 2, 1)

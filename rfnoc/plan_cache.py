@@ -1,0 +1,76 @@
+"""A disk cache of solved plans (nominal and Riccati gains), so repeated runs skip the solve.
+
+The plan depends only on robot, time, trajectory, nominal and controller; the key is a
+digest of those fields, rfnoc's version and the source of the modules that compute it,
+so editing the code never reuses a stale plan. Entries are written atomically; one that
+cannot be read is recomputed, never trusted. ``RFNOC_CACHE_DIR`` moves the cache
+(default ``~/.cache/rfnoc``); set it to an empty string to switch the cache off.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+
+from . import __version__
+from .core import kinematics, nominal, riccati, trajectories
+from .core.closed_loop import Plan
+from .core.nominal import Nominal
+from .core.riccati import Gains
+from .scenario import Scenario
+
+PLAN_FIELDS = ("time", "robot", "trajectory", "nominal", "controller")
+_ARRAYS = ("t", "desired", "pose", "u", "P", "C")
+
+
+def cache_dir() -> Path | None:
+    value = os.environ.get("RFNOC_CACHE_DIR")
+    if value is None:
+        return Path.home() / ".cache" / "rfnoc"
+    return Path(value) if value else None
+
+
+def _source_digest() -> str:
+    h = hashlib.sha256(__version__.encode())
+    for module in (kinematics, nominal, riccati, trajectories):
+        h.update(Path(module.__file__ or "").read_bytes())
+    return h.hexdigest()
+
+
+def plan_key(scenario: Scenario) -> str:
+    resolved = scenario.model_dump(mode="json")
+    fields = json.dumps({k: resolved[k] for k in PLAN_FIELDS}, sort_keys=True)
+    return hashlib.sha256((_source_digest() + fields).encode()).hexdigest()[:32]
+
+
+def load(scenario: Scenario) -> Plan | None:
+    root = cache_dir()
+    if root is None:
+        return None
+    path = root / f"plan-{plan_key(scenario)}.npz"
+    try:
+        with np.load(path) as data:
+            a = {k: np.array(data[k]) for k in _ARRAYS}
+    except (OSError, KeyError, ValueError, EOFError):
+        return None  # absent or damaged: solve again
+    return Plan(Nominal(a["t"], a["desired"], a["pose"], a["u"]), Gains(a["P"], a["C"]))
+
+
+def store(scenario: Scenario, plan: Plan) -> None:
+    root = cache_dir()
+    if root is None:
+        return
+    try:
+        root.mkdir(parents=True, exist_ok=True)
+        path = root / f"plan-{plan_key(scenario)}.npz"
+        tmp = path.with_name(f"{path.name}.{os.getpid()}.tmp")
+        n, g = plan.nominal, plan.gains
+        with open(tmp, "wb") as f:
+            np.savez(f, t=n.t, desired=n.desired, pose=n.pose, u=n.u, P=g.P, C=g.C)
+        os.replace(tmp, path)
+    except OSError:
+        pass  # a cache that cannot be written only costs time
