@@ -22,7 +22,7 @@ from .metrics import StepErrors
 from .noise import NoiseModel, NoiseStreams, actuator_noise, measurement_noise
 from .nominal import Nominal
 from .riccati import Gains
-from .sensing import Sensing, rho
+from .sensing import Sensing, in_range, rho
 
 Array = NDArray[np.float64]
 
@@ -134,7 +134,7 @@ def simulate(
             normal, uniform = streams.sample(k)
             dx, dy = tx[:, None] - sx, ty[:, None] - sy
             d2 = dx * dx + dy * dy
-            heard = d2 <= range2
+            heard = in_range(d2, range2)
             count = heard.sum(axis=1)
             z: Array = np.where(heard, rho(d2, range2, rho_gain), 0.0)
             z += measurement_noise(measurement, normal[:, 2:], None if uniform is None else uniform[:, 1], heard)

@@ -25,7 +25,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .kinematics import Robot, arc_with_jacobians, wrap_angle
-from .sensing import Sensing
+from .sensing import Sensing, range_terms, rho, rho_slope
 
 Array = NDArray[np.float64]
 Mask = NDArray[np.bool_]
@@ -93,12 +93,9 @@ def update_belief(
     per-component measurement variance.
     """
     dx, dy = b.x[:, None] - sensors[:, 0], b.y[:, None] - sensors[:, 1]
-    # With diff = d^2 - range^2 masked to the heard sensors inside the estimate's range,
-    # rho = k diff^2 and its gradient is 4 k diff (dx, dy): the rows of H, zero elsewhere.
-    diff = dx * dx + dy * dy - range2
-    diff = np.where(heard & (diff <= 0.0), diff, 0.0)
-    nu = np.where(heard, z - z_mean - k * diff * diff, 0.0)
-    scale = 4.0 * k * diff
+    d2 = dx * dx + dy * dy
+    nu = np.where(heard, z - z_mean - rho(d2, range2, k), 0.0)
+    scale = np.where(heard, rho_slope(d2, range2, k), 0.0)  # rows of H: scale (dx, dy, 0), zero where not heard
     gx, gy = scale * dx, scale * dy
     w = 1.0 / z_var
     l00, l01, l11 = (gx * gx).sum(1) * w, (gx * gy).sum(1) * w, (gy * gy).sum(1) * w
@@ -136,8 +133,7 @@ def update(
     sensing: Sensing, x: Array, P: Array, z: Array, heard: Mask, z_mean: float | Array, z_var: Array
 ) -> tuple[Array, Array]:
     """:func:`update_belief` on estimates ``x[R, 3]`` and covariances ``P[R, 3, 3]``."""
-    range2 = sensing.range * sensing.range
-    k = sensing.peak / (range2 * range2)
+    range2, k = range_terms(sensing)
     col = lambda v: np.broadcast_to(np.asarray(v, dtype=float), (x.shape[0],))[:, None]  # noqa: E731
     b = update_belief(sensing.positions, Belief.from_arrays(x, P), z, heard, col(range2), col(k), col(z_mean), z_var)
     return b.pose(), b.covariance()

@@ -37,31 +37,40 @@ def offsets(sensing: Sensing, p: Array) -> Array:
     return p[..., None, :] - sensing.positions
 
 
+def in_range(d2: Array, range2: Array | float) -> NDArray[np.bool_]:
+    """The robot hears a sensor when their distance is at most the range (inclusive)."""
+    return d2 <= range2
+
+
 def rho(d2: Array, range2: Array | float, k: Array | float) -> Array:
-    """``k (d^2 - range^2)^2`` inside range, else 0, with ``k = peak / range^4`` (the engine's form)."""
-    return np.where(d2 <= range2, k * (d2 - range2) ** 2, 0.0)
+    """Signal strength from squared distance: ``k (d^2 - range^2)^2`` in range, else 0; ``k = peak / range^4``."""
+    return np.where(in_range(d2, range2), k * (d2 - range2) ** 2, 0.0)
+
+
+def rho_slope(d2: Array, range2: Array | float, k: Array | float) -> Array:
+    """The factor c with ``d rho / d(x, y) = c (x - x_j, y - y_j)``: ``4 k (d^2 - range^2)`` in range, else 0.
+
+    It vanishes at d = 0 and at the rim, where a sensor carries no information.
+    """
+    return np.where(in_range(d2, range2), 4.0 * k * (d2 - range2), 0.0)
+
+
+def range_terms(sensing: Sensing) -> tuple[Array | float, Array | float]:
+    """``range^2`` and ``k = peak / range^4``, computed the way the engine does."""
+    range2 = sensing.range * sensing.range
+    return range2, sensing.peak / (range2 * range2)
 
 
 def signal_strength(sensing: Sensing, d2: Array) -> Array:
     """rho as a function of squared distance: ``peak/range^4 (d^2 - range^2)^2`` inside range, else 0."""
-    R2 = sensing.range * sensing.range
-    return rho(d2, R2, sensing.peak / (R2 * R2))
-
-
-def gradient_scale(sensing: Sensing, d2: Array) -> Array:
-    """The factor c with ``d rho / d(x, y) = c (x - x_j, y - y_j)``: ``4 peak/range^4 (d^2 - range^2)``
-    inside range, else 0. It vanishes at d = 0 and at the rim, where a sensor carries no information.
-    """
-    R2 = sensing.range * sensing.range
-    return np.where(d2 <= R2, 4.0 * sensing.peak / (R2 * R2) * (d2 - R2), 0.0)
+    return rho(d2, *range_terms(sensing))
 
 
 def signal_gradient(sensing: Sensing, delta: Array) -> Array:
     """d rho / d(x, y) ``[..., S, 2]`` given robot-minus-sensor offsets ``delta[..., S, 2]``."""
-    return gradient_scale(sensing, np.sum(delta**2, axis=-1))[..., None] * delta
+    return rho_slope(np.sum(delta**2, axis=-1), *range_terms(sensing))[..., None] * delta
 
 
-def visible(sensing: Sensing, p: Array) -> Array:
+def visible(sensing: Sensing, p: Array) -> NDArray[np.bool_]:
     """Boolean ``[..., S]``: sensors within range (d <= range, inclusive) of positions ``p``."""
-    d2 = np.sum(offsets(sensing, p) ** 2, axis=-1)
-    return d2 <= sensing.range * sensing.range
+    return in_range(np.sum(offsets(sensing, p) ** 2, axis=-1), sensing.range * sensing.range)
