@@ -8,6 +8,7 @@ Not a test: run it by hand and read the table. Times are wall seconds, median of
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import subprocess
 import sys
@@ -32,14 +33,34 @@ def main() -> None:
     args = ap.parse_args()
     out = Path(tempfile.mkdtemp())
 
-    def whole() -> None:
-        cmd = [sys.executable, "-m", "rfnoc", "run", args.scenario, "--out", str(out), "--force"]
-        subprocess.run(cmd, check=True, capture_output=True)
+    def whole(*extra: str, cache: str) -> None:
+        cmd = [sys.executable, "-m", "rfnoc", "run", args.scenario, "--out", str(out), "--force", *extra]
+        subprocess.run(cmd, check=True, capture_output=True, env={**os.environ, "RFNOC_CACHE_DIR": cache})
 
-    rows = [("rfnoc run, whole process", median_time(whole, args.repeat))]
-    t0 = time.perf_counter()
-    subprocess.run([sys.executable, "-c", "import rfnoc.cli"], check=True)
-    rows.append(("  start-up: python + imports (one process)", time.perf_counter() - t0))
+    warm = tempfile.mkdtemp()
+    whole(cache=warm)  # fill the plan cache once
+    rows = [
+        ("rfnoc run, whole process, plan cache cold", median_time(lambda: whole(cache=""), args.repeat)),
+        ("rfnoc run, whole process, plan cache warm", median_time(lambda: whole(cache=warm), args.repeat)),
+        (
+            "rfnoc run --no-viz, whole process, cache cold",
+            median_time(lambda: whole("--no-viz", cache=""), args.repeat),
+        ),
+        (
+            "rfnoc run --no-viz, whole process, cache warm",
+            median_time(lambda: whole("--no-viz", cache=warm), args.repeat),
+        ),  # fmt: skip
+        (
+            "  start-up: python + imports",
+            median_time(lambda: subprocess.run([sys.executable, "-c", "import rfnoc.cli"], check=True), args.repeat),
+        ),  # fmt: skip
+        (
+            "  import scipy.integrate (continuous Riccati only)",
+            median_time(
+                lambda: subprocess.run([sys.executable, "-c", "import scipy.integrate"], check=True), args.repeat
+            ),
+        ),  # fmt: skip
+    ]
 
     import numpy as np
 
@@ -75,13 +96,22 @@ def main() -> None:
                 lambda: simulate(p.model, p.plan, p.start, [np.random.SeedSequence(1)], record=True), args.repeat
             ),
         ),
-        ("  simulate + write the MCAP log", median_time(lambda: run(p, 1, out, force=True), args.repeat)),
+        (
+            "  simulate + write the log, --no-viz",
+            median_time(lambda: run(p, 1, out, force=True, viz=False), args.repeat),
+        ),
+        (
+            "  simulate + write the log, with viz",
+            median_time(lambda: run(p, 1, out, force=True, viz=True), args.repeat),
+        ),
     ]
+    size_viz = (out / f"{sc.name}-seed1.mcap").stat().st_size
+    run(p, 1, out, force=True, viz=False)
     size = (out / f"{sc.name}-seed1.mcap").stat().st_size
-    print(f"{'stage':48s} {'seconds':>8s}")
+    print(f"{'stage':50s} {'seconds':>8s}")
     for name, sec in rows:
-        print(f"{name:48s} {sec:8.3f}")
-    print(f"log size: {size / 1024:.0f} KiB")
+        print(f"{name:50s} {sec:8.3f}")
+    print(f"log size: {size / 1024:.0f} KiB without viz, {size_viz / 1024:.0f} KiB with")
 
 
 if __name__ == "__main__":
