@@ -104,3 +104,15 @@ def test_two_processes_write_identical_logs(tmp_path):
         cmd = [sys.executable, "-m", "rfnoc", "run", str(CONFIGS / "circle.yaml"), "--out", str(tmp_path / d)]
         subprocess.run(cmd, check=True, capture_output=True)
     assert (tmp_path / "a" / "circle-seed1.mcap").read_bytes() == (tmp_path / "b" / "circle-seed1.mcap").read_bytes()
+
+
+@pytest.mark.parametrize("make, expected", [("dir", "is a directory"), ("binary", "cannot be read")])
+def test_an_unreadable_scenario_file(make, expected, tmp_path):
+    path = tmp_path / "scenario.yaml"
+    if make == "dir":
+        path.mkdir()
+    else:
+        path.write_bytes(b"\xff\xfe\x00name: x\n")
+    res = runner.invoke(app, ["run", str(path), "--out", str(tmp_path / "out")])
+    assert res.exit_code == 2 and expected in res.stderr and str(path) in res.stderr
+    assert "Traceback" not in res.output
