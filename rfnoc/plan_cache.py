@@ -9,6 +9,7 @@ cannot be read is recomputed, never trusted. ``RFNOC_CACHE_DIR`` moves the cache
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import os
@@ -34,6 +35,7 @@ def cache_dir() -> Path | None:
     return Path(value) if value else None
 
 
+@functools.cache
 def _source_digest() -> str:
     h = hashlib.sha256(__version__.encode())
     for module in (kinematics, nominal, riccati, trajectories):

@@ -38,7 +38,7 @@ from .core.noise import NoiseModel
 from .core.riccati import RiccatiFailure
 from .core.sensing import Sensing
 from .experiment import Prepared, prepare, run_logged
-from .plan_cache import PLAN_FIELDS
+from .plan_cache import plan_key
 from .scenario import Scenario, ScenarioError, validate_data, yaml_load
 
 RANGE_PATH = "sensing.range"
@@ -188,8 +188,7 @@ def expand(defn: SweepDefinition) -> list[Point]:
             continue
         resolved = sc.model_dump(mode="json")
         resolved.pop("seed")
-        plan_key = _digest({k: resolved[k] for k in PLAN_FIELDS})[:16]
-        points.append(Point(coords, sc, _digest(resolved)[:12], plan_key, _digest(_shared_part(resolved))[:16]))
+        points.append(Point(coords, sc, _digest(resolved)[:12], plan_key(sc), _digest(_shared_part(resolved))[:16]))
     if bad:
         raise SweepError(f"{len(bad)} grid point{'s are' if len(bad) > 1 else ' is'} invalid:\n" + "\n".join(bad))
     return points

@@ -226,9 +226,7 @@ class Painter:
         v, ns = self.v, self.ns[k]
         stamp = _time(ns)
         if not self.finite[k]:
-            for level, text in events(v, k):
-                yield "/events", {"timestamp": stamp, "level": LOG_LEVELS[level], "message": text, "name": "rfnoc",
-                                  "file": "", "line": 0}  # fmt: skip
+            yield from self._events(stamp, k)
             return
         poses = {name: self._pose(name, k) for name in ("truth", "estimate", "nominal")}
         yield "/tf", {"transforms": [
@@ -260,7 +258,10 @@ class Painter:
         m = self.metrics[k]
         yield "/metrics", {"t": float(v.t[k]), "error_nominal": m[0], "error_desired": m[1], "estimate_error": m[2],
                            "heading_error": m[3], "heard": int(heard.size), "sigma_position": m[4]}  # fmt: skip
-        for level, text in events(v, k):
+        yield from self._events(stamp, k)
+
+    def _events(self, stamp: dict[str, int], k: int) -> Iterator[tuple[str, dict[str, Any]]]:
+        for level, text in events(self.v, k):
             yield "/events", {"timestamp": stamp, "level": LOG_LEVELS[level], "message": text, "name": "rfnoc",
                               "file": "", "line": 0}  # fmt: skip
 
