@@ -17,7 +17,7 @@ from .core.metrics import METRICS
 from .core.riccati import RiccatiFailure
 from .experiment import RunResult, prepare, run, write_failed_run
 from .log import LogExists
-from .scenario import ScenarioError, load_scenario, read_text
+from .scenario import ScenarioError, read_scenario
 from .sweep import AGGREGATED, Axis, SweepError, SweepPlan, finish_sweep, parse_range, parse_set, plan_sweep
 
 app = typer.Typer(add_completion=False, no_args_is_help=True, help=__doc__, pretty_exceptions_enable=False)
@@ -79,8 +79,7 @@ def run_command(
 ) -> None:
     """Run the closed loop of SCENARIO once, write its MCAP log and print its metrics."""
     try:
-        sc = load_scenario(scenario)
-        text = read_text(scenario).encode()
+        sc, text = read_scenario(scenario)
         run_seed = sc.seed if seed is None else seed
         try:
             prepared = prepare(sc, cache=True)
@@ -129,10 +128,10 @@ def sweep_command(
     if executor not in ("local", "dask"):
         fail(f"--executor must be local or dask, not {executor!r}")
     try:
-        sc = load_scenario(scenario)
+        sc, text = read_scenario(scenario)
         axes: list[Axis] = ([parse_range(range_)] if range_ else []) + [parse_set(t) for t in set_ or []]
         plan = plan_sweep(
-            sc, read_text(scenario).encode(), axes, seeds, sc.seed if seed is None else seed,
+            sc, text, axes, seeds, sc.seed if seed is None else seed,
             out_dir, logs, resume, workers, chunk, viz,
         )  # fmt: skip
     except (ScenarioError, SweepError) as e:
@@ -380,7 +379,7 @@ def validate_command(
     import yaml
 
     try:
-        sc = load_scenario(scenario)
+        sc = read_scenario(scenario)[0]
         prepare(sc)
     except ScenarioError as e:
         fail(str(e) if e.source else f"{scenario}: {e}")

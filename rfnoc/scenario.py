@@ -31,12 +31,42 @@ Matrix = list[float] | list[list[float]]
 Count = Annotated[int, Field(ge=1)]
 
 
+MAX_FILE_BYTES = 1 << 20  # a scenario is a page of YAML; more is a wrong path (/dev/zero, a log)
+MAX_STEPS = 10**8  # horizon / dt beyond this cannot be held in memory on any machine (23 floats per step)
+_INT, _FLOAT = "tag:yaml.org,2002:int", "tag:yaml.org,2002:float"
+
+
 class YamlLoader(yaml.SafeLoader):
-    """PyYAML's safe loader, reading ``1e-3`` as a float as YAML 1.2 does (YAML 1.1 wants ``1.0e-3``)."""
+    """PyYAML's safe loader with three YAML 1.1 traps closed: ``1e-3`` is a float (as in YAML 1.2),
+    ``1:00`` is not the sexagesimal number 60 but a string, and a key given twice is an error."""
+
+    def construct_mapping(self, node: yaml.MappingNode, deep: bool = False) -> dict[Any, Any]:
+        first: dict[Any, int] = {}
+        for key_node, _ in node.value:
+            key = self.construct_object(key_node, deep=True)
+            if not isinstance(key, (str, int, float, bool)):
+                continue  # unhashable keys are refused by construct_mapping itself
+            line = key_node.start_mark.line + 1
+            if key in first:
+                raise yaml.constructor.ConstructorError(
+                    None, None, f"duplicate key '{key}' on lines {first[key]} and {line}", key_node.start_mark
+                )
+            first[key] = line
+        return super().construct_mapping(node, deep)
 
 
+# The resolvers of SafeLoader, with int and float replaced by forms without sexagesimal (1:00).
+YamlLoader.yaml_implicit_resolvers = {
+    first: [(tag, rx) for tag, rx in resolvers if tag not in (_INT, _FLOAT)]
+    for first, resolvers in yaml.SafeLoader.yaml_implicit_resolvers.items()
+}
 YamlLoader.add_implicit_resolver(
-    "tag:yaml.org,2002:float",
+    _INT,
+    re.compile(r"^(?:[-+]?0b[0-1_]+|[-+]?0[0-7_]+|[-+]?(?:0|[1-9][0-9_]*)|[-+]?0x[0-9a-fA-F_]+)$"),
+    list("-+0123456789"),
+)
+YamlLoader.add_implicit_resolver(
+    _FLOAT,
     re.compile(
         r"""^(?:[-+]?(?:[0-9][0-9_]*)\.[0-9_]*(?:[eE][-+]?[0-9]+)?
         |[-+]?(?:[0-9][0-9_]*)(?:[eE][-+]?[0-9]+)
@@ -50,7 +80,22 @@ YamlLoader.add_implicit_resolver(
 
 
 def yaml_load(text: str) -> Any:
-    return yaml.load(text, Loader=YamlLoader)  # noqa: S506 - a SafeLoader subclass
+    """Parse YAML text (see :class:`YamlLoader`); every failure is a ``yaml.YAMLError``."""
+    return _parse(text)[0]
+
+
+def _parse(text: str) -> tuple[Any, yaml.Node | None]:
+    """The data and the node tree (for line numbers) of a YAML document, from one parse."""
+    loader = YamlLoader(text)
+    try:
+        root = loader.get_single_node()
+        return (loader.construct_document(root) if root is not None else None), root
+    except RecursionError:
+        raise yaml.YAMLError("nested too deeply") from None
+    except ValueError as e:  # e.g. an integer of more than 4300 digits
+        raise yaml.YAMLError(str(e).split(";")[0]) from None
+    finally:
+        loader.dispose()
 
 
 class ScenarioError(ValueError):
@@ -76,6 +121,8 @@ class TimeConfig(_Strict):
         horizon = info.data.get("horizon")
         if horizon is not None:
             n = horizon / dt
+            if not n <= MAX_STEPS:
+                raise ValueError(f"horizon / dt = {n:.3g} samples; rfnoc simulates at most {MAX_STEPS:.0e}")
             if abs(n - round(n)) > 1e-9 * max(1.0, n) or round(n) < 1:
                 raise ValueError(f"dt = {dt} does not divide horizon = {horizon} (ratio {n:.6g})")
         return dt
@@ -104,7 +151,14 @@ class RandomLayout(_Strict):
     x: Pair = Field(description="x bounds, m")
     y: Pair = Field(description="y bounds, m")
     count: Annotated[int, Field(ge=1)] = Field(description="number of sensors")
-    seed: int = Field(0, description="seed of the layout, independent of the run seed")
+    seed: int = Field(0, ge=0, description="seed of the layout, independent of the run seed")
+
+    @field_validator("x", "y")
+    @classmethod
+    def _ordered(cls, v: list[float]) -> list[float]:
+        if not v[0] < v[1]:
+            raise ValueError(f"the lower bound must come first and be below the upper one (got {v})")
+        return v
 
 
 class SensorsConfig(_Strict):
@@ -207,6 +261,14 @@ class WaypointsTrajectory(_Strict):
         description="[[x, y], ...] in m; the path spans the horizon"
     )
 
+    @field_validator("points")
+    @classmethod
+    def _distinct(cls, v: list[list[float]]) -> list[list[float]]:
+        for i in range(len(v) - 1):
+            if v[i] == v[i + 1]:
+                raise ValueError(f"points {i} and {i + 1} are the same, {v[i]}: consecutive waypoints must differ")
+        return v
+
 
 TrajectoryConfig = Annotated[
     LineTrajectory | CircleTrajectory | LemniscateTrajectory | SinusoidTrajectory | WaypointsTrajectory,
@@ -269,7 +331,7 @@ class Scenario(_Strict):
 
     name: Annotated[str, Field(min_length=1, pattern=r"^[A-Za-z0-9_.-]+$")] = Field(description="used in file names")
     description: str = ""
-    seed: int = Field(0, description="root seed of the run's random stream")
+    seed: int = Field(0, ge=0, description="root seed of the run's random stream")
     time: TimeConfig = TimeConfig()
     robot: RobotConfig = RobotConfig()
     sensors: SensorsConfig
@@ -408,25 +470,38 @@ def validate_data(data: Any, source: str | None = None, root: yaml.Node | None =
 
 def load_scenario(path: str | Path) -> Scenario:
     """Read and validate a scenario file."""
+    return read_scenario(path)[0]
+
+
+def read_scenario(path: str | Path) -> tuple[Scenario, bytes]:
+    """Read a scenario file once: the validated scenario and the very bytes it came from
+    (a pipe or FIFO can be read only once, and the log attaches what was parsed)."""
     p = Path(path)
-    text = read_text(p)
+    data = read_bytes(p)
     try:
-        root = yaml.compose(text, Loader=YamlLoader)
-        data = yaml_load(text)
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as e:
+        raise ScenarioError(f"cannot be read: not UTF-8 text ({e.reason} at byte {e.start})", str(p)) from None
+    try:
+        parsed, root = _parse(text)
     except yaml.YAMLError as e:
         mark = getattr(e, "problem_mark", None)
         problem = getattr(e, "problem", None) or str(e).splitlines()[0]
         raise ScenarioError(f"invalid YAML: {problem}", str(p), None, mark.line + 1 if mark else None) from None
-    return validate_data(data, str(p), root)
+    return validate_data(parsed, str(p), root), data
 
 
-def read_text(p: Path) -> str:
-    """A file's text, or a ScenarioError saying why it cannot be read."""
+def read_bytes(p: Path) -> bytes:
+    """A scenario file's bytes (at most :data:`MAX_FILE_BYTES`), or a ScenarioError saying why not."""
     try:
-        return p.read_text(encoding="utf-8")
+        with open(p, "rb") as f:
+            data = f.read(MAX_FILE_BYTES + 1)
     except FileNotFoundError:
         raise ScenarioError("no such file", str(p)) from None
     except IsADirectoryError:
         raise ScenarioError("is a directory, not a scenario file", str(p)) from None
-    except (OSError, UnicodeDecodeError) as e:
-        raise ScenarioError(f"cannot be read: {e}", str(p)) from None
+    except OSError as e:
+        raise ScenarioError(f"cannot be read: {e.strerror or e}", str(p)) from None
+    if len(data) > MAX_FILE_BYTES:
+        raise ScenarioError(f"is larger than {MAX_FILE_BYTES >> 20} MiB: not a scenario file", str(p))
+    return data

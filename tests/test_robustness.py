@@ -149,7 +149,7 @@ def test_an_unexpected_error_is_one_line_unless_debug(monkeypatch, capsys):
     def boom(path):
         raise RuntimeError("boom")
 
-    monkeypatch.setattr(cli, "load_scenario", boom)
+    monkeypatch.setattr(cli, "read_scenario", boom)
     for argv, expect_trace in ((["rfnoc", "run", "x.yaml"], False), (["rfnoc", "--debug", "run", "x.yaml"], True)):
         monkeypatch.setattr(sys, "argv", argv)
         if expect_trace:
