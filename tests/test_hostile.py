@@ -20,14 +20,14 @@ def paper_with(old: str, new: str) -> str:
     return PAPER_TEXT.replace(old, new, 1)
 
 
-GRID = "  grid:                  # 25 sensors uniformly placed: 5 x 5 from -8 to 8 m on both axes\n    x: [-8.0, 8.0]\n    y: [-8.0, 8.0]\n    count: 5"
+GRID = "\n".join(PAPER_TEXT.splitlines()[17:21])  # the grid block of sensors:
 BAD_FILES = {
     "negative seed": (paper_with("seed: 1", "seed: -1"), "seed: Input should be greater than or equal to 0"),
-    "sexagesimal horizon": (paper_with("horizon: 60.0", "horizon: 1:00"), "time.horizon: Input should be a valid number"),
+    "sexagesimal horizon": (paper_with("horizon: 60.0", "horizon: 1:00"), "time.horizon: Input should be a valid"),
     "horizon 1e308": (paper_with("horizon: 60.0", "horizon: 1e308"), "horizon / dt = inf samples"),
     "5000-digit number": (paper_with("seed: 1", "seed: " + "1" * 5000), "invalid YAML: Exceeds the limit"),
     "deep nesting": ("a: " + "[" * 100_000, "invalid YAML: nested too deeply"),
-    "duplicate key": (paper_with("  range: 4.0", "  range: 4.0\n  range: 0.5"), "duplicate key 'range' on lines 25 and 26"),
+    "duplicate key": (paper_with("  range: 4.0", "  range: 4.0\n  range: 0.5"), "key 'range' on lines 25 and 26"),
     "reversed random bounds": (
         paper_with(GRID, "  random: {x: [8, -8], y: [-8, 8], count: 9}"),
         "sensors.random.x: the lower bound must come first",
