@@ -350,7 +350,7 @@ def write_figures(
 
 @app.command("recover")
 def recover_command(
-    part: Annotated[Path, typer.Argument(help="a log cut short, e.g. runs/NAME-seedN.mcap.part")],
+    part: Annotated[Path, typer.Argument(help="a log cut short, e.g. runs/NAME-seedN.mcap.1a2b3c4d.part")],
     out_path: Annotated[
         Path | None, typer.Option("--out", help="[default: NAME-seedN.recovered.mcap beside it]")
     ] = None,
@@ -358,17 +358,22 @@ def recover_command(
 ) -> None:
     """Salvage the complete samples of a log that a crash cut short into a readable log."""
     from . import __version__
-    from .log import recover
+    from .log import part_stem, recover
 
     if not part.is_file():
         fail(f"{part}: no such file")
-    name = part.name.removesuffix(".part").removesuffix(".mcap")
-    target = out_path or part.with_name(f"{name}.recovered.mcap")
+    target = out_path or part.with_name(f"{part_stem(part)}.recovered.mcap")
     try:
-        kept, last = recover(part, target, __version__, force)
+        kept, last, stopped = recover(part, target, __version__, force)
     except (ValueError, LogExists) as e:
         fail(str(e))
-    out.print(f"{target}: {kept} complete samples recovered (up to t = {last} s)", highlight=False)
+    except OSError as e:
+        fail(f"cannot recover {part} into {target}: {e.strerror or e}")
+    upto = f" (up to t = {last:.10g} s)" if kept else ""
+    out.print(f"{target}: {kept} complete samples recovered{upto}", highlight=False)
+    if stopped:
+        err.print(f"[yellow]warning:[/] salvage stopped{upto.replace(' (up to', ' after').rstrip(')')}: {stopped}",
+                  highlight=False)  # fmt: skip
 
 
 @app.command("validate")

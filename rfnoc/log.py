@@ -1,14 +1,17 @@
 """The run log: one MCAP file per run, JSON messages, written crash-safely; and its reader.
 
 The topics, fields and metadata records are the log contract in the README: other
-tools read them, so extend, never break. Writing goes to ``NAME.part`` with every
-finished chunk flushed, and the file takes its final name only when complete.
+tools read them, so extend, never break. Each writer writes its own ``NAME.XXXXXXXX.part``
+(created exclusively, so two writers never share one) with every finished chunk flushed,
+and the file takes its final name only when complete, never replacing a log it did not
+expect. Reading checks every CRC: a damaged log is refused, never computed on.
 """
 
 from __future__ import annotations
 
 import json
 import os
+import secrets
 from collections.abc import Callable, Iterable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -16,7 +19,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from mcap.reader import make_reader
+from mcap.exceptions import EndOfFile
+from mcap.records import Attachment, Channel, DataEnd, Message, Metadata, Schema
+from mcap.stream_reader import CRCValidationError, StreamReader
 from mcap.writer import Writer
 
 Array = np.ndarray
@@ -47,11 +52,11 @@ def _dumps(obj: Any) -> bytes:
 
 
 class LogWriter:
-    """Write an MCAP log to ``path`` via ``path.part``; see :func:`open_log`."""
+    """Write an MCAP log to a stream; see :func:`open_log`."""
 
     def __init__(self, stream: Any, version: str):
         self._stream = stream
-        self._w = Writer(stream, chunk_size=CHUNK_BYTES)
+        self._w = Writer(stream, chunk_size=CHUNK_BYTES, enable_data_crcs=True)
         self._w.start(profile="", library=f"rfnoc {version}")
         self._channels: dict[str, int] = {}
 
@@ -89,25 +94,66 @@ class LogExists(FileExistsError):
     """The log's final name is taken and overwriting was not asked for."""
 
 
+class LogCorrupt(ValueError):
+    """A log whose bytes fail a CRC check or do not parse: damaged, cut short or not MCAP."""
+
+
+def _create_part(path: Path) -> tuple[int, Path]:
+    """A new, unique ``NAME.XXXXXXXX.part`` beside ``path``, created with O_EXCL (never shared)."""
+    while True:
+        part = path.with_name(f"{path.name}.{secrets.token_hex(4)}.part")
+        try:
+            return os.open(part, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666), part
+        except FileExistsError:
+            continue
+
+
+def _publish(part: Path, path: Path, force: bool) -> None:
+    """Give ``part`` its final name. Without ``force`` a hard link, which fails if the name was
+    taken meanwhile (by another process), so a log it did not expect is never replaced."""
+    if force:
+        os.replace(part, path)
+        return
+    try:
+        os.link(part, path)
+    except FileExistsError:
+        raise LogExists(f"{path} was written by another process while this run wrote it; it was not replaced") from None
+    except OSError:  # a file system without hard links: check, then rename
+        if path.exists():
+            raise LogExists(f"{path} exists; pass --force to overwrite it") from None
+        os.replace(part, path)
+        return
+    part.unlink()
+
+
 @contextmanager
 def open_log(path: Path, version: str, force: bool = False) -> Iterator[LogWriter]:
-    """Write to ``path.part``; on success fsync and rename to ``path``, on error remove the part."""
+    """Write to a part file of this writer's own; on success fsync and publish it as ``path``,
+    on error (or when ``path`` was taken meanwhile) remove the part."""
     if path.exists() and not force:
         raise LogExists(f"{path} exists; pass --force to overwrite it")
     path.parent.mkdir(parents=True, exist_ok=True)
-    part = path.with_name(path.name + ".part")
-    with open(part, "wb") as f:
-        try:
+    fd, part = _create_part(path)
+    try:
+        with os.fdopen(fd, "wb") as f:
             w = LogWriter(f, version)
             yield w
             w.finish()
             f.flush()
             os.fsync(f.fileno())
-        except BaseException:
-            f.close()
-            part.unlink(missing_ok=True)
-            raise
-    os.replace(part, path)
+        _publish(part, path, force)
+    except BaseException:
+        part.unlink(missing_ok=True)
+        raise
+
+
+def part_stem(part: Path) -> str:
+    """``NAME`` of a part file ``NAME.mcap.XXXXXXXX.part`` (or an older ``NAME.mcap.part``)."""
+    name = part.name.removesuffix(".part")
+    stem, _, tail = name.rpartition(".")
+    if stem.endswith(".mcap") and len(tail) == 8:
+        name = stem
+    return name.removesuffix(".mcap")
 
 
 def write_run(
@@ -211,15 +257,43 @@ class RunLog:
         return dict(json.loads(self.metadata["rfnoc.summary"]["json"]))
 
 
+def _checked_records(stream: Any) -> Iterator[Any]:
+    """The records of the data section, every chunk CRC and the data section CRC checked.
+
+    Ends at DataEnd: what follows is an index, which this reader does not need.
+    """
+    for rec in StreamReader(stream, validate_crcs=True).records:
+        yield rec
+        if isinstance(rec, DataEnd):
+            return
+
+
 def read_run(path: str | Path) -> RunLog:
-    """Read a run log written by :func:`write_run` (any MCAP reader can open it too)."""
+    """Read a run log written by :func:`write_run` (any MCAP reader can open it too).
+
+    Raises :class:`LogCorrupt` when a CRC check fails or the file ends early or does not parse.
+    """
     cols: dict[str, list[Any]] = {topic: [] for topic in TOPICS}
+    topics: dict[int, str] = {}
+    metadata: dict[str, dict[str, str]] = {}
+    attachments: dict[str, bytes] = {}
     with open(path, "rb") as f:
-        reader = make_reader(f)
-        for _, channel, message in reader.iter_messages(topics=list(TOPICS)):
-            cols[channel.topic].append(json.loads(message.data))
-        metadata = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
-        attachments = {a.name: bytes(a.data) for a in reader.iter_attachments()}
+        try:
+            for rec in _checked_records(f):
+                if isinstance(rec, Channel):
+                    topics[rec.id] = rec.topic
+                elif isinstance(rec, Message) and topics.get(rec.channel_id) in cols:
+                    cols[topics[rec.channel_id]].append(json.loads(rec.data))
+                elif isinstance(rec, Metadata):
+                    metadata[rec.name] = dict(rec.metadata)
+                elif isinstance(rec, Attachment):
+                    attachments[rec.name] = bytes(rec.data)
+        except CRCValidationError as e:
+            raise LogCorrupt(f"{path}: fails its CRC check ({e}): the file is damaged") from None
+        except EndOfFile:
+            raise LogCorrupt(f"{path}: ends early: an incomplete log (rfnoc recover salvages a .part)") from None
+        except Exception as e:  # noqa: BLE001 - any parse failure of the bytes means a damaged or foreign file
+            raise LogCorrupt(f"{path}: not a readable MCAP log ({type(e).__name__}: {e})") from None
 
     def pose(rows: list[dict[str, Any]]) -> Array:
         return np.array([[r["x"], r["y"], r["theta"]] for r in rows], dtype=float).reshape(-1, 3)
@@ -244,24 +318,25 @@ def read_run(path: str | Path) -> RunLog:
     )
 
 
-def recover(part: Path, out: Path, version: str, force: bool = False) -> tuple[int, float]:
+def recover(part: Path, out: Path, version: str, force: bool = False) -> tuple[int, float, str]:
     """Salvage a log cut short (a ``.part`` left by a crash) into a complete log at ``out``.
 
-    Keeps every sample that is complete on all topics (a crash loses at most the chunk being
-    written), the metadata and the attachments; the summary says the log was recovered.
-    Returns the number of samples kept and the time of the last one.
+    Keeps the samples t_0 .. t_k that are complete on every analysis topic, read from
+    chunks whose CRC checks; it stops at the first chunk that fails its check, the first
+    sample missing on a topic, or the first gap in the time sequence. Viz channels are
+    kept up to the last kept sample; the metadata and attachments come along, and the
+    summary says the log was recovered. Returns the samples kept, the time of the last one,
+    and why salvage stopped early ("" when the part ended where it was cut).
     """
-    from mcap.records import Attachment, Channel, Message, Metadata, Schema
-    from mcap.stream_reader import StreamReader
-
     schemas: dict[int, Schema] = {}
     channels: dict[int, Channel] = {}
     messages: list[Message] = []  # in file order, which is the order they were written
     metadata: dict[str, dict[str, str]] = {}
     attachments: list[Attachment] = []
+    stopped = ""
     with open(part, "rb") as f:
         try:
-            for rec in StreamReader(f).records:
+            for rec in _checked_records(f):
                 if isinstance(rec, Schema):
                     schemas[rec.id] = rec
                 elif isinstance(rec, Channel):
@@ -272,15 +347,23 @@ def recover(part: Path, out: Path, version: str, force: bool = False) -> tuple[i
                     metadata[rec.name] = dict(rec.metadata)
                 elif isinstance(rec, Attachment):
                     attachments.append(rec)
-        except Exception:  # noqa: BLE001 - EndOfFile, a torn record, garbage: where the salvageable part ends
-            pass
+        except EndOfFile:
+            pass  # where the crash cut the file
+        except CRCValidationError as e:
+            stopped = f"the next chunk is damaged: it fails its CRC check ({e})"
+        except Exception as e:  # noqa: BLE001 - a torn record or garbage: where the salvageable part ends
+            stopped = f"the next chunk is damaged: it does not decode ({type(e).__name__}: {e})"
     if "rfnoc.model" not in metadata:
         raise ValueError(f"{part}: holds no rfnoc.model record: not an rfnoc log, or cut before anything was written")
+    model = metadata["rfnoc.model"]
+    dt = float(json.loads(model["dt"]))
+    steps = int(round(float(json.loads(model["horizon"])) / dt))
     by_topic: dict[str, list[Message]] = {}
     for m in messages:
-        by_topic.setdefault(channels[m.channel_id].topic, []).append(m)
-    kept = min((len(by_topic.get(t, [])) for t in TOPICS), default=0)
-    # Analysis topics up to the last sample complete on all of them; other channels up to its time.
+        if m.channel_id in channels:
+            by_topic.setdefault(channels[m.channel_id].topic, []).append(m)
+    kept, why = _complete_samples(by_topic, steps, dt)
+    stopped = stopped or why
     until = by_topic["/truth"][kept - 1].log_time if kept else -1
     counts = dict.fromkeys(TOPICS, 0)
     with open_log(out, version, force=force) as w:
@@ -290,9 +373,11 @@ def recover(part: Path, out: Path, version: str, force: bool = False) -> tuple[i
         for a in attachments:
             w.attachment(a.name, a.media_type, a.data)
         for m in messages:
+            if m.channel_id not in channels:
+                continue
             topic = channels[m.channel_id].topic
             if topic in counts:
-                if counts[topic] >= kept:
+                if counts[topic] >= min(kept, steps if topic in INPUT_TOPICS else kept):
                     continue
                 counts[topic] += 1
             elif m.log_time > until:
@@ -301,7 +386,33 @@ def recover(part: Path, out: Path, version: str, force: bool = False) -> tuple[i
                 schema = schemas[channels[m.channel_id].schema_id]
                 w.channel(topic, json.loads(schema.data), schema.name)
             w.raw(topic, m.log_time, m.data)
-        last = json.loads(by_topic["/truth"][kept - 1].data)["t"] if kept else float("nan")
-        reason = f"recovered from {part.name}: {kept} complete samples, up to t = {last} s"
+        last = (kept - 1) * dt if kept else float("nan")
+        reason = f"recovered from {part.name}: {kept} complete samples, up to t = {last:.10g} s"
+        reason += f"; salvage stopped there: {stopped}" if stopped else ""
         w.metadata("rfnoc.summary", {"json": "{}", "status": "recovered", "reason": reason})
-    return kept, last
+    return kept, last, stopped
+
+
+INPUT_TOPICS = ("/control", "/gain")  # one message per applied input: samples 0 .. N-1
+
+
+def _complete_samples(by_topic: dict[str, list[Message]], steps: int, dt: float) -> tuple[int, str]:
+    """How many samples from t_0 on are complete and in sequence on every analysis topic, and,
+    if they stop on a fault rather than at the end of what was written, which."""
+    for k in range(steps + 1):
+        expected = int(round(k * dt * NS))
+        for topic in TOPICS:
+            if topic in INPUT_TOPICS and k == steps:
+                continue  # no input is applied at t_N
+            msgs = by_topic.get(topic, [])
+            if k >= len(msgs):
+                return k, ""
+            m = msgs[k]
+            try:
+                t = float(json.loads(m.data)["t"])
+            except (ValueError, KeyError, TypeError):
+                return k, f"the {topic} message at t = {k * dt:.10g} s does not parse"
+            if abs(m.log_time - expected) > 1000 or abs(t - k * dt) > 1e-6:
+                found = m.log_time / NS
+                return k, f"a gap in the time sequence of {topic}: t = {found:.10g} s where {k * dt:.10g} s was due"
+    return steps + 1, ""

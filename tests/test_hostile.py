@@ -100,3 +100,153 @@ def test_run_attaches_the_bytes_of_a_pipe(tmp_path):
     writer.join()
     assert res.exit_code == 0, res.output
     assert read_run(tmp_path / "o" / "paper-seed1.mcap").attachments == {"paper.yaml": PAPER_TEXT.encode()}
+
+
+# ---------------------------------------------------------------- logs: writers, CRCs, recover
+
+
+@pytest.fixture(scope="module")
+def short_log(tmp_path_factory):
+    """A 12 s paper run's log (121 samples, several chunks), and its scenario."""
+    from rfnoc.experiment import prepare, run
+
+    from .conftest import scenario_dict
+
+    data = scenario_dict()
+    data["time"]["horizon"] = 12.0
+    from rfnoc.scenario import validate_data
+
+    sc = validate_data(data)
+    out = tmp_path_factory.mktemp("short")
+    result = run(prepare(sc), 3, out, viz=False)
+    return result.path
+
+
+def test_two_writers_of_one_name_never_share_a_part_and_the_second_does_not_replace_the_first(tmp_path):
+    from rfnoc.log import LogExists, open_log, read_run
+
+    path = tmp_path / "x.mcap"
+    first, second = open_log(path, "t"), open_log(path, "t")
+    wa, wb = first.__enter__(), second.__enter__()  # both are writing at once
+    parts = sorted(tmp_path.glob("x.mcap.*.part"))
+    assert len(parts) == 2  # each its own file
+    wa.metadata("rfnoc.model", {"who": "a"})
+    wb.metadata("rfnoc.model", {"who": "b"})
+    first.__exit__(None, None, None)
+    with pytest.raises(LogExists, match="written by another process"):
+        second.__exit__(None, None, None)
+    assert read_run(path).metadata["rfnoc.model"] == {"who": "a"}
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["x.mcap"]
+
+
+def test_two_run_processes_racing_for_one_log_name_leave_one_valid_log(tmp_path):
+    import subprocess
+    import sys
+
+    from rfnoc.log import read_run
+
+    a, b = tmp_path / "a.yaml", tmp_path / "b.yaml"
+    a.write_text(PAPER_TEXT)
+    b.write_text(paper_with("  range: 4.0", "  range: 3.0"))  # same name, another run
+    out = tmp_path / "out"
+    procs = [
+        subprocess.Popen(
+            [sys.executable, "-m", "rfnoc", "run", str(p), "--out", str(out), "--no-viz"],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )  # fmt: skip
+        for p in (a, b)
+    ]
+    results = [(p.wait(), p.stderr.read()) for p in procs]
+    assert sorted(code for code, _ in results) in ([0, 2], [0, 0]), results  # [0, 0]: one ran after the other
+    for code, stderr in results:
+        assert code == 0 or ("exists" in stderr or "another process" in stderr), stderr
+        assert "Traceback" not in stderr
+    log = read_run(out / "paper-seed1.mcap")  # every CRC checks
+    assert log.t.size == 601 and [p.name for p in out.iterdir()] == ["paper-seed1.mcap"]
+
+
+def chunk_spans(data: bytes) -> list[tuple[int, int]]:
+    """(start, end) of the body of every Chunk record (opcode 0x06) of an MCAP file's bytes."""
+    import struct
+
+    spans, pos = [], 8  # after the magic
+    while pos + 9 <= len(data):
+        opcode, length = data[pos], struct.unpack_from("<Q", data, pos + 1)[0]
+        if opcode == 0x06:
+            spans.append((pos + 9, min(pos + 9 + length, len(data))))
+        pos += 9 + length
+    return spans
+
+
+def flip(data: bytes, bit: int) -> bytes:
+    b = bytearray(data)
+    b[bit // 8] ^= 1 << (bit % 8)
+    return bytes(b)
+
+
+def test_report_never_computes_on_a_flipped_bit(tmp_path, short_log):
+    import numpy as np
+
+    from rfnoc.log import LogCorrupt, read_run
+
+    good = read_run(short_log)
+    data = short_log.read_bytes()
+    rng = np.random.default_rng(0)
+    refused = 0
+    for bit in rng.integers(0, 8 * len(data), 60):
+        path = tmp_path / "flipped.mcap"
+        path.write_bytes(flip(data, int(bit)))
+        try:
+            log = read_run(path)
+        except LogCorrupt:
+            refused += 1
+            continue
+        # read: then every number is the original's (the bit was in the index, which is not read)
+        for name in ("truth", "estimate", "covariance", "control", "gain_P", "gain_C", "nominal"):
+            assert np.array_equal(getattr(log, name), getattr(good, name), equal_nan=True), (bit, name)
+        assert log.metadata == good.metadata and log.visible == good.visible
+    assert refused >= 40  # most of the file is data, all of it under a CRC
+    res = runner.invoke(app, ["report", str(tmp_path / "flipped.mcap"), str(short_log)])
+    path.write_bytes(flip(data, 8 * (len(data) // 3)))
+    res = runner.invoke(app, ["report", str(path)])
+    assert res.exit_code == 2 and "CRC" in res.stderr and "Traceback" not in res.output, res.output
+
+
+def test_recover_keeps_every_sample_of_a_complete_log(tmp_path, short_log):
+    import numpy as np
+
+    from rfnoc.log import read_run
+
+    target = tmp_path / "r.mcap"
+    res = runner.invoke(app, ["recover", str(short_log), "--out", str(target)])
+    assert res.exit_code == 0, res.output
+    assert "121 complete samples recovered (up to t = 12 s)" in res.stdout
+    a, b = read_run(short_log), read_run(target)
+    assert np.array_equal(a.truth, b.truth) and np.array_equal(a.control, b.control) and b.control.shape[0] == 120
+
+
+def test_recover_stops_at_a_damaged_chunk_with_a_message(tmp_path, paper_prepared):
+    import numpy as np
+
+    from rfnoc.experiment import run
+    from rfnoc.log import read_run
+
+    data = run(paper_prepared, 3, tmp_path / "full", viz=False).path.read_bytes()  # 16 chunks
+    cut = data[: len(data) * 2 // 3]  # a crash: no summary, no footer
+    part = tmp_path / "paper-seed3.mcap.0badf00d.part"
+    part.write_bytes(cut)
+    res = runner.invoke(app, ["recover", str(part)])
+    assert res.exit_code == 0, res.output
+    clean = read_run(tmp_path / "paper-seed3.recovered.mcap")
+    start, end = chunk_spans(cut)[4]  # one bit in the 5th chunk's compressed records
+    part.write_bytes(flip(cut, 8 * (start + end) // 2))
+    res = runner.invoke(app, ["recover", str(part), "--force"])
+    assert res.exit_code == 0 and "salvage stopped after t = " in res.stderr and "damaged" in res.stderr, res.output
+    damaged = read_run(tmp_path / "paper-seed3.recovered.mcap")
+    kept = damaged.t.size
+    assert 0 < kept < clean.t.size and kept < 5 * 50  # no sample of the damaged chunk or after it
+    assert np.array_equal(damaged.t, np.arange(kept) * 0.1)  # no jump in time
+    assert np.array_equal(damaged.truth, clean.truth[:kept]) and np.array_equal(damaged.control, clean.control[:kept])
+    assert "the next chunk is damaged" in damaged.metadata["rfnoc.summary"]["reason"]

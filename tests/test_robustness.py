@@ -47,8 +47,7 @@ def test_a_run_killed_mid_write_leaves_no_final_log_and_recover_salvages_it(tmp_
     proc = subprocess.run([sys.executable, "-c", KILL_MID_WRITE, str(CONFIGS / "paper.yaml"), str(tmp_path)])
     assert proc.returncode == -9
     assert not (tmp_path / "paper-seed7.mcap").exists()
-    part = tmp_path / "paper-seed7.mcap.part"
-    assert part.exists()
+    (part,) = tmp_path.glob("paper-seed7.mcap.*.part")
     res = runner.invoke(app, ["recover", str(part)])
     assert res.exit_code == 0, res.output
     log = read_run(tmp_path / "paper-seed7.recovered.mcap")

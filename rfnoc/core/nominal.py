@@ -91,7 +91,7 @@ def _check_wheels(robot: Robot, t: Array, u: Array, what: str) -> None:
         k, wheel = np.unravel_index(int(np.argmax(excess)), excess.shape)
         name = ("right", "left")[wheel]
         raise InfeasibleTrajectory(
-            f"{what} needs the {name} wheel at {u[k, wheel]:.4g} rad/s at t = {t[k]:.2f} s, "
+            f"{what} needs the {name} wheel at {u[k, wheel]:.5g} rad/s at t = {t[k]:.2f} s, "
             f"beyond its limit of {robot.u_max[wheel]:g} rad/s: slow the trajectory down or "
             "widen its curves"
         )
