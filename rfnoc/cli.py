@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import errno
 import json
 import os
+import signal
 import sys
 import time
 from pathlib import Path
@@ -13,12 +15,13 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
+from .budget import TooLarge
 from .core.metrics import METRICS
 from .core.riccati import RiccatiFailure
 from .experiment import RunResult, prepare, run, write_failed_run
 from .log import LogExists
 from .scenario import ScenarioError, read_scenario
-from .sweep import AGGREGATED, Axis, SweepError, SweepPlan, finish_sweep, parse_range, parse_set, plan_sweep
+from .sweep import AGGREGATED, Axis, DiskFull, SweepError, SweepPlan, finish_sweep, parse_range, parse_set, plan_sweep
 
 app = typer.Typer(add_completion=False, no_args_is_help=True, help=__doc__, pretty_exceptions_enable=False)
 # Piped output (files, CI logs) is not cut to 80 columns: tables stay one line per row.
@@ -42,6 +45,7 @@ UNITS = {
 
 
 DEBUG = False
+ALLOW_LARGE_HELP = "run even if the estimated memory or time is beyond the limits"
 
 
 @app.callback()
@@ -58,6 +62,21 @@ def fail(message: str, code: int = 2) -> NoReturn:
     raise typer.Exit(code)
 
 
+ALLOW_LARGE = "pass --allow-large to run it anyway"
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, handled like Ctrl-C: a clean stop."""
+
+
+def _on_sigterm(signum: int, frame: Any) -> None:
+    raise Terminated
+
+
+def _oserror(e: OSError) -> str:
+    return f"{e.strerror or e}{f': {e.filename}' if e.filename else ''}"
+
+
 def summary_table(result: RunResult) -> Table:
     title = f"{result.path.name}  (status: {result.status}{': ' + result.reason if result.reason else ''})"
     table = Table(title=title)
@@ -72,15 +91,24 @@ def summary_table(result: RunResult) -> Table:
 @app.command("run")
 def run_command(
     scenario: Annotated[Path, typer.Argument(help="scenario YAML file")],
-    seed: Annotated[int | None, typer.Option(help="seed of the run's random stream [default: the scenario's]")] = None,
+    seed: Annotated[
+        int | None, typer.Option(min=0, help="seed of the run's random stream [default: the scenario's]")
+    ] = None,
     out_dir: Annotated[Path, typer.Option("--out", help="directory for the log")] = Path("runs"),
     force: Annotated[bool, typer.Option(help="overwrite an existing log of the same name")] = False,
     viz: Annotated[bool, typer.Option(help="add the Foxglove channels (/tf, /scene, /events, ...) to the log")] = True,
+    allow_large: Annotated[
+        bool, typer.Option(help="run even if the estimated memory or time is beyond the limits")
+    ] = False,
 ) -> None:
     """Run the closed loop of SCENARIO once, write its MCAP log and print its metrics."""
+    from . import budget
+
     try:
         sc, text = read_scenario(scenario)
         run_seed = sc.seed if seed is None else seed
+        if not allow_large:
+            budget.check(budget.run_estimate(sc.time.steps, sc.sensors.count(), sc.controller.riccati, viz))
         try:
             prepared = prepare(sc, cache=True)
         except RiccatiFailure as e:
@@ -91,10 +119,12 @@ def run_command(
         if e.source is None:
             e = ScenarioError(e.message, str(scenario), e.field, e.line)
         fail(str(e))
+    except TooLarge as e:
+        fail(f"{scenario}: {e}; {ALLOW_LARGE}")
     except LogExists as e:
         fail(str(e))
     except OSError as e:
-        fail(f"cannot write the log: {e}")
+        fail(f"cannot write the log: {_oserror(e)}", code=1 if e.errno == errno.ENOSPC else 2)
     out.print(str(result.path), highlight=False)
     out.print(summary_table(result))
 
@@ -109,7 +139,9 @@ def sweep_command(
     set_: Annotated[
         list[str] | None, typer.Option("--set", help="sweep a field: dotted.path=v1,v2 (repeatable)")
     ] = None,
-    workers: Annotated[int, typer.Option(help="worker processes [default: the number of cores]")] = 0,
+    workers: Annotated[
+        int | None, typer.Option(min=1, help="worker processes [default: the number of cores]", show_default=False)
+    ] = None,
     executor: Annotated[str, typer.Option(help="local (processes on this machine) or dask")] = "local",
     scheduler: Annotated[
         str | None, typer.Option(help="Dask scheduler address, e.g. tcp://host:8786 [default: a local cluster]")
@@ -119,34 +151,52 @@ def sweep_command(
     ] = None,
     logs: Annotated[str, typer.Option(help="MCAP logs to keep: none, first (repetition 0 per point) or all")] = "first",
     resume: Annotated[bool, typer.Option(help="continue the sweep in --out, running only what is missing")] = False,
-    seed: Annotated[int | None, typer.Option(help="root seed [default: the scenario's]")] = None,
+    seed: Annotated[int | None, typer.Option(min=0, help="root seed [default: the scenario's]")] = None,
     chunk: Annotated[int | None, typer.Option(help="runs per task [default: runs / workers, 32 to 1000]")] = None,
     viz: Annotated[bool, typer.Option(help="add the Foxglove channels to the logs kept")] = False,
+    allow_large: Annotated[
+        bool, typer.Option(help="run even if the estimated memory or time is beyond the limits")
+    ] = False,
 ) -> None:
     """Run SCENARIO over a grid of sensing ranges (and other fields) x SEEDS repetitions, in parallel."""
     workers = workers or os.cpu_count() or 1
     if executor not in ("local", "dask"):
         fail(f"--executor must be local or dask, not {executor!r}")
+    signal.signal(signal.SIGTERM, _on_sigterm)  # a clean stop, like Ctrl-C
     try:
         sc, text = read_scenario(scenario)
-        axes: list[Axis] = ([parse_range(range_)] if range_ else []) + [parse_set(t) for t in set_ or []]
+        axes: list[Axis] = ([parse_range(range_)] if range_ is not None else []) + [parse_set(t) for t in set_ or []]
         plan = plan_sweep(
             sc, text, axes, seeds, sc.seed if seed is None else seed,
-            out_dir, logs, resume, workers, chunk, viz,
+            out_dir, logs, resume, workers, chunk, viz, allow_large,
         )  # fmt: skip
     except (ScenarioError, SweepError) as e:
         fail(str(e))
+    except TooLarge as e:
+        fail(f"this sweep is too large: {e}; {ALLOW_LARGE}")
+    except DiskFull as e:
+        fail(str(e), code=1)
+    except OSError as e:
+        fail(f"cannot write the sweep directory: {_oserror(e)}")
     try:
         execute_with_progress(plan, executor, workers, scheduler)
-    except KeyboardInterrupt:
+        rows, agg = finish_sweep(plan)
+    except KeyboardInterrupt as e:
+        code = 143 if isinstance(e, Terminated) else 130
         rows, _ = finish_sweep(plan)
-        err.print(f"interrupted: {len(rows)} finished runs kept in {plan.out_dir}; continue with --resume")
-        raise typer.Exit(130) from None
+        err.print(f"{'terminated' if code == 143 else 'interrupted'}: {len(rows)} finished runs kept in "
+                  f"{plan.out_dir}; continue with --resume")  # fmt: skip
+        raise typer.Exit(code) from None
+    except DiskFull as e:
+        fail(f"{e}; every run finished before is kept in {plan.table.path}; free space, then --resume", code=1)
     except RuntimeError as e:
-        fail(str(e))
-    rows, agg = finish_sweep(plan)
+        fail(str(e), code=1)
     out.print(str(plan.out_dir / "results.csv"), highlight=False)
     out.print(aggregate_table(agg, plan))
+    errors = [r for r in rows if r["status"] == "error"]
+    if errors:
+        fail(f"{len(errors)} of {len(rows)} runs failed with an error (a fault of rfnoc or of this machine, not of the "
+             f"scenario); the first: {errors[0]['reason']}; --resume runs them again", code=1)  # fmt: skip
 
 
 def execute_with_progress(plan: SweepPlan, executor: str, workers: int, scheduler: str | None) -> None:
@@ -225,6 +275,10 @@ def report_command(
         sweep_reports = [rep.sweep_report(p, tolerance) for p in sweeps]
     except (rep.ReportError, OSError, ValueError, KeyError) as e:
         fail(str(e) if isinstance(e, rep.ReportError) else f"cannot read the report's input: {e}")
+    for sr in sweep_reports:
+        if sr.torn:
+            err.print(f"[yellow]warning:[/] {sr.path / 'results.csv'}: its last line was cut short (a sweep killed "
+                      "mid-write?) and is left out; --resume runs it again", highlight=False)  # fmt: skip
     for r in runs:
         for k, (recorded, again) in r.disagreements.items():
             err.print(f"[yellow]warning:[/] {r.path}: {k} is {recorded} in the summary record, "
@@ -408,6 +462,14 @@ def main() -> None:
     except KeyboardInterrupt:
         err.print("interrupted")
         sys.exit(130)
+    except OSError as e:
+        if DEBUG:
+            raise
+        if e.errno in (errno.ENOSPC, errno.EDQUOT):
+            err.print(f"[bold red]error:[/] no space left on the device: {_oserror(e)}", highlight=False)
+        else:
+            err.print(f"[bold red]error:[/] {_oserror(e)}", highlight=False)
+        sys.exit(1)
     except Exception as e:
         if DEBUG:
             raise

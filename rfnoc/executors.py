@@ -1,21 +1,28 @@
 """Where sweep chunks run: in this process, local worker processes, or a Dask cluster.
 
 Each executor calls ``on_done(chunk, rows)`` in this process as chunks finish, in any
-order; a chunk whose worker raised comes back as error rows, never as a crash.
+order; a chunk whose worker raised comes back as error rows, never as a crash, except a
+full disk (:class:`DiskFull`), which ends the sweep. Local workers import the same rfnoc
+as this process, and die with it: nothing keeps running after the sweep is killed.
 """
 
 from __future__ import annotations
 
+import contextlib
 import multiprocessing as mp
 import os
+import select
 import signal
 import sys
-from collections.abc import Callable, Sequence
+import threading
+from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from typing import Any
 
-from .sweep import Chunk, error_rows, run_chunk
+import rfnoc
+
+from .sweep import Chunk, error_rows, raise_if_disk_full, run_chunk
 
 OnDone = Callable[[Chunk, list[dict[str, Any]]], None]
 ATTEMPTS = 3  # a chunk whose worker dies this many times is reported as failed
@@ -25,7 +32,7 @@ BLAS_THREADS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
 def pin_blas_threads() -> None:
     """One BLAS thread per worker: the core works on 3x3 matrices, where threads only cost
     (a pool with threaded BLAS was measured 5x slower than serial). Read at BLAS start-up,
-    so it must be set before a worker imports numpy."""
+    so it must be set before a worker imports numpy (Dask's workers inherit it from here)."""
     for name in BLAS_THREADS:
         os.environ[name] = "1"
 
@@ -33,6 +40,9 @@ def pin_blas_threads() -> None:
 def _safe_run(chunk: Chunk) -> list[dict[str, Any]]:
     try:
         return run_chunk(chunk)
+    except OSError as e:
+        raise_if_disk_full(e, chunk.log_dir or "the sweep's logs")  # nothing more can be written: end the sweep
+        return error_rows(chunk, f"{type(e).__name__}: {e}")
     except Exception as e:  # a numerical or I/O fault in one chunk must not stop the sweep
         return error_rows(chunk, f"{type(e).__name__}: {e}")
 
@@ -42,13 +52,71 @@ def run_serial(chunks: Sequence[Chunk], on_done: OnDone) -> None:
         on_done(c, _safe_run(c))
 
 
-def _worker_init() -> None:
+def _worker_init(parent: int) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle
+    threading.Thread(target=_die_with, args=(parent,), daemon=True, name="rfnoc-parent-watch").start()
+
+
+def _die_with(pid: int) -> None:
+    """Kill this worker the moment process ``pid`` (the sweep) ends, however it ends (SIGKILL too).
+
+    A worker's parent is the forkserver, not the sweep, so a parent-death signal would not
+    do; a pidfd becomes readable when the process it refers to exits."""
+    try:
+        fd = os.pidfd_open(pid)
+    except (AttributeError, OSError):  # no pidfd (old kernel): poll
+        while True:
+            try:
+                os.kill(pid, 0)
+            except ProcessLookupError:
+                break
+            threading.Event().wait(0.2)
+    else:
+        select.select([fd], [], [])
+    os.kill(os.getpid(), signal.SIGKILL)
+
+
+# Run in a worker before any chunk: says where it imports rfnoc from, or raises the real reason it cannot.
+_PROBE = "import rfnoc.sweep, rfnoc.executors\nif rfnoc.__file__ != {expected!r}: raise ImportError(" \
+    "f'workers import rfnoc from {{rfnoc.__file__}}, not {expected}')"  # fmt: skip
+
+
+@contextlib.contextmanager
+def _worker_environment() -> Iterator[None]:
+    """Start the forkserver with one BLAS thread and a safe sys.path (Python 3.11's forkserver puts
+    the working directory first and ignores the parent's path, so a folder named rfnoc there would
+    shadow the installed one); this process's environment is restored afterwards."""
+    names = (*BLAS_THREADS, "PYTHONSAFEPATH")
+    saved = {n: os.environ.get(n) for n in names}
+    os.environ.update({**dict.fromkeys(BLAS_THREADS, "1"), "PYTHONSAFEPATH": "1"})
+    try:
+        if sys.platform.startswith("linux"):
+            from multiprocessing import forkserver
+
+            forkserver.ensure_running()
+        yield
+    finally:
+        for n, v in saved.items():
+            if v is None:
+                os.environ.pop(n, None)
+            else:
+                os.environ[n] = v
+
+
+def _death(pool: ProcessPoolExecutor) -> str:
+    """How the pool's dead workers ended (exit code or signal), for the error rows."""
+    codes = [p.exitcode for p in getattr(pool, "_processes", {}).values() if p.exitcode not in (None, 0)]
+    if not codes:
+        return "worker process died"
+    code = codes[0]
+    if code < 0:
+        name = signal.Signals(-code).name
+        return f"worker process killed by {name}" + (" (out of memory?)" if name == "SIGKILL" else "")
+    return f"worker process exited with code {code}"
 
 
 def run_local(chunks: Sequence[Chunk], on_done: OnDone, workers: int) -> None:
     """A process pool; if a worker dies the pool is rebuilt and unfinished chunks resubmitted."""
-    pin_blas_threads()
     if sys.platform.startswith("linux"):
         ctx = mp.get_context("forkserver")
         ctx.set_forkserver_preload(["rfnoc.sweep"])  # workers fork from a process that has imported rfnoc
@@ -56,27 +124,66 @@ def run_local(chunks: Sequence[Chunk], on_done: OnDone, workers: int) -> None:
         ctx = mp.get_context("spawn")
     attempts = {c.key: 0 for c in chunks}
     pending = list(chunks)
+    probed = False
     while pending:
-        pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_worker_init)
         futures: dict[Future[list[dict[str, Any]]], Chunk] = {}
+        with _deferred_signals():  # a Ctrl-C while workers start takes effect once they have started
+            with _worker_environment():
+                pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_worker_init,
+                                           initargs=(os.getpid(),))  # fmt: skip
+            try:
+                if not probed:
+                    _probe(pool)
+                    probed = True
+                for c in pending:
+                    attempts[c.key] += 1
+                    futures[pool.submit(_safe_run, c)] = c
+            except BaseException:
+                pool.shutdown(wait=True, cancel_futures=True)
+                raise
+        pending = []
         try:
-            for c in pending:
-                attempts[c.key] += 1
-                futures[pool.submit(_safe_run, c)] = c
-            pending = []
             while futures:
                 done, _ = wait(futures, return_when=FIRST_COMPLETED)
                 for f in done:
                     c = futures.pop(f)
                     try:
-                        on_done(c, f.result())
+                        rows = f.result()
                     except BrokenProcessPool:
                         if attempts[c.key] >= ATTEMPTS:
-                            on_done(c, error_rows(c, f"worker process died {ATTEMPTS} times"))
+                            on_done(c, error_rows(c, f"{_death(pool)}, {ATTEMPTS} times"))
                         else:
                             pending.append(c)
+                        continue
+                    on_done(c, rows)
         finally:
             pool.shutdown(wait=not pending, cancel_futures=True)
+
+
+def _probe(pool: ProcessPoolExecutor) -> None:
+    try:
+        pool.submit(exec, _PROBE.format(expected=rfnoc.__file__)).result()
+    except BrokenProcessPool:
+        raise RuntimeError(f"the worker processes cannot start: {_death(pool)}") from None
+    except Exception as e:
+        raise RuntimeError(f"the worker processes cannot run rfnoc: {type(e).__name__}: {e}") from None
+
+
+@contextlib.contextmanager
+def _deferred_signals() -> Iterator[None]:
+    """Hold SIGINT and SIGTERM back for the duration, then deliver them (outside the main thread: no-op)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    caught: list[int] = []
+    saved = {sig: signal.signal(sig, lambda s, _: caught.append(s)) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for sig, handler in saved.items():
+            signal.signal(sig, handler)
+        if caught:
+            signal.raise_signal(caught[0])
 
 
 def run_dask(chunks: Sequence[Chunk], on_done: OnDone, workers: int, scheduler: str | None) -> None:

@@ -8,7 +8,6 @@ median E_nominal stays within a tolerance of the best.
 
 from __future__ import annotations
 
-import csv
 import json
 import math
 from dataclasses import dataclass
@@ -19,7 +18,7 @@ import numpy as np
 
 from .core.metrics import METRICS, StepErrors, summarize
 from .log import RunLog, read_run
-from .sweep import RANGE_PATH, summarize_group
+from .sweep import RANGE_PATH, read_results, summarize_group
 
 
 class ReportError(ValueError):
@@ -110,6 +109,7 @@ class SweepReport:
     points: list[dict[str, Any]]
     critical: list[dict[str, Any]]
     tolerance: float
+    torn: bool = False  # results.csv ended in a line cut short by a crash (it was left out)
 
     def to_json(self) -> dict[str, Any]:
         clean = lambda d: {k: (_finite(v) if isinstance(v, float) else v) for k, v in d.items()}  # noqa: E731
@@ -137,8 +137,7 @@ def sweep_report(path: Path, tolerance: float = 2.0) -> SweepReport:
     results = path / "results.csv"
     if not results.exists():
         raise ReportError(f"{path}: the sweep has no results yet")
-    with open(results, newline="") as f:
-        rows = list(csv.DictReader(f))
+    rows, torn = read_results(results)
     groups: dict[tuple[Any, ...], list[dict[str, Any]]] = {}
     for r in rows:
         groups.setdefault(tuple(_value(r[a]) for a in axes), []).append(r)
@@ -149,7 +148,7 @@ def sweep_report(path: Path, tolerance: float = 2.0) -> SweepReport:
         entry["E_nominal_median"] = float(np.median(finite)) if finite else float("nan")
         points.append(entry)
     critical = critical_ranges(points, axes, tolerance)
-    return SweepReport(path, axes, int(definition["seeds"]), points, critical, tolerance)
+    return SweepReport(path, axes, int(definition["seeds"]), points, critical, tolerance, torn)
 
 
 def critical_ranges(points: list[dict[str, Any]], axes: list[str], tolerance: float) -> list[dict[str, Any]]:

@@ -10,7 +10,7 @@ from __future__ import annotations
 import difflib
 import re
 from pathlib import Path
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any, Literal, get_args
 
 import numpy as np
 import yaml
@@ -32,6 +32,7 @@ Count = Annotated[int, Field(ge=1)]
 
 
 MAX_FILE_BYTES = 1 << 20  # a scenario is a page of YAML; more is a wrong path (/dev/zero, a log)
+MAX_SENSORS = 100_000  # every sensor is examined at every step of every run
 MAX_STEPS = 10**8  # horizon / dt beyond this cannot be held in memory on any machine (23 floats per step)
 _INT, _FLOAT = "tag:yaml.org,2002:int", "tag:yaml.org,2002:float"
 
@@ -173,7 +174,19 @@ class SensorsConfig(_Strict):
         given = [k for k in ("grid", "positions", "random") if getattr(self, k) is not None]
         if len(given) != 1:
             raise ValueError(f"give exactly one sensor layout of grid, positions, random (got {given or 'none'})")
+        if self.count() > MAX_SENSORS:
+            raise ValueError(f"{self.count():,} sensors; rfnoc simulates at most {MAX_SENSORS:,}")
         return self
+
+    def count(self) -> int:
+        """The number of sensors, from the layout alone (nothing allocated)."""
+        if self.positions is not None:
+            return len(self.positions)
+        if self.grid is not None:
+            c = self.grid.count
+            return c * c if isinstance(c, int) else c[0] * c[1]
+        assert self.random is not None
+        return self.random.count
 
     def positions_array(self) -> np.ndarray:
         if self.positions is not None:
@@ -414,18 +427,28 @@ def _describe(err: dict[str, Any], data: Any) -> tuple[str, list[str]]:
     return msg, path
 
 
-def _suggest(path: list[str]) -> str:
-    """'did you mean' for an unknown key, from the fields of the model(s) it sits in."""
+def _suggest(path: list[str], data: Any) -> str:
+    """'did you mean' for an unknown key, from the fields of the model it sits in (for a tagged
+    union such as ``trajectory``, the member that the data's ``type`` names)."""
     models: list[Any] = [Scenario]
+    node = data
     for key in path[:-1]:
         fields = [m.model_fields[key] for m in models if key in m.model_fields]
         args = [a for f in fields for a in getattr(f.annotation, "__args__", (f.annotation,))]
         models = [a for a in args if isinstance(a, type) and issubclass(a, BaseModel)]
+        node = node.get(key) if isinstance(node, dict) else None
+        tag = node.get("type") if isinstance(node, dict) else None
+        tagged = [m for m in models if "type" in m.model_fields and tag in get_args(m.model_fields["type"].annotation)]
+        models = tagged or models
         if not models:
             return ""
     names = sorted({n for m in models for n in m.model_fields})
     close = difflib.get_close_matches(path[-1], names, n=1)
-    return f"; did you mean '{close[0]}'?" if close else f"; expected one of: {', '.join(names)}"
+    if close and close[0] != path[-1]:
+        return f"; did you mean '{close[0]}'?"
+    if isinstance(node, dict) and "type" in node:
+        return f"; a {path[-2]} of type '{node['type']}' takes: {', '.join(names)}"
+    return f"; expected one of: {', '.join(names)}"
 
 
 def _line_of(root: yaml.Node | None, path: list[str]) -> int | None:
@@ -461,7 +484,7 @@ def validate_data(data: Any, source: str | None = None, root: yaml.Node | None =
         err = errors[0]
         msg, path = _describe(dict(err), data)
         if err["type"] == "extra_forbidden":
-            msg += _suggest(path)
+            msg += _suggest(path, data)
         more = len({tuple(_describe(dict(x), data)[1]) for x in errors} - {tuple(path)})
         if more:
             msg += f" (and {more} more error{'s' if more > 1 else ''})"

@@ -17,6 +17,7 @@
 from __future__ import annotations
 
 import csv
+import errno
 import hashlib
 import io
 import itertools
@@ -31,7 +32,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from . import __version__
+from . import __version__, budget
 from .core.closed_loop import EstimatorStart, Model, simulate
 from .core.metrics import METRICS, summarize
 from .core.noise import NoiseModel
@@ -44,10 +45,26 @@ from .scenario import Scenario, ScenarioError, validate_data, yaml_load
 RANGE_PATH = "sensing.range"
 AGGREGATED = ("E_desired", "E_nominal", "rmse_position", "visible_mean", "blind_fraction", "nees_mean")
 LOG_POLICIES = ("none", "first", "all")
+NOT_SWEPT = {
+    "seed": "repetitions draw their seeds from the root seed and the repetition number",
+    "name": "it names the sweep and its files, and changes no result",
+    "description": "it changes no result",
+}
+MAX_AXIS_VALUES = 1_000_000
+LOCK_NAME = ".lock"
 
 
 class SweepError(ValueError):
     """A sweep that cannot run as asked (bad axis, invalid points, a directory in use)."""
+
+
+class DiskFull(Exception):
+    """The disk filled while the sweep wrote; what was written before is kept consistent."""
+
+
+def raise_if_disk_full(e: OSError, what: str) -> None:
+    if e.errno in (errno.ENOSPC, errno.EDQUOT):
+        raise DiskFull(f"no space left on the device holding {what}") from None
 
 
 # ---------------------------------------------------------------- axes and the grid
@@ -80,6 +97,8 @@ def parse_range(text: str) -> Axis:
         start, stop, step = (_number(p) for p in parts)
         if step <= 0 or stop < start:
             raise SweepError(f"--range {text!r}: need step > 0 and stop >= start")
+        if not (stop - start) / step < MAX_AXIS_VALUES:
+            raise SweepError(f"--range {text!r}: {(stop - start) / step + 1:.3g} values; an axis has at most 1e6")
         n = int(math.floor((stop - start) / step + 1e-9)) + 1
         values = [float(f"{start + i * step:.12g}") for i in range(n)]
     else:
@@ -114,6 +133,23 @@ def parse_set(text: str) -> Axis:
     except yaml.YAMLError as e:
         raise SweepError(f"--set {text!r}: a value is not valid YAML ({e})") from None
     return Axis(path.strip(), parsed)
+
+
+def check_axes(axes: Sequence[Axis]) -> None:
+    """Refuse axes that cannot mean anything: a field swept twice, a value given twice, an unsweepable field."""
+    paths = [a.path for a in axes]
+    if len(set(paths)) != len(paths):
+        raise SweepError(f"a field is swept twice: {', '.join(sorted({p for p in paths if paths.count(p) > 1}))}")
+    for a in axes:
+        if a.path in NOT_SWEPT:
+            raise SweepError(f"'{a.path}' cannot be swept: {NOT_SWEPT[a.path]}")
+        seen: dict[str, int] = {}
+        for v in a.values:
+            key = json.dumps(v, sort_keys=True)
+            seen[key] = seen.get(key, 0) + 1
+        repeated = [k for k, n in seen.items() if n > 1]
+        if repeated:
+            raise SweepError(f"{a.path}: {repeated[0]} is given {seen[repeated[0]]} times; give each value once")
 
 
 def set_path(data: dict[str, Any], path: str, value: Any) -> None:
@@ -155,6 +191,16 @@ class SweepDefinition:
     def digest(self) -> str:
         return _digest(self.to_json())
 
+    def identity(self) -> dict[str, Any]:
+        """What decides results: the definition without the free-text description."""
+        return _without_description(self.to_json())
+
+
+def _without_description(defn: dict[str, Any]) -> dict[str, Any]:
+    out = json.loads(json.dumps(defn))
+    out.get("scenario", {}).pop("description", None)
+    return out
+
 
 def _digest(obj: Any) -> str:
     return hashlib.sha256(json.dumps(obj, sort_keys=True, separators=(",", ":")).encode()).hexdigest()
@@ -188,6 +234,7 @@ def expand(defn: SweepDefinition) -> list[Point]:
             continue
         resolved = sc.model_dump(mode="json")
         resolved.pop("seed")
+        resolved.pop("description")  # free text: changes no result, so no run's identity
         points.append(Point(coords, sc, _digest(resolved)[:12], plan_key(sc), _digest(_shared_part(resolved))[:16]))
     if bad:
         raise SweepError(f"{len(bad)} grid point{'s are' if len(bad) > 1 else ' is'} invalid:\n" + "\n".join(bad))
@@ -199,7 +246,6 @@ def _shared_part(resolved: dict[str, Any]) -> dict[str, Any]:
     shared = json.loads(json.dumps(resolved))
     shared.pop("estimator")
     shared.pop("name")
-    shared.pop("description")
     shared["sensing"] = None
     for noise in shared["noise"].values():
         noise["mean"] = noise["std"] = noise["radius"] = None
@@ -349,10 +395,12 @@ def make_chunks(
     return chunks
 
 
-def chunk_size(total_runs: int, workers: int) -> int:
+def chunk_size(total_runs: int, workers: int, steps: int = 600, sensors: int = 25) -> int:
     """One chunk per worker when that is 32 to 1000 runs: the batch engine's throughput rises
-    with the batch up to about 1000 runs, so large chunks beat fine-grained balance here."""
-    return max(32, min(1000, math.ceil(total_runs / max(1, workers))))
+    with the batch up to about 1000 runs, so large chunks beat fine-grained balance here.
+    Fewer when a batch that size would take more than :data:`budget.BATCH_BYTES`."""
+    fits = max(1, budget.BATCH_BYTES // budget.batch_bytes_per_run(steps, sensors))
+    return min(fits, max(32, min(1000, math.ceil(total_runs / max(1, workers)))))
 
 
 # ---------------------------------------------------------------- the results table
@@ -370,6 +418,16 @@ def _cell(v: Any) -> str:
     return str(v)
 
 
+def read_results(path: Path) -> tuple[list[dict[str, str]], bool]:
+    """The rows of a ``results.csv`` and whether its last line was torn (cut by a crash: dropped)."""
+    text = path.read_text(encoding="utf-8")
+    torn = bool(text) and not text.endswith("\n")
+    if torn:
+        text = text[: text.rfind("\n") + 1]
+    rows = csv.DictReader(io.StringIO(text))  # a short row has None values, a long one a None key
+    return [r for r in rows if None not in r.values() and None not in r], torn
+
+
 class ResultsTable:
     """``results.csv``: appended one chunk at a time, read back tolerating a torn last line."""
 
@@ -380,11 +438,7 @@ class ResultsTable:
         """Rows by run id; a row cut short by a crash is dropped (it will run again)."""
         if not self.path.exists():
             return {}
-        text = self.path.read_text()
-        if text and not text.endswith("\n"):
-            text = text[: text.rfind("\n") + 1]
-        rows = csv.DictReader(io.StringIO(text))  # a short row has None values, a long one a None key
-        return {r["run_id"]: r for r in rows if None not in r.values() and None not in r}
+        return {r["run_id"]: r for r in read_results(self.path)[0]}
 
     def cut_torn_tail(self) -> None:
         """Drop a last line left incomplete by a crash, so appends start on a fresh line."""
@@ -395,6 +449,8 @@ class ResultsTable:
                     f.truncate(data.rfind(b"\n") + 1)
 
     def append(self, rows: list[dict[str, Any]]) -> None:
+        """Append whole rows, flushed to disk; a failed write (a full disk) is undone, so the
+        table never holds a torn line, and raises :class:`DiskFull` or the OSError."""
         new = not self.path.exists()
         buf = io.StringIO()
         w = csv.writer(buf, lineterminator="\n")
@@ -402,10 +458,16 @@ class ResultsTable:
             w.writerow(self.header)
         for r in rows:
             w.writerow([_cell(r[c]) for c in self.header])
-        with open(self.path, "a", encoding="utf-8") as f:
-            f.write(buf.getvalue())
-            f.flush()
-            os.fsync(f.fileno())
+        with open(self.path, "ab") as f:
+            size = f.tell()
+            try:
+                f.write(buf.getvalue().encode("utf-8"))
+                f.flush()
+                os.fsync(f.fileno())
+            except OSError as e:
+                _truncate(f, size)
+                raise_if_disk_full(e, str(self.path))
+                raise
 
     def rewrite_sorted(self, order: dict[str, int]) -> list[dict[str, str]]:
         """Rewrite atomically, one row per run (the latest), in grid then repetition order."""
@@ -418,13 +480,26 @@ class ResultsTable:
         return rows
 
 
+def _truncate(f: Any, size: int) -> None:
+    try:
+        f.truncate(size)
+    except OSError:
+        pass  # the torn tail then goes at the next open (cut_torn_tail)
+
+
 def write_atomic(path: Path, text: str) -> None:
+    """Replace ``path`` with ``text`` all at once; on a full disk the old file stays as it was."""
     tmp = path.with_name(path.name + ".tmp")
-    with open(tmp, "w", encoding="utf-8") as f:
-        f.write(text)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
+    try:
+        with open(tmp, "w", encoding="utf-8") as f:
+            f.write(text)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except OSError as e:
+        tmp.unlink(missing_ok=True)
+        raise_if_disk_full(e, str(path))
+        raise
 
 
 # ---------------------------------------------------------------- aggregate
@@ -463,7 +538,7 @@ def aggregate(rows: Sequence[dict[str, Any]], points: Sequence[Point]) -> list[d
 
 @dataclass(frozen=True)
 class SweepPlan:
-    """A sweep ready to execute: its directory, points and the chunks still to run."""
+    """A sweep ready to execute: its directory (locked while the plan lives), points and the chunks still to run."""
 
     out_dir: Path
     definition: SweepDefinition
@@ -472,6 +547,30 @@ class SweepPlan:
     done: int
     total: int
     table: ResultsTable
+    lock: DirectoryLock
+
+
+class DirectoryLock:
+    """An exclusive ``flock`` on ``DIR/.lock``: one sweep per directory at a time. The OS releases
+    it when the process dies, so a killed sweep never blocks its own ``--resume``."""
+
+    def __init__(self, directory: Path):
+        import fcntl
+
+        self._file = open(directory / LOCK_NAME, "a+")  # noqa: SIM115 - held for the sweep's life
+        try:
+            fcntl.flock(self._file.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            self._file.seek(0)
+            holder = self._file.read().strip() or "another process"
+            self._file.close()
+            raise SweepError(f"{directory} is in use by another rfnoc sweep ({holder}); wait for it to end") from None
+        self._file.truncate(0)
+        self._file.write(f"pid {os.getpid()}\n")
+        self._file.flush()
+
+    def release(self) -> None:
+        self._file.close()  # closing the file releases the lock
 
 
 def plan_sweep(
@@ -486,38 +585,73 @@ def plan_sweep(
     workers: int,
     chunk_runs: int | None = None,
     viz: bool = False,
+    allow_large: bool = False,
 ) -> SweepPlan:
-    """Validate the grid, prepare each plan once, set up (or reopen) the sweep directory."""
+    """Validate the grid, prepare each plan once, lock and set up (or reopen) the sweep directory.
+
+    Raises :class:`budget.TooLarge` (unless ``allow_large``) before anything is allocated when
+    the sweep's estimated memory or time is beyond the limits of :func:`budget.check`.
+    """
     if seeds < 1:
         raise SweepError("--seeds must be at least 1")
+    if root_seed < 0:
+        raise SweepError(f"the root seed must be a non-negative integer (got {root_seed})")
     if chunk_runs is not None and chunk_runs < 1:
         raise SweepError("--chunk must be at least 1")
     if logs not in LOG_POLICIES:
         raise SweepError(f"--logs must be one of {', '.join(LOG_POLICIES)}")
-    paths = [a.path for a in axes]
-    if len(set(paths)) != len(paths):
-        raise SweepError(f"a field is swept twice: {', '.join(sorted({p for p in paths if paths.count(p) > 1}))}")
+    check_axes(axes)
+    n_points = math.prod(len(a.values) for a in axes)
+
+    def estimate(steps: int, sensors: int) -> None:
+        size = chunk_runs or chunk_size(n_points * seeds, workers, steps, sensors)
+        if not allow_large:
+            budget.check(budget.sweep_estimate(n_points, seeds, steps, sensors, workers, size))
+
+    estimate(scenario.time.steps, scenario.sensors.count())  # before the grid is expanded
     base = scenario.model_dump(mode="json")
     defn = SweepDefinition(base, tuple(axes), seeds, root_seed)
     points = expand(defn)
+    steps = max(pt.scenario.time.steps for pt in points)
+    sensors = max(pt.scenario.sensors.count() for pt in points)
+    estimate(steps, sensors)  # an axis may lengthen the horizon or add sensors
+    prepared, failed = prepare_points(points)
     out = out_dir or Path("runs") / f"{scenario.name}-sweep-{defn.digest()[:8]}"
+    out.mkdir(parents=True, exist_ok=True)
+    lock = DirectoryLock(out)
+    try:
+        plan = _open_directory(out, defn, points, prepared, failed, scenario_text, resume, workers, chunk_runs,
+                               logs, viz, steps, sensors, lock)  # fmt: skip
+    except BaseException:
+        lock.release()
+        raise
+    return plan
+
+
+def _open_directory(
+    out: Path, defn: SweepDefinition, points: list[Point], prepared: dict[str, Prepared], failed: dict[str, str],
+    scenario_text: bytes | None, resume: bool, workers: int, chunk_runs: int | None, logs: str, viz: bool,
+    steps: int, sensors: int, lock: DirectoryLock,
+) -> SweepPlan:  # fmt: skip
+    """Under the directory's lock: check what it holds, write the definition, find what is left to run."""
     stored = out / "sweep.json"
     if stored.exists():
         if not resume:
             raise SweepError(f"{out} holds a sweep already: pass --resume to continue it, or another --out")
-        if json.loads(stored.read_text()).get("definition") != json.loads(json.dumps(defn.to_json())):
+        if _without_description(json.loads(stored.read_text()).get("definition", {})) != defn.identity():
             raise SweepError(f"{out} holds a different sweep (scenario, axes or seeds differ): use another --out")
-    elif out.exists() and any(out.iterdir()):
+    elif any(p.name != LOCK_NAME for p in out.iterdir()):
         raise SweepError(f"{out} exists and is not a sweep directory: choose another --out")
-    prepared, failed = prepare_points(points)
-    out.mkdir(parents=True, exist_ok=True)
     if not stored.exists():
-        write_atomic(stored, json.dumps({"definition": defn.to_json(), "version": __version__}, indent=1))
         if scenario_text is not None:
             (out / "scenario.yaml").write_bytes(scenario_text)
+        write_atomic(stored, json.dumps({"definition": defn.to_json(), "version": __version__}, indent=1))
+    for stale in out.glob("logs/*.part"):  # left by a sweep that was killed; we hold the lock, so none is live
+        stale.unlink()
     table = ResultsTable(out / "results.csv", columns(defn))
     table.cut_torn_tail()
     have = {rid for rid, r in table.read().items() if r["status"] != "error"}
+    seeds, root_seed = defn.seeds, defn.root_seed
     todo = {pt.point_id: [r for r in range(seeds) if run_id(pt.point_id, r) not in have] for pt in points}
     nan = {k: float("nan") for k in METRICS}
     for pt in points:  # a failed Riccati solve fails every run of its points: rows now, no work
@@ -525,22 +659,25 @@ def plan_sweep(
             table.append([make_row(pt, r, root_seed, "riccati", nan, failed[pt.point_id]) for r in todo[pt.point_id]])
             todo[pt.point_id] = []
     remaining = sum(len(v) for v in todo.values())
-    size = chunk_runs or chunk_size(remaining, workers)
+    size = chunk_runs or chunk_size(remaining, workers, steps, sensors)
     chunks = make_chunks(points, prepared, todo, root_seed, size, logs, out / "logs", viz)
     if any(c.logs for c in chunks):
         (out / "logs").mkdir(exist_ok=True)
-    return SweepPlan(out, defn, points, chunks, len(points) * seeds - remaining, len(points) * seeds, table)
+    return SweepPlan(out, defn, points, chunks, len(points) * seeds - remaining, len(points) * seeds, table, lock)
 
 
 def finish_sweep(plan: SweepPlan) -> tuple[list[dict[str, str]], list[dict[str, Any]]]:
-    """Rewrite the results sorted and write ``aggregate.csv``; return both tables."""
-    order = {pt.point_id: i for i, pt in enumerate(plan.points)}
-    rows = plan.table.rewrite_sorted(order) if plan.table.path.exists() else []
-    agg = aggregate(rows, plan.points)
-    if agg:
-        buf = io.StringIO()
-        w = csv.DictWriter(buf, list(agg[0]), lineterminator="\n")
-        w.writeheader()
-        w.writerows({k: _cell(v) for k, v in a.items()} for a in agg)
-        write_atomic(plan.out_dir / "aggregate.csv", buf.getvalue())
+    """Rewrite the results sorted and write ``aggregate.csv``; return both tables and release the lock."""
+    try:
+        order = {pt.point_id: i for i, pt in enumerate(plan.points)}
+        rows = plan.table.rewrite_sorted(order) if plan.table.path.exists() else []
+        agg = aggregate(rows, plan.points)
+        if agg:
+            buf = io.StringIO()
+            w = csv.DictWriter(buf, list(agg[0]), lineterminator="\n")
+            w.writeheader()
+            w.writerows({k: _cell(v) for k, v in a.items()} for a in agg)
+            write_atomic(plan.out_dir / "aggregate.csv", buf.getvalue())
+    finally:
+        plan.lock.release()
     return rows, agg

@@ -1,0 +1,109 @@
+"""What a run or a sweep will cost, estimated from its size before anything is allocated.
+
+The estimates are rough (within a factor of two on the machine of the README's Speed
+section), and are there to refuse work that cannot fit, or would run for hours, before it
+takes gigabytes or minutes: steps x sensors x runs, the plan, the log, the results table.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+
+# Measured on the README's machine (paper scenario, 25 sensors); rough on purpose.
+ENGINE_RUN_STEP_S = 1.0e-6  # s per run-step of a large batch, plus ...
+ENGINE_SENSOR_STEP_S = 0.03e-6  # ... s per sensor of a run-step
+ENGINE_STEP_OVERHEAD_S = 250e-6  # s per step of a batch, whatever its size (numpy call overhead)
+PLAN_STEP_S = {"continuous": 3e-4, "discrete": 2e-5}  # s per step of the Riccati solve
+LOG_STEP_S, VIZ_STEP_S = 4e-4, 4e-4  # s per logged sample (JSON, MCAP), and with the Foxglove view
+LOG_STEP_BYTES = 2500  # Python objects held per logged sample while the log is written
+ROW_BYTES = 2000  # one results.csv row read back as a dict of strings
+POINT_BYTES = 20_000  # one grid point: its validated scenario and prepared model
+BATCH_BYTES = 256 << 20  # the memory a batch of runs may take; larger chunks are split
+
+MAX_SECONDS = 600.0  # beyond this, a run or sweep needs an explicit yes
+
+
+def batch_bytes_per_run(steps: int, sensors: int) -> int:
+    """Memory of one run in a batch (metrics only): per-step error signals, per-sensor work arrays."""
+    return 64 * (steps + 1) + 8 * sensors * 30 + 8 * 64 * (2 + sensors)
+
+
+def physical_memory() -> int:
+    try:
+        return int(os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE"))
+    except (ValueError, OSError, AttributeError):
+        return 8 << 30
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """Peak memory (bytes) and wall time (s) of some work, and what it is."""
+
+    memory: float
+    seconds: float
+    what: str
+
+    def text(self) -> str:
+        return f"{self.what}: about {_bytes(self.memory)} and {_duration(self.seconds)}"
+
+
+class TooLarge(ValueError):
+    """Work whose estimate exceeds the limits; the caller may run it anyway if asked to."""
+
+    def __init__(self, estimate: Estimate, why: str):
+        self.estimate = estimate
+        super().__init__(f"{estimate.text()}, {why}")
+
+
+def check(estimate: Estimate, max_memory: float | None = None, max_seconds: float = MAX_SECONDS) -> None:
+    """Raise :class:`TooLarge` if the estimate exceeds half the machine's memory or ``max_seconds``."""
+    limit = physical_memory() / 2 if max_memory is None else max_memory
+    if estimate.memory > limit:
+        raise TooLarge(estimate, f"more than half of this machine's memory ({_bytes(limit)})")
+    if estimate.seconds > max_seconds:
+        raise TooLarge(estimate, f"more than {_duration(max_seconds)}")
+
+
+def run_estimate(steps: int, sensors: int, riccati: str, viz: bool) -> Estimate:
+    """One logged run: plan, closed loop with its full trace, and the log."""
+    trace = 8 * (steps + 1) * (3 + 3 + 9 + 2 + 8) + 9 * (steps + 1) * sensors
+    memory = 8 * 23 * (steps + 1) + trace + LOG_STEP_BYTES * (steps + 1) * (2 if viz else 1) + 100e6
+    seconds = steps * (
+        PLAN_STEP_S.get(riccati, PLAN_STEP_S["continuous"])
+        + ENGINE_STEP_OVERHEAD_S
+        + ENGINE_SENSOR_STEP_S * sensors
+        + LOG_STEP_S
+        + (VIZ_STEP_S if viz else 0.0)
+    )
+    return Estimate(memory, seconds, f"one run of {steps:,} steps x {sensors:,} sensors")
+
+
+def sweep_estimate(points: int, seeds: int, steps: int, sensors: int, workers: int, chunk_runs: int) -> Estimate:
+    """A sweep of ``points x seeds`` runs in chunks of ``chunk_runs`` on ``workers`` processes."""
+    runs = points * seeds
+    per_run_step = ENGINE_RUN_STEP_S + ENGINE_SENSOR_STEP_S * sensors
+    chunks = -(-runs // max(1, chunk_runs))
+    seconds = (runs * steps * per_run_step + chunks * steps * ENGINE_STEP_OVERHEAD_S) / max(1, workers)
+    in_flight = batch_bytes_per_run(steps, sensors) * min(chunk_runs, runs) * max(1, workers)
+    memory = in_flight + ROW_BYTES * runs + POINT_BYTES * points + 8 * 23 * (steps + 1) + 200e6
+    what = f"{points:,} grid points x {seeds:,} seeds = {runs:,} runs of {steps:,} steps x {sensors:,} sensors"
+    return Estimate(memory, seconds, what)
+
+
+def _bytes(n: float) -> str:
+    for unit in ("B", "KiB", "MiB", "GiB", "TiB", "PiB"):
+        if n < 1024 or unit == "PiB":
+            return f"{n:.3g} {unit}"
+        n /= 1024
+    raise AssertionError
+
+
+def _duration(s: float) -> str:
+    if s < 120:
+        return f"{s:.3g} s"
+    if s < 7200:
+        return f"{s / 60:.3g} min"
+    if s < 2 * 86400:
+        return f"{s / 3600:.3g} h"
+    return f"{s / 86400:.3g} days"
