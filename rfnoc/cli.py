@@ -73,6 +73,13 @@ def _on_sigterm(signum: int, frame: Any) -> None:
     raise Terminated
 
 
+def interrupted(e: KeyboardInterrupt, what: str = "") -> NoReturn:
+    """Ctrl-C (exit 130) or SIGTERM (143): one line, no traceback."""
+    terminated = isinstance(e, Terminated)
+    err.print(f"{'terminated' if terminated else 'interrupted'}{': ' + what if what else ''}", highlight=False)
+    raise typer.Exit(143 if terminated else 130)
+
+
 def _oserror(e: OSError) -> str:
     return f"{e.strerror or e}{f': {e.filename}' if e.filename else ''}"
 
@@ -121,6 +128,8 @@ def run_command(
         fail(str(e))
     except TooLarge as e:
         fail(f"{scenario}: {e}; {ALLOW_LARGE}")
+    except KeyboardInterrupt as e:
+        interrupted(e, "no log written")
     except LogExists as e:
         fail(str(e))
     except OSError as e:
@@ -178,19 +187,20 @@ def sweep_command(
         fail(str(e), code=1)
     except OSError as e:
         fail(f"cannot write the sweep directory: {_oserror(e)}")
+    except KeyboardInterrupt as e:
+        interrupted(e, "before any run started")
     try:
         execute_with_progress(plan, executor, workers, scheduler)
         rows, agg = finish_sweep(plan)
     except KeyboardInterrupt as e:
-        code = 143 if isinstance(e, Terminated) else 130
         rows, _ = finish_sweep(plan)
-        err.print(f"{'terminated' if code == 143 else 'interrupted'}: {len(rows)} finished runs kept in "
-                  f"{plan.out_dir}; continue with --resume")  # fmt: skip
-        raise typer.Exit(code) from None
+        interrupted(e, f"{len(rows)} finished runs kept in {plan.out_dir}; continue with --resume")
     except DiskFull as e:
         fail(f"{e}; every run finished before is kept in {plan.table.path}; free space, then --resume", code=1)
     except RuntimeError as e:
         fail(str(e), code=1)
+    finally:
+        plan.lock.release()
     out.print(str(plan.out_dir / "results.csv"), highlight=False)
     out.print(aggregate_table(agg, plan))
     errors = [r for r in rows if r["status"] == "error"]

@@ -570,6 +570,7 @@ class DirectoryLock:
         self._file.flush()
 
     def release(self) -> None:
+        """Release the lock (again: a no-op)."""
         self._file.close()  # closing the file releases the lock
 
 

@@ -250,3 +250,253 @@ def test_recover_stops_at_a_damaged_chunk_with_a_message(tmp_path, paper_prepare
     assert np.array_equal(damaged.t, np.arange(kept) * 0.1)  # no jump in time
     assert np.array_equal(damaged.truth, clean.truth[:kept]) and np.array_equal(damaged.control, clean.control[:kept])
     assert "the next chunk is damaged" in damaged.metadata["rfnoc.summary"]["reason"]
+
+
+# ---------------------------------------------------------------- sweeps: locks, processes, faults, sizes
+
+RFNOC = str(__import__("pathlib").Path(__import__("sys").executable).parent / "rfnoc")  # the console script
+PAPER = str(CONFIGS / "paper.yaml")
+
+
+def descendants(pid: int) -> set[int]:
+    """Every process below ``pid``, from /proc."""
+    children: dict[int, list[int]] = {}
+    for d in os.listdir("/proc"):
+        if d.isdigit():
+            try:
+                ppid = int(open(f"/proc/{d}/stat").read().rsplit(")", 1)[1].split()[1])
+            except (OSError, IndexError, ValueError):
+                continue
+            children.setdefault(ppid, []).append(int(d))
+    out, todo = set(), [pid]
+    while todo:
+        for c in children.get(todo.pop(), []):
+            out.add(c)
+            todo.append(c)
+    return out
+
+
+def alive(pid: int) -> bool:
+    try:
+        state = open(f"/proc/{pid}/stat").read().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return False
+    return state != "Z"
+
+
+def start_sweep(out, *extra):
+    import subprocess
+
+    cmd = [RFNOC, "sweep", PAPER, "--out", str(out), "--range", "2:6:1", "--seeds", "400", "--workers", "2",
+           "--chunk", "20", "--logs", "none", *extra]  # fmt: skip
+    return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def wait_for_rows(out, proc, rows=2):
+    import time
+
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and proc.poll() is None:
+        f = out / "results.csv"
+        if f.exists() and len(f.read_text().splitlines()) > rows:
+            return
+        time.sleep(0.02)
+    raise AssertionError("the sweep did not start writing rows")
+
+
+def test_a_second_sweep_on_a_directory_in_use_is_refused_and_a_killed_sweep_leaves_nothing_running(tmp_path):
+    import signal
+    import time
+
+    out = tmp_path / "s"
+    proc = start_sweep(out)
+    wait_for_rows(out, proc)
+    for args in ([], ["--resume"]):  # the same sweep again, or its own resume, while it runs
+        res = runner.invoke(app, ["sweep", PAPER, "--out", str(out), "--range", "2:6:1", "--seeds", "400", *args])
+        assert res.exit_code == 2 and "in use by another rfnoc sweep" in res.stderr and "Traceback" not in res.output
+    below = descendants(proc.pid)
+    assert len(below) >= 3  # the forkserver, the resource tracker, workers
+    proc.send_signal(signal.SIGKILL)  # the parent alone: its workers must not outlive it
+    proc.wait()
+    deadline = time.monotonic() + 5
+    while time.monotonic() < deadline and any(alive(p) for p in below):
+        time.sleep(0.05)
+    assert not [p for p in below if alive(p)], "processes outlived the killed sweep"
+    resume = ["sweep", PAPER, "--out", str(out), "--range", "2:6:1", "--seeds", "400", "--logs", "none", "--resume"]
+    res = runner.invoke(app, resume)  # the lock died with the killed sweep
+    assert res.exit_code == 0, res.output
+    from rfnoc.sweep import read_results
+
+    rows, torn = read_results(out / "results.csv")
+    assert len(rows) == 2000 and len({r["run_id"] for r in rows}) == 2000 and not torn
+    assert not [r for r in rows if r["status"] == "error"]
+
+
+def test_workers_import_the_parents_rfnoc_whatever_the_working_directory_holds(tmp_path):
+    import subprocess
+
+    shadow = tmp_path / "rfnoc"  # e.g. the parent directory of a checkout named rfnoc
+    shadow.mkdir()
+    (shadow / "__init__.py").write_text("raise ImportError('the shadowing rfnoc')\n")
+    cmd = [RFNOC, "sweep", PAPER, "--out", "s", "--range", "3,4", "--seeds", "4", "--workers", "2", "--logs", "none",
+           "--chunk", "2"]  # fmt: skip
+    proc = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    from rfnoc.sweep import read_results
+
+    rows, _ = read_results(tmp_path / "s" / "results.csv")
+    assert len(rows) == 8 and all(r["status"] == "ok" for r in rows)
+
+
+def test_a_sweep_whose_runs_error_exits_1_with_the_first_cause(tmp_path, monkeypatch):
+    from rfnoc import executors
+
+    def broken(chunk):
+        raise ValueError("boom in the engine")
+
+    monkeypatch.setattr(executors, "run_chunk", broken)
+    res = runner.invoke(app, ["sweep", PAPER, "--out", str(tmp_path / "s"), "--range", "3,4", "--seeds", "3",
+                              "--workers", "1", "--logs", "none"])  # fmt: skip
+    assert res.exit_code == 1, res.output
+    assert "6 of 6 runs failed with an error" in res.stderr and "ValueError: boom in the engine" in res.stderr
+
+
+def test_a_full_disk_while_appending_keeps_the_table_whole_and_resume_completes(tmp_path, monkeypatch):
+    import errno
+
+    from rfnoc import sweep as sweep_mod
+
+    args = ["--range", "3,4", "--seeds", "3", "--workers", "1", "--logs", "none", "--chunk", "2"]
+    ref = runner.invoke(app, ["sweep", PAPER, "--out", str(tmp_path / "ref"), *args])
+    assert ref.exit_code == 0
+    calls = {"n": 0}
+    real_fsync = os.fsync
+
+    def fsync(fd):
+        calls["n"] += 1
+        if calls["n"] == 3:  # sweep.json, the first chunk's rows, then the disk is full
+            raise OSError(errno.ENOSPC, "No space left on device")
+        real_fsync(fd)
+
+    monkeypatch.setattr(sweep_mod.os, "fsync", fsync)
+    out = tmp_path / "s"
+    res = runner.invoke(app, ["sweep", PAPER, "--out", str(out), *args])
+    assert res.exit_code == 1 and "no space left on the device holding" in res.stderr, res.output
+    assert "Traceback" not in res.output
+    text = (out / "results.csv").read_text()
+    assert text.endswith("\n") and len(text.splitlines()) == 3  # the header and the first chunk, no torn line
+    monkeypatch.setattr(sweep_mod.os, "fsync", real_fsync)
+    res = runner.invoke(app, ["sweep", PAPER, "--out", str(out), *args, "--resume"])
+    assert res.exit_code == 0, res.output
+    strip = lambda p: [line for line in p.read_text().splitlines()]  # noqa: E731
+    assert strip(out / "results.csv") == strip(tmp_path / "ref" / "results.csv")
+
+
+def test_a_real_full_disk_is_reported_as_such(tmp_path):
+    """On a 2 MiB tmpfs (where this machine lets root mount one): logs that cannot fit."""
+    import subprocess
+
+    mnt = tmp_path / "small"
+    mnt.mkdir()
+    if subprocess.run(["mount", "-t", "tmpfs", "-o", "size=2m", "tmpfs", str(mnt)], capture_output=True).returncode:
+        pytest.skip("cannot mount a small tmpfs here")
+    try:
+        res = subprocess.run([RFNOC, "sweep", PAPER, "--out", str(mnt / "s"), "--range", "3,4", "--seeds", "4",
+                              "--workers", "1", "--logs", "all"], capture_output=True, text=True)  # fmt: skip
+        assert res.returncode == 1 and "no space left on the device holding" in res.stderr, res.stderr
+        assert "Traceback" not in res.stderr and not list(mnt.glob("s/logs/*.part"))
+        res = subprocess.run([RFNOC, "run", PAPER, "--out", str(mnt / "r")], capture_output=True, text=True)
+        assert res.returncode == 1 and "No space left on device" in res.stderr and not list(mnt.glob("r/*"))
+    finally:
+        subprocess.run(["umount", str(mnt)])
+
+
+@pytest.mark.parametrize(
+    "args, expected",
+    [
+        (["--seeds", "100000000000"], "100,000,000,000 runs"),
+        (["--range", "1:1000000:1"], "1,000,000 grid points"),
+        (["--range", "1:1e12:1"], "an axis has at most 1e6"),
+        (["--set", "time.horizon=100000.0"], "steps"),
+        (["--set", "seed=1,2"], "'seed' cannot be swept"),
+        (["--set", "description=a,b"], "'description' cannot be swept"),
+        (["--range", "3,3,3"], "sensing.range: 3.0 is given 3 times"),
+        (["--range", ""], "empty"),
+        (["--seed", "-1"], "'--seed'"),
+        (["--workers", "-1"], "'--workers'"),
+        (["--out", "/etc/passwd/x"], "cannot write the sweep directory: Not a directory"),
+        (["--out", "/tmp/" + "x" * 300], "cannot write the sweep directory: File name too long"),
+    ],
+)
+def test_sweeps_that_cannot_mean_anything_or_cannot_fit_are_refused(tmp_path, args, expected):
+    import time
+
+    out = [] if "--out" in args else ["--out", str(tmp_path / "s")]
+    start = time.monotonic()
+    res = runner.invoke(app, ["sweep", PAPER, *out, *args])
+    assert res.exit_code == 2 and expected in res.output and "Traceback" not in res.output, res.output
+    if "grid points" in expected or "runs" in expected:
+        assert "--allow-large" in res.stderr and "GiB" in res.stderr
+    assert time.monotonic() - start < 30  # refused, not attempted (a generous bound: no timing claim)
+
+
+def test_a_run_too_long_to_finish_is_refused_with_its_estimate(tmp_path):
+    path = tmp_path / "long.yaml"
+    path.write_text(paper_with("horizon: 60.0", "horizon: 100000.0"))
+    res = runner.invoke(app, ["run", str(path), "--out", str(tmp_path / "o")])
+    assert res.exit_code == 2 and "one run of 1,000,000 steps x 25 sensors: about" in res.stderr, res.output
+    assert "--allow-large" in res.stderr and not (tmp_path / "o").exists()
+    path.write_text(paper_with("    count: 5", "    count: 1000"))
+    res = runner.invoke(app, ["validate", str(path)])
+    assert res.exit_code == 2 and "1,000,000 sensors; rfnoc simulates at most 100,000" in res.stderr
+
+
+def test_batches_shrink_so_long_runs_fit_in_memory():
+    from rfnoc import budget
+    from rfnoc.sweep import chunk_size
+
+    assert chunk_size(10_000, 2) == 1000  # the paper: the engine's best batch
+    long = chunk_size(10_000, 2, steps=1_000_000, sensors=25)
+    assert long * budget.batch_bytes_per_run(1_000_000, 25) <= budget.BATCH_BYTES and long >= 1
+
+
+def test_a_description_change_does_not_block_resume(tmp_path):
+    args = ["--range", "3,4", "--seeds", "2", "--workers", "1", "--logs", "none"]
+    out = tmp_path / "s"
+    assert runner.invoke(app, ["sweep", PAPER, "--out", str(out), *args]).exit_code == 0
+    before = (out / "results.csv").read_text()
+    edited = tmp_path / "paper.yaml"
+    edited.write_text(paper_with("description: Section V", "description: Now with a better description. Section V"))
+    res = runner.invoke(app, ["sweep", str(edited), "--out", str(out), *args, "--resume"])
+    assert res.exit_code == 0, res.output
+    assert (out / "results.csv").read_text() == before
+
+
+def test_report_reads_a_table_with_a_torn_last_line(tmp_path):
+    args = ["--range", "3,4", "--seeds", "2", "--workers", "1", "--logs", "none"]
+    out = tmp_path / "s"
+    assert runner.invoke(app, ["sweep", PAPER, "--out", str(out), *args]).exit_code == 0
+    text = (out / "results.csv").read_text()
+    (out / "results.csv").write_text(text[: len(text) - 40])
+    res = runner.invoke(app, ["report", str(out), "--format", "json"])
+    assert res.exit_code == 0 and "cut short" in res.stderr, res.output
+    import json
+
+    points = json.loads(res.stdout)["sweeps"][0]["points"]
+    assert [p["runs"] for p in points] == [2, 1]
+
+
+def test_ctrl_c_in_the_first_moments_prints_no_traceback(tmp_path):
+    import signal
+    import subprocess
+    import time
+
+    for delay in (0.1, 0.25, 0.4, 0.55, 0.7):
+        out = tmp_path / f"s{delay}"
+        proc = start_sweep(out)
+        time.sleep(delay)
+        proc.send_signal(signal.SIGINT)
+        _, stderr = proc.communicate(timeout=60)
+        assert proc.returncode == 130 and "Traceback" not in stderr, (delay, stderr)
+        assert "interrupted" in stderr, (delay, stderr)
+    assert subprocess  # noqa: B018

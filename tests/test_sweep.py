@@ -118,11 +118,12 @@ def interrupt_and_resume(tmp_path: Path, sig: int, reference) -> None:
     _, stderr = proc.communicate(timeout=60)
     kept = sweep_mod.ResultsTable(results, []).read()
     assert 0 < len(kept) < 18
-    if sig == signal.SIGINT:
-        assert proc.returncode == 130 and b"--resume" in stderr
+    if sig in (signal.SIGINT, signal.SIGTERM):
+        assert proc.returncode == {signal.SIGINT: 130, signal.SIGTERM: 143}[sig] and b"--resume" in stderr
+        assert b"Traceback" not in stderr
     for log in out.glob("logs/*.mcap"):  # a log killed mid-write never takes its final name
         read_run(log)
-    if sig == signal.SIGINT:
+    if sig in (signal.SIGINT, signal.SIGTERM):
         assert not list(out.glob("logs/*.part"))  # workers finish their chunk, then stop
     rows = sweep(out, "--range", "2.5,3.5,4.5", "--seeds", "6", "--workers", "2", "--logs", "all", "--resume",
                  "--chunk", "5")  # fmt: skip
@@ -135,6 +136,10 @@ def interrupt_and_resume(tmp_path: Path, sig: int, reference) -> None:
 
 def test_ctrl_c_keeps_finished_runs_and_resume_completes(reference, tmp_path):
     interrupt_and_resume(tmp_path, signal.SIGINT, reference)
+
+
+def test_sigterm_stops_like_ctrl_c_and_resume_completes(reference, tmp_path):
+    interrupt_and_resume(tmp_path, signal.SIGTERM, reference)
 
 
 def test_sigkill_then_resume_ends_with_every_run_once(reference, tmp_path):
