@@ -1,0 +1,128 @@
+"""The metric formulas, the run verdicts and the sweep statistics, pinned to independently computed values."""
+
+import math
+
+import numpy as np
+import pytest
+import scipy.integrate
+import scipy.stats
+
+from rfnoc.core.ekf import Belief
+from rfnoc.core.metrics import METRICS, StepErrors, nees, summarize
+from rfnoc.report import critical_ranges
+from rfnoc.sweep import summarize_group
+
+
+def hand_errors() -> StepErrors:
+    """Two runs of 4 samples (3 steps), every signal written out."""
+    f = lambda *rows: np.array(rows, dtype=float)  # noqa: E731
+    return StepErrors(
+        to_desired=f([0.0, 1.0, 2.0, 3.0], [1.0, 1.0, 1.0, 1.0]),
+        to_nominal=f([0.5, 0.5, 1.5, 2.5], [0.0, 2.0, 0.0, 2.0]),
+        est_position_sq=f([4.0, 0.0, 0.0, 0.0], [1.0, 1.0, 1.0, 1.0]),
+        est_heading_sq=f([0.0, 0.25, 0.0, 0.0], [0.01, 0.01, 0.01, 0.01]),
+        nees=f([1.0, 2.0, 3.0, 6.0], [3.0, 3.0, 3.0, 3.0]),
+        covariance_ok=np.ones((2, 4), bool),
+        heard=f([0, 2, 4, 0], [1, 1, 1, 1]),
+        saturated=np.array([[True, False, False], [False, False, False]]),
+    )
+
+
+def test_every_metric_equals_its_hand_worked_value():
+    m = summarize(hand_errors(), dt=0.5)
+    expected = {
+        # trapezoid, dt = 0.5: 0.5 * (0/2 + 1 + 2 + 3/2) = 2.25 (a plain sum would give 3)
+        "E_desired": [2.25, 1.5],
+        "E_nominal": [0.5 * (0.25 + 0.5 + 1.5 + 1.25), 0.5 * (0.0 + 2.0 + 0.0 + 1.0)],
+        "error_nominal_mean": [5.0 / 4, 1.0],
+        "error_nominal_max": [2.5, 2.0],
+        "error_desired_mean": [1.5, 1.0],
+        "error_desired_max": [3.0, 1.0],
+        "rmse_position": [1.0, 1.0],  # sqrt(4 / 4), sqrt(1)
+        "rmse_heading": [0.25, 0.1],  # sqrt(0.25 / 4), sqrt(0.01)
+        "nees_mean": [3.0, 3.0],
+        "visible_mean": [1.5, 1.0],
+        "blind_fraction": [0.5, 0.0],  # samples with nothing heard
+        "saturated_fraction": [1 / 3, 0.0],  # over the N = 3 applied inputs
+    }
+    assert set(expected) == set(METRICS)
+    for name, want in expected.items():
+        np.testing.assert_allclose(m[name], want, rtol=1e-15, atol=1e-15, err_msg=name)
+
+
+def test_the_error_integral_is_scipys_trapezoid():
+    rng = np.random.default_rng(4)
+    e = hand_errors()
+    e.to_nominal = rng.random((2, 4))
+    got = summarize(e, dt=0.1)["E_nominal"]
+    np.testing.assert_allclose(got, scipy.integrate.trapezoid(e.to_nominal, dx=0.1, axis=1), rtol=1e-14)
+
+
+def test_nees_is_the_quadratic_form_of_the_inverse_covariance():
+    rng = np.random.default_rng(0)
+    A = rng.normal(size=(50, 3, 3))
+    P = A @ A.transpose(0, 2, 1) + 0.1 * np.eye(3)
+    e = rng.normal(size=(50, 3))
+    value, pd = nees(e[:, 0], e[:, 1], e[:, 2], Belief.from_arrays(np.zeros((50, 3)), P))
+    want = np.einsum("ri,ri->r", e, np.linalg.solve(P, e[..., None])[..., 0])
+    np.testing.assert_allclose(value, want, rtol=1e-10)
+    assert pd.all()
+    P[0] = np.diag([1.0, -1.0, 1.0])  # not positive definite
+    _, pd = nees(e[:, 0], e[:, 1], e[:, 2], Belief.from_arrays(np.zeros((50, 3)), P))
+    assert not pd[0] and pd[1:].all()
+
+
+@pytest.mark.parametrize("off, status", [(7.9, "ok"), (8.1, "diverged")])
+def test_a_run_diverges_when_its_estimate_is_more_than_twice_the_range_off(off, status):
+    e = hand_errors()
+    e.est_position_sq = np.zeros((2, 4))
+    e.est_position_sq[0, 2] = off * off  # at t = 2 dt, with a 4 m range: the limit is 8 m
+    verdicts = e.status(np.array([4.0, 4.0]), dt=0.5)
+    assert verdicts[0][0] == status and verdicts[1] == ("ok", "")
+    if status == "diverged":
+        assert (
+            verdicts[0][1]
+            == "the position estimate was 8.10 m off at t = 1.0 s (limit: twice the sensing range, 8.00 m)"
+        )
+
+
+def test_run_faults_are_reported_first_nonfinite_then_covariance():
+    e = hand_errors()
+    e.covariance_ok[0, 1] = False
+    e.to_nominal[1, 3] = np.nan
+    (s0, r0), (s1, r1) = e.status(4.0, dt=0.5)
+    assert (s0, s1) == ("covariance", "nonfinite")
+    assert r0.endswith("at t = 0.5 s") and r1.endswith("at t = 1.5 s")
+
+
+def rows_of(values, statuses=None):
+    statuses = statuses or ["ok"] * len(values)
+    names = ("E_desired", "E_nominal", "rmse_position", "visible_mean", "blind_fraction", "nees_mean")
+    return [{"status": s, **dict.fromkeys(names, v)} for v, s in zip(values, statuses, strict=True)]
+
+
+def test_the_confidence_interval_is_students_t_from_scipy_stats():
+    x = np.array([5.1, 6.3, 4.8, 7.2, 5.9, 6.6, 5.0])
+    entry = summarize_group({"sensing.range": 4.0}, rows_of(x))
+    lo, hi = scipy.stats.t.interval(0.95, len(x) - 1, loc=x.mean(), scale=scipy.stats.sem(x))
+    assert entry["E_nominal"] == pytest.approx(x.mean(), rel=1e-15)
+    assert entry["E_nominal_ci95"] == pytest.approx((hi - lo) / 2, rel=1e-12)
+    assert entry["runs"] == 7 and entry["failed"] == 0.0 and entry["sensing.range"] == 4.0
+
+
+def test_failed_runs_count_in_the_failed_share_and_not_in_the_mean():
+    entry = summarize_group({}, rows_of([1.0, 2.0, 3.0, 100.0], ["ok", "ok", "ok", "diverged"]))
+    assert entry["failed"] == 0.25 and entry["runs"] == 4 and entry["E_nominal"] == 2.0
+    one = summarize_group({}, rows_of([1.0]))
+    assert one["E_nominal"] == 1.0 and math.isnan(one["E_nominal_ci95"])  # no interval from one run
+
+
+def test_the_critical_range_is_the_smallest_from_which_on_the_median_stays_within_tolerance():
+    medians = {2.0: 20.0, 3.0: 8.0, 4.0: 6.0, 5.0: 5.7, 6.0: 5.8}
+    points = [{"sensing.range": r, "E_nominal_median": m} for r, m in medians.items()]
+    (c,) = critical_ranges(points, ["sensing.range"], tolerance=2.0)  # 2 x 5.7 = 11.4
+    assert c["critical_range"] == 3.0 and c["interval"] == [2.0, 3.0] and c["best_median_E_nominal"] == 5.7
+    (c,) = critical_ranges(points, ["sensing.range"], tolerance=1.05)  # 5.985: 6.0 at 4 m is out
+    assert c["critical_range"] == 5.0 and c["interval"] == [4.0, 5.0]
+    (c,) = critical_ranges(points, ["sensing.range"], tolerance=4.0)
+    assert c["critical_range"] == 2.0 and c["interval"] == [None, 2.0]
