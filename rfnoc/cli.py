@@ -447,14 +447,26 @@ def validate_command(
     """Check SCENARIO (schema, wheel limits, Riccati) and print it resolved, every default filled in."""
     import yaml
 
+    from . import budget
+
+    too_large = None
     try:
         sc = read_scenario(scenario)[0]
-        prepare(sc)
+        try:
+            budget.check(budget.run_estimate(sc.time.steps, sc.sensors.count(), sc.controller.riccati, False))
+        except TooLarge as e:
+            too_large = e  # the wheel limits and the Riccati solve would take as long: not tried
+        if too_large is None:
+            prepare(sc)
     except ScenarioError as e:
         fail(str(e) if e.source else f"{scenario}: {e}")
     except RiccatiFailure as e:
         fail(f"{scenario}: valid, but the Riccati solve fails: {e}", code=1)
     print(yaml.safe_dump(sc.model_dump(mode="json"), sort_keys=False), end="")
+    if too_large is not None:
+        err.print(f"[yellow]warning:[/] {scenario}: the schema holds, but {too_large}: the wheel limits and the "
+                  f"Riccati solve were not checked, and rfnoc run refuses it unless given --allow-large",
+                  highlight=False)  # fmt: skip
     err.print(f"{scenario}: valid", highlight=False)
 
 

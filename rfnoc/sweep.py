@@ -90,6 +90,8 @@ def _number(text: str) -> float:
 
 def parse_range(text: str) -> Axis:
     """``start:stop:step`` (stop included) or a comma list, for the sensing range."""
+    if not text.strip():
+        raise SweepError("--range is empty: give start:stop:step (e.g. 1:8:0.5) or a list (e.g. 2,3,4)")
     if ":" in text:
         parts = text.split(":")
         if len(parts) != 3:

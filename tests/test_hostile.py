@@ -446,6 +446,8 @@ def test_a_run_too_long_to_finish_is_refused_with_its_estimate(tmp_path):
     res = runner.invoke(app, ["run", str(path), "--out", str(tmp_path / "o")])
     assert res.exit_code == 2 and "one run of 1,000,000 steps x 25 sensors: about" in res.stderr, res.output
     assert "--allow-large" in res.stderr and not (tmp_path / "o").exists()
+    res = runner.invoke(app, ["validate", str(path)])  # valid, but its solve is not attempted
+    assert res.exit_code == 0 and "rfnoc run refuses it unless given --allow-large" in res.stderr, res.output
     path.write_text(paper_with("    count: 5", "    count: 1000"))
     res = runner.invoke(app, ["validate", str(path)])
     assert res.exit_code == 2 and "1,000,000 sensors; rfnoc simulates at most 100,000" in res.stderr
