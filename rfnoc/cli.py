@@ -21,7 +21,8 @@ from .core.riccati import RiccatiFailure
 from .experiment import RunResult, prepare, run, write_failed_run
 from .log import LogExists
 from .scenario import ScenarioError, read_scenario
-from .sweep import AGGREGATED, Axis, DiskFull, SweepError, SweepPlan, finish_sweep, parse_range, parse_set, plan_sweep
+from .stats import AGGREGATED
+from .sweep import Axis, DiskFull, SweepError, SweepPlan, finish_sweep, parse_range, parse_set, plan_sweep
 
 app = typer.Typer(add_completion=False, no_args_is_help=True, help=__doc__, pretty_exceptions_enable=False)
 # Piped output (files, CI logs) is not cut to 80 columns: tables stay one line per row.

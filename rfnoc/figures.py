@@ -137,7 +137,7 @@ def estimation_figure(log: RunLog) -> Figure:
 def sweep_figure(report: SweepReport) -> Figure:
     """E_nominal, estimate RMSE and blind fraction against sensing range, mean with 95 % CI,
     one line per combination of the other swept fields."""
-    from .sweep import RANGE_PATH
+    from .stats import RANGE_PATH
 
     others = [a for a in report.axes if a != RANGE_PATH]
     groups: dict[str, list[dict[str, Any]]] = {}

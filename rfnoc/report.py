@@ -18,7 +18,8 @@ import numpy as np
 
 from .core.metrics import METRICS, StepErrors, summarize
 from .log import RunLog, read_run
-from .sweep import RANGE_PATH, read_results, summarize_group
+from .stats import critical_ranges, summarize_group
+from .sweep import read_results
 
 
 class ReportError(ValueError):
@@ -149,37 +150,6 @@ def sweep_report(path: Path, tolerance: float = 2.0) -> SweepReport:
         points.append(entry)
     critical = critical_ranges(points, axes, tolerance)
     return SweepReport(path, axes, int(definition["seeds"]), points, critical, tolerance, torn)
-
-
-def critical_ranges(points: list[dict[str, Any]], axes: list[str], tolerance: float) -> list[dict[str, Any]]:
-    """Per combination of the other swept fields: the smallest grid range r such that at r and every
-    larger range the median E_nominal is at most ``tolerance`` x the best median.
-
-    The true threshold lies in ``interval`` = (the next smaller grid range, r]; its lower end is None
-    when even the smallest range on the grid qualifies.
-    """
-    if RANGE_PATH not in axes:
-        return []
-    others = [a for a in axes if a != RANGE_PATH]
-    by_other: dict[str, list[dict[str, Any]]] = {}
-    for p in points:
-        by_other.setdefault(json.dumps([p[a] for a in others]), []).append(p)
-    out = []
-    for group in by_other.values():
-        group = sorted(group, key=lambda p: p[RANGE_PATH])
-        medians = [p["E_nominal_median"] for p in group]
-        best = min((m for m in medians if math.isfinite(m)), default=float("nan"))
-        critical, lower = None, None
-        for i in range(len(group) - 1, -1, -1):
-            if math.isfinite(medians[i]) and medians[i] <= tolerance * best:
-                critical = group[i][RANGE_PATH]
-                lower = group[i - 1][RANGE_PATH] if i > 0 else None
-            else:
-                break
-        entry = {a: group[0][a] for a in others}
-        entry.update({"critical_range": critical, "interval": [lower, critical], "best_median_E_nominal": best})
-        out.append(entry)
-    return out
 
 
 def classify(paths: list[Path]) -> tuple[list[Path], list[Path]]:

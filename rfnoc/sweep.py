@@ -41,9 +41,8 @@ from .core.sensing import Sensing
 from .experiment import Prepared, prepare, run_logged
 from .plan_cache import plan_key
 from .scenario import Scenario, ScenarioError, validate_data, yaml_load
+from .stats import RANGE_PATH, summarize_group
 
-RANGE_PATH = "sensing.range"
-AGGREGATED = ("E_desired", "E_nominal", "rmse_position", "visible_mean", "blind_fraction", "nees_mean")
 LOG_POLICIES = ("none", "first", "all")
 NOT_SWEPT = {
     "seed": "repetitions draw their seeds from the root seed and the repetition number",
@@ -505,26 +504,6 @@ def write_atomic(path: Path, text: str) -> None:
 
 
 # ---------------------------------------------------------------- aggregate
-
-
-def t_quantile_975(dof: int) -> float:
-    from scipy.special import stdtrit
-
-    return float(stdtrit(dof, 0.975))
-
-
-def summarize_group(coords: dict[str, Any], runs: Sequence[dict[str, Any]]) -> dict[str, Any]:
-    """One grid point: runs, failed share, and mean and 95 % CI half-width of each aggregated metric
-    over the runs that did not fail (Student t, n - 1 degrees of freedom)."""
-    ok = [r for r in runs if r["status"] == "ok"]
-    entry: dict[str, Any] = dict(coords)
-    entry.update({"runs": len(runs), "failed": (len(runs) - len(ok)) / len(runs) if runs else float("nan")})
-    for m in AGGREGATED:
-        x = np.array([float(r[m]) for r in ok])
-        mean = float(x.mean()) if x.size else float("nan")
-        half = float(t_quantile_975(x.size - 1) * x.std(ddof=1) / math.sqrt(x.size)) if x.size > 1 else float("nan")
-        entry[m], entry[m + "_ci95"] = mean, half
-    return entry
 
 
 def aggregate(rows: Sequence[dict[str, Any]], points: Sequence[Point]) -> list[dict[str, Any]]:

@@ -9,8 +9,7 @@ import scipy.stats
 
 from rfnoc.core.ekf import Belief
 from rfnoc.core.metrics import METRICS, StepErrors, nees, summarize
-from rfnoc.report import critical_ranges
-from rfnoc.sweep import summarize_group
+from rfnoc.stats import critical_ranges, summarize_group
 
 
 def hand_errors() -> StepErrors:

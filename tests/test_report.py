@@ -11,7 +11,8 @@ from rfnoc.cli import app
 from rfnoc.core.metrics import METRICS
 from rfnoc.experiment import run
 from rfnoc.log import read_run
-from rfnoc.report import critical_ranges, run_report
+from rfnoc.report import run_report
+from rfnoc.stats import critical_ranges
 
 from .conftest import CONFIGS
 
