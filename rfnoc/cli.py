@@ -81,6 +81,16 @@ def interrupted(e: KeyboardInterrupt, what: str = "") -> NoReturn:
     raise typer.Exit(143 if terminated else 130)
 
 
+def compile_engine() -> None:
+    """Compile the engine (or load it from its cache) before the work, saying so if it takes a while."""
+    from . import engine
+
+    if engine.needs_compile():
+        err.print(f"compiling the engine once, ~10 s (cached in {engine.kernel_cache_dir() or 'rfnoc/engine'})",
+                  highlight=False)  # fmt: skip
+    engine.warm_up()
+
+
 def _oserror(e: OSError) -> str:
     return f"{e.strerror or e}{f': {e.filename}' if e.filename else ''}"
 
@@ -117,6 +127,7 @@ def run_command(
         run_seed = sc.seed if seed is None else seed
         if not allow_large:
             budget.check(budget.run_estimate(sc.time.steps, sc.sensors.count(), sc.controller.riccati, viz))
+        compile_engine()
         try:
             prepared = prepare(sc, cache=True)
         except RiccatiFailure as e:
@@ -191,6 +202,8 @@ def sweep_command(
     except KeyboardInterrupt as e:
         interrupted(e, "before any run started")
     try:
+        if plan.chunks:
+            compile_engine()  # once, here, rather than in every worker
         execute_with_progress(plan, executor, workers, scheduler)
         rows, agg = finish_sweep(plan)
     except KeyboardInterrupt as e:

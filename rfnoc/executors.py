@@ -119,7 +119,9 @@ def run_local(chunks: Sequence[Chunk], on_done: OnDone, workers: int) -> None:
     """A process pool; if a worker dies the pool is rebuilt and unfinished chunks resubmitted."""
     if sys.platform.startswith("linux"):
         ctx = mp.get_context("forkserver")
-        ctx.set_forkserver_preload(["rfnoc.sweep"])  # workers fork from a process that has imported rfnoc
+        ctx.set_forkserver_preload(
+            ["rfnoc.sweep", "rfnoc.engine"]
+        )  # workers fork from a process that has imported rfnoc
     else:
         ctx = mp.get_context("spawn")
     attempts = {c.key: 0 for c in chunks}

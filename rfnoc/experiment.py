@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 
 from . import __version__
-from .core.closed_loop import EstimatorStart, Model, Plan, simulate
+from .core.closed_loop import EstimatorStart, Model, Plan
 from .core.metrics import METRICS, summarize
 from .core.nominal import InfeasibleTrajectory, flatness_nominal, tracking_nominal
 from .core.riccati import nominal_gains
@@ -132,6 +132,8 @@ def run_logged(
     ``seed_record`` says in the ``rfnoc.scenario`` record how to draw the same stream again.
     """
     p = prepared
+    from .engine import simulate
+
     outcome = simulate(p.model, p.plan, p.start, [seed], record=True)
     tr = outcome.trace
     assert tr is not None
@@ -162,7 +164,10 @@ def _describe_run(
 ) -> None:
     w.metadata("rfnoc.model", model_metadata(scenario, model))
     scenario_json = json.dumps(scenario.model_dump(mode="json"))
-    w.metadata("rfnoc.scenario", {"json": scenario_json, **seed_record, "version": __version__})
+    from .engine import STREAM_VERSION
+
+    record = {"json": scenario_json, **seed_record, "version": __version__, "stream_version": str(STREAM_VERSION)}
+    w.metadata("rfnoc.scenario", record)
     if scenario_file is not None:
         w.attachment(scenario_file[0], "application/yaml", scenario_file[1])
 

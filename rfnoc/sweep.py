@@ -33,7 +33,7 @@ import numpy as np
 import yaml
 
 from . import __version__, budget
-from .core.closed_loop import EstimatorStart, Model, simulate
+from .core.closed_loop import EstimatorStart, Model
 from .core.metrics import METRICS, summarize
 from .core.noise import NoiseModel
 from .core.riccati import RiccatiFailure
@@ -339,6 +339,8 @@ def run_chunk(chunk: Chunk) -> list[dict[str, Any]]:
     """Simulate a chunk and write the logs it asks for; one result row per run."""
     model, start = batch_inputs(chunk.runs, chunk.prepared)
     plan = chunk.prepared[chunk.runs[0][0].point_id].plan
+    from .engine import simulate
+
     outcome = simulate(model, plan, start, [run_seed(chunk.root_seed, rep) for _, rep in chunk.runs])
     metrics = summarize(outcome.errors, model.dt)
     rows = [
@@ -627,7 +629,10 @@ def _open_directory(
     if not stored.exists():
         if scenario_text is not None:
             (out / "scenario.yaml").write_bytes(scenario_text)
-        write_atomic(stored, json.dumps({"definition": defn.to_json(), "version": __version__}, indent=1))
+        from .engine import STREAM_VERSION
+
+        record = {"definition": defn.to_json(), "version": __version__, "stream_version": STREAM_VERSION}
+        write_atomic(stored, json.dumps(record, indent=1))
     for stale in out.glob("logs/*.part"):  # left by a sweep that was killed; we hold the lock, so none is live
         stale.unlink()
     table = ResultsTable(out / "results.csv", columns(defn))

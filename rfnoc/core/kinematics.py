@@ -62,7 +62,7 @@ def _sinc_half(a: Array) -> tuple[Array, Array]:
     s = np.sinc(a / np.pi)
     small = np.abs(a) < 1e-4
     a_safe = np.where(small, 1.0, a)
-    ds = np.where(small, -a / 3.0 + a**3 / 30.0, (a_safe * np.cos(a_safe) - np.sin(a_safe)) / a_safe**2)
+    ds = np.where(small, -a / 3.0 + a * a * a / 30.0, (a_safe * np.cos(a_safe) - np.sin(a_safe)) / a_safe**2)
     return s, ds
 
 

@@ -7,6 +7,7 @@ large the batch is, or how many workers share the work.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Literal
@@ -92,6 +93,8 @@ def measurement_noise(model: NoiseModel, normal: Array, uniform: Array | None, h
     g = np.where(heard, normal, 0.0)
     s = heard.sum(axis=-1)
     norm = np.linalg.norm(g, axis=-1)
-    radius = np.ravel(model.scale * (uniform ** (1.0 / np.maximum(s, 1)))[:, None])
+    # libm's pow (numpy's own power differs in the last bit between CPUs): the same as the compiled engine
+    exponent = 1.0 / np.maximum(s, 1)
+    radius = np.ravel(model.scale * np.array([math.pow(u, e) for u, e in zip(uniform, exponent, strict=True)])[:, None])
     scale = np.where(s > 0, radius / np.where(norm > 0, norm, 1.0), 0.0)
     return np.where(heard, model.mean + scale[:, None] * g, 0.0)

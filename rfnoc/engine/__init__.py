@@ -1,0 +1,150 @@
+"""The compiled closed-loop engine: one per-run kernel (numba), the same numbers as the numpy
+engine of :mod:`rfnoc.core.closed_loop` to the bit, several times faster.
+
+:func:`simulate` has the signature of the numpy engine's ``simulate`` and returns the same
+:class:`Outcome`. The kernel is compiled once and cached on disk (``RFNOC_CACHE_DIR``, default
+``~/.cache/rfnoc``, in ``engine-<digest of the engine's source>``; ``NUMBA_CACHE_DIR`` overrides),
+so a source change compiles afresh; :func:`needs_compile` says whether the next call will compile.
+"""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+import os
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from ..core.closed_loop import EstimatorStart, Model, Outcome, Plan, Trace
+from ..core.metrics import StepErrors
+
+ENGINE_DIR = Path(__file__).parent
+STREAM_VERSION = 1  # the layout of the random streams (see noise.py); recorded in logs and sweeps
+
+
+@functools.cache
+def source_digest() -> str:
+    h = hashlib.sha256()
+    for f in sorted(ENGINE_DIR.glob("*.py")):
+        h.update(f.name.encode() + f.read_bytes())
+    return h.hexdigest()[:16]
+
+
+def kernel_cache_dir() -> Path | None:
+    """Where the compiled kernel is kept (None: numba's own default, beside the source)."""
+    if os.environ.get("NUMBA_CACHE_DIR"):
+        return Path(os.environ["NUMBA_CACHE_DIR"])
+    from ..plan_cache import cache_dir
+
+    root = cache_dir()
+    return None if root is None else root / f"engine-{source_digest()}"
+
+
+def _configure_numba() -> None:
+    import numba
+
+    where = kernel_cache_dir()
+    if where is not None and not os.environ.get("NUMBA_CACHE_DIR"):
+        numba.config.CACHE_DIR = str(where)  # type: ignore[attr-defined]  # read when the kernels below are decorated
+
+
+_configure_numba()
+
+from . import kernel, noise  # noqa: E402
+from . import sensing as sensing_models  # noqa: E402 - after the cache directory is set
+
+_MARK = ".compiled"
+
+
+def needs_compile() -> bool:
+    """Whether the next :func:`simulate` in this process compiles the kernel (about 10 s) first."""
+    if kernel.run.signatures:
+        return False
+    where = kernel_cache_dir()
+    return where is None or not (where / _MARK).exists()
+
+
+def _kind(name: str) -> int:
+    return noise.BOUNDED if name == "bounded" else noise.GAUSSIAN
+
+
+def _per_run(v: object, R: int) -> np.ndarray:
+    return np.ascontiguousarray(np.broadcast_to(np.asarray(v, dtype=float), (R,)))
+
+
+def simulate(
+    model: Model,
+    plan: Plan,
+    start: EstimatorStart,
+    seeds: Sequence[np.random.SeedSequence],
+    record: bool = False,
+) -> Outcome:
+    """Run ``len(seeds)`` independent closed loops; run i draws only from ``seeds[i]``."""
+    robot, sensing, dt = model.robot, model.sensing, float(model.dt)
+    nom, C = plan.nominal, np.ascontiguousarray(plan.gains.C, dtype=float)
+    R, N, S = len(seeds), nom.u.shape[0], sensing.positions.shape[0]
+    f64 = lambda a: np.ascontiguousarray(a, dtype=float)  # noqa: E731
+    sx, sy = f64(sensing.positions[:, 0]), f64(sensing.positions[:, 1])
+    desired, nominal, u_nom = f64(nom.desired), f64(nom.pose), f64(nom.u)
+    u_max = f64(robot.u_max)
+    rng, peak = _per_run(sensing.range, R), _per_run(sensing.peak, R)
+    a, zm = model.actuator_noise, model.measurement_noise
+    a_mean, a_scale, z_mean, z_scale = (_per_run(v, R) for v in (a.mean, a.scale, zm.mean, zm.scale))
+    x0 = f64(np.broadcast_to(np.asarray(start.estimate, dtype=float), (R, 3)))
+    P0 = f64(np.broadcast_to(np.asarray(start.covariance, dtype=float), (R, 3, 3)))
+    err = np.zeros((6, R, N + 1))
+    ok = np.ones((R, N + 1), dtype=bool)
+    saturated = np.zeros((R, N), dtype=bool)
+    shape = (R, N + 1) if record else (0, 0)
+    tr = Trace(
+        np.empty((*shape, 3)), np.empty((*shape, 3)), np.empty((*shape, 3, 3)),
+        np.zeros((*shape, S if record else 0), dtype=bool), np.empty((*shape, S if record else 0)),
+        np.empty((R, N, 2) if record else (0, 0, 2)),
+    )  # fmt: skip
+    a_kind, z_kind = _kind(a.kind), _kind(zm.kind)
+    bounded = noise.BOUNDED in (a_kind, z_kind)
+    r, l = float(robot.wheel_radius), float(robot.wheel_base)  # noqa: E741
+    compiling = needs_compile()
+    for i, seed in enumerate(seeds):
+        normal, uniform = noise.draw(np.random.Generator(np.random.PCG64(seed)), N + 1, S, bounded)
+        kernel.run(
+            normal, uniform, i, kernel.EKF, sensing_models.QUARTIC, sx, sy, r, l, u_max, dt,
+            desired, nominal, u_nom, C, rng[i], peak[i], a_kind, a_mean[i], a_scale[i], z_kind, z_mean[i],
+            z_scale[i], x0[i], P0[i], err, ok, saturated, record,
+            tr.truth, tr.estimate, tr.covariance, tr.heard, tr.readings, tr.control,
+        )  # fmt: skip
+    if compiling:
+        _mark_compiled()
+    errors = StepErrors(err[0], err[1], err[2], err[3], err[4], ok, err[5], saturated)
+    verdicts = errors.status(rng, dt)
+    return Outcome(errors, [v[0] for v in verdicts], [v[1] for v in verdicts], tr if record else None)
+
+
+def _mark_compiled() -> None:
+    where = kernel_cache_dir()
+    if where is not None:
+        try:
+            where.mkdir(parents=True, exist_ok=True)
+            (where / _MARK).touch()
+        except OSError:
+            pass  # an unwritable cache only costs a compile next time
+
+
+def warm_up() -> None:
+    """Compile the kernel now (or load it from the cache), on a one-step, one-sensor problem:
+    numba specialises on types, not sizes, so this serves every later call."""
+    from ..core.kinematics import Robot
+    from ..core.noise import NoiseModel
+    from ..core.nominal import Nominal
+    from ..core.riccati import Gains
+    from ..core.sensing import Sensing
+
+    z = np.zeros
+    model = Model(Robot(0.1, 0.3, (10.0, 10.0)), Sensing(z((1, 2)), 1.0, 1.0), NoiseModel("gaussian", 0.0, 0.1),
+                  NoiseModel("gaussian", 0.0, 0.1), 0.1)  # fmt: skip
+    plan = Plan(Nominal(z(2), z((2, 3)), z((2, 3)), z((1, 2))), Gains(z((2, 3, 3)), z((1, 2, 3))))
+    start = EstimatorStart(z(3), np.eye(3))
+    for record in (False, True):
+        simulate(model, plan, start, [np.random.SeedSequence(0)], record)

@@ -1,0 +1,111 @@
+"""The EKF of :mod:`rfnoc.core.ekf`, compiled, on one run's state.
+
+State layout ``b[9]``: x, y, theta, then P's upper triangle p00, p01, p02, p11, p12, p22.
+An estimator of this engine is a file like this one: ``update`` (with the heard sensors,
+asking the sensing model for mean and slope) and ``predict`` (through the motion with its
+Jacobians) on a flat state array, plus ``summary`` giving the mean and covariance that
+metrics and logs need; see :mod:`rfnoc.engine.kernel` for where they plug in.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from . import sensing
+from .jit import jit
+from .motion import arc_with_jacobians, wrap_angle
+from .noise import row_sum
+
+STATE_SIZE = 9
+
+
+@jit
+def init(b: np.ndarray, x0: np.ndarray, P0: np.ndarray) -> None:
+    b[0], b[1], b[2] = x0[0], x0[1], x0[2]
+    b[3], b[4], b[5], b[6], b[7], b[8] = P0[0, 0], P0[0, 1], P0[0, 2], P0[1, 1], P0[1, 2], P0[2, 2]
+
+
+@jit
+def summary(b: np.ndarray, out: np.ndarray) -> None:
+    """Mean (3) and the 6 upper entries of the covariance."""
+    for i in range(9):
+        out[i] = b[i]
+
+
+@jit
+def update(
+    b: np.ndarray, model: int, sx: np.ndarray, sy: np.ndarray, z: np.ndarray, heard: np.ndarray,
+    range2: float, k: float, z_mean: float, z_var: float, work: np.ndarray,
+) -> None:  # fmt: skip
+    """Joseph-form update with the heard sensors (2x2 algebra in the information of the heard set)."""
+    S = sx.shape[0]
+    bx, by = b[0], b[1]
+    gx, gy, nu = work[0], work[1], work[2]
+    for j in range(S):
+        dx, dy = bx - sx[j], by - sy[j]
+        d2 = dx * dx + dy * dy
+        n = z[j] - z_mean - sensing.mean(model, d2, range2, k) if heard[j] else 0.0
+        scale = sensing.slope(model, d2, range2, k) if heard[j] else 0.0
+        gx[j], gy[j], nu[j] = scale * dx, scale * dy, n
+    w = 1.0 / z_var
+    prod = work[3]
+    for j in range(S):
+        prod[j] = gx[j] * gx[j]
+    l00 = row_sum(prod) * w
+    for j in range(S):
+        prod[j] = gx[j] * gy[j]
+    l01 = row_sum(prod) * w
+    for j in range(S):
+        prod[j] = gy[j] * gy[j]
+    l11 = row_sum(prod) * w
+    for j in range(S):
+        prod[j] = gx[j] * nu[j]
+    g0 = row_sum(prod) * w
+    for j in range(S):
+        prod[j] = gy[j] * nu[j]
+    g1 = row_sum(prod) * w
+
+    p00, p01, p02, p11, p12, p22 = b[3], b[4], b[5], b[6], b[7], b[8]
+    P = ((p00, p01, p02), (p01, p11, p12), (p02, p12, p22))
+    m00, m01 = 1.0 + l00 * p00 + l01 * p01, l00 * p01 + l01 * p11  # M = I + Lam P_pp
+    m10, m11 = l01 * p00 + l11 * p01, 1.0 + l01 * p01 + l11 * p11
+    det = m00 * m11 - m01 * m10
+    i00, i01, i10, i11 = m11 / det, -m01 / det, -m10 / det, m00 / det
+    K0 = (P[0][0] * i00 + P[0][1] * i10, P[0][0] * i01 + P[0][1] * i11)  # Kp = P E M^-1
+    K1 = (P[1][0] * i00 + P[1][1] * i10, P[1][0] * i01 + P[1][1] * i11)
+    K2 = (P[2][0] * i00 + P[2][1] * i10, P[2][0] * i01 + P[2][1] * i11)
+    G0 = (K0[0] * l00 + K0[1] * l01, K0[0] * l01 + K0[1] * l11)  # Kp Lam
+    G1 = (K1[0] * l00 + K1[1] * l01, K1[0] * l01 + K1[1] * l11)
+    G2 = (K2[0] * l00 + K2[1] * l01, K2[0] * l01 + K2[1] * l11)
+    T0, T1, T2 = (1.0 - G0[0], -G0[1]), (-G1[0], 1.0 - G1[1]), (-G2[0], -G2[1])  # I - Kp Lam E'
+    U0 = (T0[0] * P[0][0] + T0[1] * P[1][0] + 0.0, T0[0] * P[0][1] + T0[1] * P[1][1] + 0.0,
+          T0[0] * P[0][2] + T0[1] * P[1][2] + 0.0)  # fmt: skip
+    U1 = (T1[0] * P[0][0] + T1[1] * P[1][0] + 0.0, T1[0] * P[0][1] + T1[1] * P[1][1] + 0.0,
+          T1[0] * P[0][2] + T1[1] * P[1][2] + 0.0)  # fmt: skip
+    U2 = (T2[0] * P[0][0] + T2[1] * P[1][0] + P[2][0], T2[0] * P[0][1] + T2[1] * P[1][1] + P[2][1],
+          T2[0] * P[0][2] + T2[1] * P[1][2] + P[2][2])  # fmt: skip
+    # (T P T')_ij + (Kp Lam Kp')_ij for the upper triangle
+    j00 = U0[0] * T0[0] + U0[1] * T0[1] + 0.0 + K0[0] * G0[0] + K0[1] * G0[1]
+    j01 = U0[0] * T1[0] + U0[1] * T1[1] + 0.0 + K0[0] * G1[0] + K0[1] * G1[1]
+    j02 = U0[0] * T2[0] + U0[1] * T2[1] + U0[2] + K0[0] * G2[0] + K0[1] * G2[1]
+    j11 = U1[0] * T1[0] + U1[1] * T1[1] + 0.0 + K1[0] * G1[0] + K1[1] * G1[1]
+    j12 = U1[0] * T2[0] + U1[1] * T2[1] + U1[2] + K1[0] * G2[0] + K1[1] * G2[1]
+    j22 = U2[0] * T2[0] + U2[1] * T2[1] + U2[2] + K2[0] * G2[0] + K2[1] * G2[1]
+    b[0] = bx + K0[0] * g0 + K0[1] * g1
+    b[1] = by + K1[0] * g0 + K1[1] * g1
+    b[2] = wrap_angle(b[2] + K2[0] * g0 + K2[1] * g1)
+    b[3], b[4], b[5], b[6], b[7], b[8] = j00, j01, j02, j11, j12, j22
+
+
+@jit
+def predict(b: np.ndarray, r: float, l: float, uR: float, uL: float, dt: float, q: float) -> None:  # noqa: E741
+    """Through the exact arc: P+ = A P A' + q B B' (A the identity but for its theta column)."""
+    x, y, th, a02, a12, bxR, byR, bxL, byL, bt = arc_with_jacobians(r, l, b[0], b[1], b[2], uR, uL, dt)
+    p00, p01, p02, p11, p12, p22 = b[3], b[4], b[5], b[6], b[7], b[8]
+    b[0], b[1], b[2] = x, y, th
+    b[3] = p00 + 2.0 * a02 * p02 + a02 * a02 * p22 + q * (bxR * bxR + bxL * bxL)
+    b[4] = p01 + a02 * p12 + a12 * p02 + a02 * a12 * p22 + q * (bxR * byR + bxL * byL)
+    b[5] = p02 + a02 * p22 + q * bt * (bxR - bxL)
+    b[6] = p11 + 2.0 * a12 * p12 + a12 * a12 * p22 + q * (byR * byR + byL * byL)
+    b[7] = p12 + a12 * p22 + q * bt * (byR - byL)
+    b[8] = p22 + q * 2.0 * bt * bt

@@ -1,0 +1,68 @@
+"""The exact sampled motion of :mod:`rfnoc.core.kinematics`, compiled, scalar by scalar.
+
+Every expression keeps the numpy engine's order of operations (no fastmath, no FMA), so the
+results are the same to the bit; the numpy engine is the test oracle of this file.
+"""
+
+from __future__ import annotations
+
+import math
+
+from .jit import jit
+
+PI = math.pi
+TWO_PI = 2.0 * math.pi
+EPS = 2.220446049250313e-16  # np.finfo(float).eps, numpy's sinc at 0
+
+
+@jit
+def wrap_angle(a: float) -> float:
+    """np.mod(a + pi, 2 pi) - pi: Python's % has numpy's sign rule for floats."""
+    return ((a + PI) % TWO_PI) - PI
+
+
+@jit
+def sinc_of(half: float) -> float:
+    """np.sinc(half / pi), written as numpy computes it."""
+    y = PI * (half / PI)
+    if y == 0.0:
+        y = EPS
+    return math.sin(y) / y
+
+
+@jit
+def arc(r: float, l: float, x: float, y: float, th: float, uR: float, uL: float, dt: float):  # noqa: E741
+    """Pose after dt at constant wheel speeds (kinematics.arc)."""
+    v, w = 0.5 * r * (uR + uL), (r / l) * (uR - uL)
+    half = 0.5 * w * dt
+    step = v * dt * sinc_of(half)
+    heading = th + half
+    return x + step * math.cos(heading), y + step * math.sin(heading), wrap_angle(th + w * dt)
+
+
+@jit
+def arc_with_jacobians(r: float, l: float, x: float, y: float, th: float, uR: float, uL: float, dt: float):  # noqa: E741
+    """kinematics.arc_with_jacobians: the pose and (a02, a12, bxR, byR, bxL, byL, bt)."""
+    v, w = 0.5 * r * (uR + uL), (r / l) * (uR - uL)
+    a = 0.5 * w * dt
+    s = sinc_of(a)
+    if abs(a) < 1e-4:
+        ds = -a / 3.0 + a * a * a / 30.0
+    else:
+        ds = (a * math.cos(a) - math.sin(a)) / (a * a)
+    heading = th + a
+    c, sn = math.cos(heading), math.sin(heading)
+    vds = v * dt * s
+    px, py, pth = x + vds * c, y + vds * sn, wrap_angle(th + w * dt)
+    dx_dv, dy_dv = dt * s * c, dt * s * sn
+    dstep_dw = v * dt * ds * 0.5 * dt
+    dx_dw = dstep_dw * c - vds * sn * 0.5 * dt
+    dy_dw = dstep_dw * sn + vds * c * 0.5 * dt
+    kv, kw = 0.5 * r, r / l
+    return (
+        px, py, pth,
+        -vds * sn, vds * c,
+        kv * dx_dv + kw * dx_dw, kv * dy_dv + kw * dy_dw,
+        kv * dx_dv - kw * dx_dw, kv * dy_dv - kw * dy_dw,
+        kw * dt,
+    )  # fmt: skip

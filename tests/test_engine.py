@@ -1,0 +1,114 @@
+"""The compiled engine against its oracle, the numpy engine: the same numbers to the bit, everywhere."""
+
+import numpy as np
+import pytest
+
+from rfnoc import engine
+from rfnoc.core import closed_loop
+from rfnoc.experiment import prepare
+from rfnoc.scenario import validate_data
+from rfnoc.sweep import Point, batch_inputs
+
+from .conftest import scenario_dict
+
+SEEDS = [np.random.SeedSequence([1, r]) for r in range(12)]
+ERRORS = ("to_desired", "to_nominal", "est_position_sq", "est_heading_sq", "nees", "covariance_ok", "heard",
+          "saturated")  # fmt: skip
+TRACE = ("truth", "estimate", "covariance", "heard", "readings", "control")
+
+
+def assert_same(a, b) -> None:
+    for name in ERRORS:
+        x, y = getattr(a.errors, name), getattr(b.errors, name)
+        assert x.shape == y.shape and np.array_equal(x, y, equal_nan=True), name
+    assert a.status == b.status and a.reason == b.reason
+    if a.trace is not None or b.trace is not None:
+        for name in TRACE:
+            x, y = getattr(a.trace, name), getattr(b.trace, name)
+            assert x.shape == y.shape and np.array_equal(x, y, equal_nan=True), name
+
+
+def variant(name: str = "paper", **changes):
+    data = scenario_dict(name)
+    for path, value in changes.items():
+        node = data
+        *keys, last = path.split("__")
+        for k in keys:
+            node = node[k]
+        node[last] = value
+    return prepare(validate_data(data))
+
+
+CASES = {
+    "paper": lambda: variant("paper"),
+    "sparse (blind stretches)": lambda: variant("sparse"),
+    "circle (bounded noise, tracking nominal, discrete Riccati)": lambda: variant("circle"),
+    "figure8": lambda: variant("figure8"),
+    "2 m range (divergence)": lambda: variant("paper", sensing__range=2.0),
+    "saturation": lambda: variant("paper", robot__u_max_right=4.0, robot__u_max_left=4.0),
+    "bounded actuator, gaussian readings": lambda: variant(
+        "paper", noise__actuator={"model": "bounded", "mean": 0.05, "radius": 0.2}
+    ),
+    "NaN blow-up": lambda: variant("paper", noise__measurement={"model": "gaussian", "mean": 0.0, "std": 1e-200}),
+}
+
+
+@pytest.mark.parametrize("case", list(CASES))
+def test_the_engine_equals_the_numpy_oracle_to_the_bit(case):
+    p = CASES[case]()
+    for record in (False, True):
+        compiled = engine.simulate(p.model, p.plan, p.start, SEEDS, record=record)
+        oracle = closed_loop.simulate(p.model, p.plan, p.start, SEEDS, record=record)
+        assert_same(compiled, oracle)
+    if case == "2 m range (divergence)":
+        assert "diverged" in compiled.status
+    if case == "NaN blow-up":
+        assert set(compiled.status) == {"nonfinite"}
+    if case == "saturation":
+        assert compiled.errors.saturated.any()
+    if case.startswith("sparse"):
+        assert (compiled.errors.heard == 0).any()
+
+
+def test_a_batch_of_grid_points_with_their_own_range_noise_and_start_equals_the_oracle():
+    """The sweep's batches: runs of several points, each with its own range, noise scale and start."""
+    points, prepared = [], {}
+    for i, (rng, std, x0) in enumerate([(2.5, 0.1, -6.2), (4.0, 0.3, -5.8), (3.0, 0.2, -6.0)]):
+        data = scenario_dict()
+        data["sensing"]["range"] = rng
+        data["noise"]["measurement"]["std"] = std
+        data["estimator"]["initial_estimate"][0] = x0
+        sc = validate_data(data)
+        pt = Point((), sc, f"p{i}", "plan", "batch")
+        points.append(pt)
+        prepared[pt.point_id] = prepare(sc)
+    runs = [(pt, r) for pt in points for r in range(4)]
+    model, start = batch_inputs(runs, prepared)
+    plan = prepared["p0"].plan
+    seeds = [np.random.SeedSequence([7, r]) for _, r in runs]
+    assert_same(engine.simulate(model, plan, start, seeds, True), closed_loop.simulate(model, plan, start, seeds, True))
+
+
+def test_a_run_is_the_same_alone_and_in_any_batch():
+    p = variant("paper", sensing__range=3.0)
+    whole = engine.simulate(p.model, p.plan, p.start, SEEDS)
+    for i in (0, 5, 11):
+        alone = engine.simulate(p.model, p.plan, p.start, [SEEDS[i]])
+        for name in ERRORS:
+            assert np.array_equal(getattr(alone.errors, name)[0], getattr(whole.errors, name)[i], equal_nan=True)
+
+
+def test_the_sum_of_the_kernel_is_numpys_pairwise_sum():
+    from rfnoc.engine.noise import row_sum
+
+    rng = np.random.default_rng(2)
+    for n in (1, 7, 8, 25, 128, 129, 300, 1000, 5000):
+        a = rng.normal(size=n) * 10 ** rng.uniform(-3, 3, n)
+        assert row_sum(a) == a.sum(), n  # the engine's update sums over sensors as numpy does
+
+
+def test_the_engine_is_compiled_once_and_cached_by_source():
+    assert not engine.needs_compile()  # the tests above compiled it in this process
+    where = engine.kernel_cache_dir()
+    assert where is not None and where.name == f"engine-{engine.source_digest()}"
+    assert (where / ".compiled").exists() and any(where.rglob("*.nbi"))
