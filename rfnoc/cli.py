@@ -81,6 +81,14 @@ def interrupted(e: KeyboardInterrupt, what: str = "") -> NoReturn:
     raise typer.Exit(143 if terminated else 130)
 
 
+def single_value(text: str) -> tuple[str, Any]:
+    """``--set path=value`` of run: the sweep's syntax, one value."""
+    axis = parse_set(text)
+    if len(axis.values) != 1:
+        raise SweepError(f"--set {text!r}: give one value (a list of values is a sweep: rfnoc sweep --set)")
+    return axis.path, axis.values[0]
+
+
 def compile_engine() -> None:
     """Compile the engine (or load it from its cache) before the work, saying so if it takes a while."""
     from . import engine
@@ -115,15 +123,22 @@ def run_command(
     out_dir: Annotated[Path, typer.Option("--out", help="directory for the log")] = Path("runs"),
     force: Annotated[bool, typer.Option(help="overwrite an existing log of the same name")] = False,
     viz: Annotated[bool, typer.Option(help="add the Foxglove channels (/tf, /scene, /events, ...) to the log")] = True,
-    allow_large: Annotated[
-        bool, typer.Option(help="run even if the estimated memory or time is beyond the limits")
-    ] = False,
+    allow_large: Annotated[bool, typer.Option(help=ALLOW_LARGE_HELP)] = False,
+    rep: Annotated[
+        int | None, typer.Option(min=0, help="draw repetition REP's stream, SeedSequence([seed, REP]), as a sweep does")
+    ] = None,
+    set_: Annotated[
+        list[str] | None, typer.Option("--set", help="change a field: dotted.path=value (repeatable)")
+    ] = None,
 ) -> None:
     """Run the closed loop of SCENARIO once, write its MCAP log and print its metrics."""
     from . import budget
+    from .scenario import override
 
     try:
         sc, text = read_scenario(scenario)
+        if set_:
+            sc = override(sc, dict(single_value(t) for t in set_))
         run_seed = sc.seed if seed is None else seed
         if not allow_large:
             budget.check(budget.run_estimate(sc.time.steps, sc.sensors.count(), sc.controller.riccati, viz))
@@ -133,10 +148,12 @@ def run_command(
         except RiccatiFailure as e:
             failed = write_failed_run(sc, run_seed, out_dir, "riccati", str(e), (scenario.name, text), force)
             fail(f"{scenario}: {e}; the log {failed.path} records it", code=1)
-        result = run(prepared, run_seed, out_dir, (scenario.name, text), force, viz)
+        result = run(prepared, run_seed, out_dir, (scenario.name, text), force, viz, rep)
     except ScenarioError as e:
         if e.source is None:
             e = ScenarioError(e.message, str(scenario), e.field, e.line)
+        fail(str(e))
+    except SweepError as e:
         fail(str(e))
     except TooLarge as e:
         fail(f"{scenario}: {e}; {ALLOW_LARGE}")
@@ -175,9 +192,7 @@ def sweep_command(
     seed: Annotated[int | None, typer.Option(min=0, help="root seed [default: the scenario's]")] = None,
     chunk: Annotated[int | None, typer.Option(help="runs per task [default: runs / workers, 32 to 1000]")] = None,
     viz: Annotated[bool, typer.Option(help="add the Foxglove channels to the logs kept")] = False,
-    allow_large: Annotated[
-        bool, typer.Option(help="run even if the estimated memory or time is beyond the limits")
-    ] = False,
+    allow_large: Annotated[bool, typer.Option(help=ALLOW_LARGE_HELP)] = False,
 ) -> None:
     """Run SCENARIO over a grid of sensing ranges (and other fields) x SEEDS repetitions, in parallel."""
     workers = workers or os.cpu_count() or 1

@@ -101,8 +101,8 @@ class RunResult:
     reason: str = ""
 
 
-def log_name(scenario: Scenario, seed: int) -> str:
-    return f"{scenario.name}-seed{seed}.mcap"
+def log_name(scenario: Scenario, seed: int, rep: int | None = None) -> str:
+    return f"{scenario.name}-seed{seed}{'' if rep is None else f'-rep{rep}'}.mcap"
 
 
 def run(
@@ -112,10 +112,15 @@ def run(
     scenario_file: tuple[str, bytes] | None = None,
     force: bool = False,
     viz: bool = True,
+    rep: int | None = None,
 ) -> RunResult:
-    """Simulate one run from ``SeedSequence(seed)`` and write its log under ``out_dir``."""
-    path = out_dir / log_name(prepared.scenario, seed)
-    return run_logged(prepared, np.random.SeedSequence(seed), {"seed": str(seed)}, path, scenario_file, force, viz)
+    """Simulate one run and write its log under ``out_dir``: from ``SeedSequence(seed)``, or with
+    ``rep``, from ``SeedSequence([seed, rep])``, the stream of repetition ``rep`` of a sweep."""
+    path = out_dir / log_name(prepared.scenario, seed, rep)
+    if rep is None:
+        return run_logged(prepared, np.random.SeedSequence(seed), {"seed": str(seed)}, path, scenario_file, force, viz)
+    record = {"seed": str(seed), "rep": str(rep), "seed_entropy": json.dumps([seed, rep])}
+    return run_logged(prepared, np.random.SeedSequence([seed, rep]), record, path, scenario_file, force, viz)
 
 
 def run_logged(

@@ -40,7 +40,7 @@ from .core.riccati import RiccatiFailure
 from .core.sensing import Sensing
 from .experiment import Prepared, prepare, run_logged
 from .plan_cache import plan_key
-from .scenario import Scenario, ScenarioError, validate_data, yaml_load
+from .scenario import Scenario, ScenarioError, set_path, validate_data, yaml_load
 from .stats import RANGE_PATH, summarize_group
 
 LOG_POLICIES = ("none", "first", "all")
@@ -151,25 +151,6 @@ def check_axes(axes: Sequence[Axis]) -> None:
         repeated = [k for k, n in seen.items() if n > 1]
         if repeated:
             raise SweepError(f"{a.path}: {repeated[0]} is given {seen[repeated[0]]} times; give each value once")
-
-
-def set_path(data: dict[str, Any], path: str, value: Any) -> None:
-    """Set a dotted path in a resolved scenario dict; the path must already exist."""
-    node: Any = data
-    keys = path.split(".")
-    for i, key in enumerate(keys):
-        if not isinstance(node, dict) or key not in node:
-            import difflib
-
-            where = ".".join(keys[:i]) or "the scenario"
-            options = list(node) if isinstance(node, dict) else []
-            close = difflib.get_close_matches(key, options, n=1)
-            hint = f"; did you mean '{'.'.join(keys[:i] + [close[0]])}'?" if close else ""
-            raise SweepError(f"no field '{path}' in the scenario ('{key}' is not in {where}){hint}")
-        if i == len(keys) - 1:
-            node[key] = value
-        else:
-            node = node[key]
 
 
 @dataclass(frozen=True)
@@ -365,6 +346,7 @@ def make_row(
     row.update({path: value for path, value in point.coords})
     row.update({"rep": rep, "seed": root_seed, "status": status, "reason": reason})
     row.update(metrics)
+    row["rerun"] = rerun_command(point, rep, root_seed)
     return row
 
 
@@ -410,7 +392,15 @@ def chunk_size(total_runs: int, workers: int, steps: int = 600, sensors: int = 2
 
 
 def columns(defn: SweepDefinition) -> list[str]:
-    return ["run_id", "point", *(a.path for a in defn.axes), "rep", "seed", "status", "reason", *METRICS]
+    return ["run_id", "point", *(a.path for a in defn.axes), "rep", "seed", "status", "reason", *METRICS, "rerun"]
+
+
+def rerun_command(point: Point, rep: int, root_seed: int) -> str:
+    """The command that reruns this row alone with its full log, from the sweep's directory."""
+    import shlex
+
+    sets = [f"--set {shlex.quote(f'{path}={json.dumps(value)}')}" for path, value in point.coords]
+    return " ".join(["rfnoc run scenario.yaml", f"--seed {root_seed}", f"--rep {rep}", *sets])
 
 
 def _cell(v: Any) -> str:
@@ -636,6 +626,10 @@ def _open_directory(
     for stale in out.glob("logs/*.part"):  # left by a sweep that was killed; we hold the lock, so none is live
         stale.unlink()
     table = ResultsTable(out / "results.csv", columns(defn))
+    if table.path.exists() and table.path.open(encoding="utf-8").readline().rstrip("\n") != ",".join(table.header):
+        raise SweepError(
+            f"{table.path} has other columns than this rfnoc writes (an older version?): use another --out"
+        )
     table.cut_torn_tail()
     have = {rid for rid, r in table.read().items() if r["status"] != "error"}
     seeds, root_seed = defn.seeds, defn.root_seed

@@ -214,3 +214,22 @@ def test_a_failing_chunk_becomes_error_rows_and_the_sweep_goes_on(reference):
     run_serial([broken, good], lambda c, rows: got.extend(rows))
     assert [r["status"] for r in got] == ["error", "error", "ok", "ok"]
     assert "KeyError" in got[0]["reason"] and np.isnan(got[0]["E_nominal"])
+
+
+def test_a_sweep_row_reruns_alone_with_its_full_log(tmp_path):
+    """`rfnoc run SCENARIO --rep R --set ...` (the row's `rerun` column) gives the row's metrics exactly."""
+    import shlex
+
+    out = tmp_path / "s"
+    rows = sweep(out, "--range", "2.5,3.5", "--set", "noise.measurement.std=0.1,0.3", "--seeds", "3", "--workers", "1",
+                 "--logs", "none")  # fmt: skip
+    for row in (rows[4], rows[-1]):
+        args = shlex.split(row["rerun"])
+        assert args[:3] == ["rfnoc", "run", "scenario.yaml"] and f"--rep {row['rep']}" in row["rerun"]
+        res = runner.invoke(app, [*args[1:2], str(out / "scenario.yaml"), *args[3:], "--out", str(tmp_path / "r"),
+                                  "--no-viz"])  # fmt: skip
+        assert res.exit_code == 0, res.output
+        log = read_run(tmp_path / "r" / f"paper-seed1-rep{row['rep']}.mcap")
+        for m in METRICS:
+            assert repr(float(log.summary[m])) == row[m], m
+        assert log.metadata["rfnoc.scenario"]["stream_version"] == "1"
