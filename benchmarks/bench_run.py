@@ -64,14 +64,16 @@ def main() -> None:
 
     import numpy as np
 
-    from rfnoc.core.closed_loop import simulate
+    from rfnoc import engine
     from rfnoc.core.nominal import flatness_nominal, tracking_nominal
     from rfnoc.core.riccati import nominal_gains
+    from rfnoc.engine import simulate
     from rfnoc.experiment import prepare, run
     from rfnoc.scenario import load_scenario
 
     sc = load_scenario(args.scenario)
     p = prepare(sc)
+    engine.warm_up()
     model, t, start = sc.model(), sc.times(), np.asarray(sc.nominal.start)
 
     def build_nominal() -> object:
@@ -80,6 +82,13 @@ def main() -> None:
         return tracking_nominal(model.robot, sc.desired(), t, start, sc.tracking_gains())
 
     rows += [
+        (
+            "  import rfnoc.engine (numba) + load the cached kernel",
+            median_time(
+                lambda: subprocess.run([sys.executable, "-c", "import rfnoc.engine as e; e.warm_up()"], check=True),
+                args.repeat,
+            ),
+        ),
         ("  load + validate scenario", median_time(lambda: load_scenario(args.scenario), args.repeat)),
         (f"  nominal ({sc.nominal.method})", median_time(build_nominal, args.repeat)),
         (

@@ -66,6 +66,12 @@ def needs_compile() -> bool:
     return where is None or not (where / _MARK).exists()
 
 
+def numba_version() -> str:
+    import numba
+
+    return str(numba.__version__)
+
+
 def _kind(name: str) -> int:
     return noise.BOUNDED if name == "bounded" else noise.GAUSSIAN
 
