@@ -125,3 +125,59 @@ def test_the_critical_range_is_the_smallest_from_which_on_the_median_stays_withi
     assert c["critical_range"] == 5.0 and c["interval"] == [4.0, 5.0]
     (c,) = critical_ranges(points, ["sensing.range"], tolerance=4.0)
     assert c["critical_range"] == 2.0 and c["interval"] == [None, 2.0]
+
+
+def test_the_error_signals_of_a_logged_run_are_the_distances_written_out():
+    """StepErrors.from_poses (the reader's path) on poses whose distances are 3-4-5 triangles."""
+    desired = np.array([[0.0, 0.0, 0.0], [1.0, 1.0, 0.0]])
+    nominal = np.array([[0.0, 1.0, 0.0], [2.0, 0.0, 0.0]])
+    truth = np.array([[3.0, 4.0, 0.5], [4.0, 5.0, -3.0]])
+    est = np.array([[0.0, 0.0, 0.25], [4.0, 2.0, 3.0]])
+    P = np.broadcast_to(np.diag([4.0, 1.0, 0.25]), (2, 3, 3))
+    e = StepErrors.from_poses(desired, nominal, truth, est, P, np.array([2, 0]), np.array([False]))
+    np.testing.assert_allclose(e.to_desired[0], [5.0, 5.0])  # (3, 4) and (3, 4)
+    np.testing.assert_allclose(e.to_nominal[0], [np.hypot(3, 3), np.hypot(2, 5)])
+    np.testing.assert_allclose(e.est_position_sq[0], [25.0, 9.0])
+    wrapped = -6.0 + 2 * np.pi  # -3 - 3 wrapped into [-pi, pi)
+    np.testing.assert_allclose(e.est_heading_sq[0], [0.0625, wrapped**2])
+    np.testing.assert_allclose(e.nees[0], [9 / 4 + 16 + 0.0625 / 0.25, 0 + 9 + wrapped**2 / 0.25])
+    assert e.covariance_ok.all() and list(e.heard[0]) == [2.0, 0.0]
+
+
+@pytest.mark.parametrize(
+    "P",
+    [np.diag([0.0, 1.0, 1.0]), np.diag([1.0, 1.0, 0.0]), np.array([[1.0, 1.0, 0.0], [1.0, 1.0, 0.0], [0, 0, 1.0]])],
+    ids=["p00 = 0", "p22 = 0", "singular"],
+)
+def test_a_covariance_on_the_boundary_of_positive_definiteness_is_not(P):
+    _, pd = nees(np.ones(1), np.ones(1), np.ones(1), Belief.from_arrays(np.zeros((1, 3)), P[None]))
+    assert not pd[0]
+
+
+def test_an_estimate_exactly_twice_the_range_off_has_not_diverged():
+    e = hand_errors()
+    e.est_position_sq = np.zeros((2, 4))
+    e.est_position_sq[0, 1] = 64.0
+    assert e.status(4.0, dt=0.5)[0] == ("ok", "")
+
+
+def test_two_runs_give_an_interval_and_no_runs_give_nan():
+    entry = summarize_group({}, rows_of([1.0, 3.0]))
+    lo, hi = scipy.stats.t.interval(0.95, 1, loc=2.0, scale=scipy.stats.sem([1.0, 3.0]))
+    assert entry["E_nominal_ci95"] == pytest.approx((hi - lo) / 2, rel=1e-12)
+    empty = summarize_group({"x": 1}, [])
+    assert empty["runs"] == 0 and math.isnan(empty["failed"]) and math.isnan(empty["E_nominal"])
+
+
+def test_the_critical_range_counts_from_the_largest_range_and_includes_the_tolerance_bound():
+    pts = lambda medians: [{"sensing.range": r, "E_nominal_median": m} for r, m in medians.items()]  # noqa: E731
+    (c,) = critical_ranges(pts({2.0: 5.0, 3.0: 5.0, 4.0: 20.0}), ["sensing.range"], 2.0)
+    assert c["critical_range"] is None and c["interval"] == [None, None]  # the largest range fails: none on the grid
+    (c,) = critical_ranges(pts({2.0: 10.0, 3.0: 5.0}), ["sensing.range"], 2.0)  # exactly 2 x the best qualifies
+    assert c["critical_range"] == 2.0
+    (c,) = critical_ranges(pts({2.0: float("nan"), 3.0: float("nan")}), ["sensing.range"], 2.0)
+    assert c["critical_range"] is None and math.isnan(c["best_median_E_nominal"])
+    two = [{"sensing.range": r, "noise.std": s, "E_nominal_median": m} for r, s, m in
+           [(2.0, 0.1, 9.0), (3.0, 0.1, 4.0), (2.0, 0.3, 30.0), (3.0, 0.3, 10.0)]]  # fmt: skip
+    got = {c["noise.std"]: c["critical_range"] for c in critical_ranges(two, ["sensing.range", "noise.std"], 2.0)}
+    assert got == {0.1: 3.0, 0.3: 3.0}
