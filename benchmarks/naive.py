@@ -14,7 +14,6 @@ from scipy.integrate import solve_ivp
 
 from rfnoc.core.closed_loop import EstimatorStart, Model
 from rfnoc.core.kinematics import body_rates, continuous_jacobians, motion, motion_jacobians, wrap_angle
-from rfnoc.core.noise import NoiseStreams
 from rfnoc.core.nominal import Nominal
 
 
@@ -45,17 +44,15 @@ def naive_run(model: Model, nominal: Nominal, C: np.ndarray, start: EstimatorSta
     peak = model.sensing.peak
     a_std, a_mean = model.actuator_noise.scale, model.actuator_noise.mean
     z_std, z_mean = model.measurement_noise.scale, model.measurement_noise.mean
-    noise = NoiseStreams([seed], len(sensors), bounded=False)
+    g = np.random.Generator(np.random.PCG64(seed))  # drawn as used: stream version 2, Gaussian noise
     truth, x, P = nominal.pose[0].copy(), np.array(start.estimate, float), np.array(start.covariance, float)
     N = len(nominal.u)
     out_truth, out_est, out_cov = [], [], []
     for k in range(N + 1):
-        normal, _ = noise.sample(k)
-        normal = normal[0]
         d2 = np.sum((truth[:2] - sensors) ** 2, axis=1)
         heard = np.flatnonzero(d2 <= rng2)
         if heard.size:
-            z = peak / rng2**2 * (d2[heard] - rng2) ** 2 + z_mean + z_std * normal[2 + heard]
+            z = peak / rng2**2 * (d2[heard] - rng2) ** 2 + z_mean + z_std * g.standard_normal(heard.size)
             delta = x[:2] - sensors[heard]
             e2 = np.sum(delta**2, axis=1)
             h = np.where(e2 <= rng2, peak / rng2**2 * (e2 - rng2) ** 2, 0.0)
@@ -75,7 +72,7 @@ def naive_run(model: Model, nominal: Nominal, C: np.ndarray, start: EstimatorSta
         dq = x - nominal.pose[k]
         dq[2] = wrap_angle(dq[2])
         u = np.clip(nominal.u[k] - C[k] @ dq, -np.asarray(model.robot.u_max), np.asarray(model.robot.u_max))
-        truth = motion(model.robot, truth, u + a_mean + a_std * normal[:2], model.dt)
+        truth = motion(model.robot, truth, u + a_mean + a_std * g.standard_normal(2), model.dt)
         A, B = motion_jacobians(model.robot, x, u + a_mean, model.dt)
         x = motion(model.robot, x, u + a_mean, model.dt)
         P = A @ P @ A.T + a_std**2 * B @ B.T

@@ -169,7 +169,7 @@ def _describe_run(
 ) -> None:
     w.metadata("rfnoc.model", model_metadata(scenario, model))
     scenario_json = json.dumps(scenario.model_dump(mode="json"))
-    from .engine import STREAM_VERSION
+    from .core.noise import STREAM_VERSION
 
     record = {"json": scenario_json, **seed_record, "version": __version__, "stream_version": str(STREAM_VERSION)}
     w.metadata("rfnoc.scenario", record)

@@ -619,7 +619,7 @@ def _open_directory(
     if not stored.exists():
         if scenario_text is not None:
             (out / "scenario.yaml").write_bytes(scenario_text)
-        from .engine import STREAM_VERSION
+        from .core.noise import STREAM_VERSION
 
         record = {"definition": defn.to_json(), "version": __version__, "stream_version": STREAM_VERSION}
         write_atomic(stored, json.dumps(record, indent=1))

@@ -76,7 +76,7 @@ def test_paper_scenario_reproduces_the_papers_figure(paper_prepared):
     assert np.abs(tr.control).max() <= 10.0
     assert err.to_nominal.mean() < 0.5
     est = np.sqrt(err.est_position_sq[0])
-    assert est[0] > 0.5 and est[t >= 5.0].max() < 0.4  # converged after the first seconds
+    assert est[0] > 2 * est[t >= 5.0].mean() and est[t >= 5.0].max() < 0.4  # converged after the first seconds
     assert out.status == ["ok"]
 
 

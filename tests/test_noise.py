@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from rfnoc.core.noise import BLOCK, NoiseModel, NoiseStreams, actuator_noise, measurement_noise
+from rfnoc.core.noise import NoiseModel, NoiseStreams, actuator_noise, measurement_noise
 
 
 def test_gaussian_actuator_noise_has_its_mean_and_std():
@@ -29,11 +29,22 @@ def test_ball_noise_is_bounded_with_the_ball_covariance(dim):
     assert abs(np.mean(np.linalg.norm(dev, axis=1) < 0.2) - 0.5**dim) < 0.01
 
 
-def test_streams_do_not_depend_on_the_batch():
+def test_streams_do_not_depend_on_the_batch_and_draw_only_what_is_used():
     seeds = [np.random.SeedSequence([5, i]) for i in range(4)]
-    big = NoiseStreams(seeds, 3, bounded=True)
-    alone = NoiseStreams(seeds[2:3], 3, bounded=True)
-    for k in range(0, 3 * BLOCK + 5):
-        nb, ub = big.sample(k)
-        na, ua = alone.sample(k)
-        assert np.array_equal(nb[2], na[0]) and np.array_equal(ub[2], ua[0])
+    big, alone = NoiseStreams(seeds, True, True), NoiseStreams(seeds[2:3], True, True)
+    rng = np.random.default_rng(0)
+    for _ in range(50):
+        heard = rng.random((4, 6)) < 0.4
+        (nb, ub), (na, ua) = big.measurement(heard), alone.measurement(heard[2:3])
+        assert np.array_equal(nb[2], na[0]) and ub[2] == ua[0] and np.all(nb[~heard] == 0.0)
+        (wb, vb), (wa, va) = big.actuator(), alone.actuator()
+        assert np.array_equal(wb[2], wa[0]) and vb[2] == va[0]
+    # the layout (version 2): per sample, a normal per heard sensor, a uniform if any (ball), then the wheels
+    g = np.random.Generator(np.random.PCG64(seeds[0]))
+    s = NoiseStreams(seeds[:1], True, True)
+    heard = np.array([[False, True, False, True]])
+    normal, uniform = s.measurement(heard)
+    expected = g.standard_normal(2)
+    assert np.array_equal(normal[0, [1, 3]], expected) and uniform[0] == g.random()
+    wheels, u = s.actuator()
+    assert np.array_equal(wheels[0], g.standard_normal(2)) and u[0] == g.random()

@@ -232,4 +232,4 @@ def test_a_sweep_row_reruns_alone_with_its_full_log(tmp_path):
         log = read_run(tmp_path / "r" / f"paper-seed1-rep{row['rep']}.mcap")
         for m in METRICS:
             assert repr(float(log.summary[m])) == row[m], m
-        assert log.metadata["rfnoc.scenario"]["stream_version"] == "1"
+        assert log.metadata["rfnoc.scenario"]["stream_version"] == "2"

@@ -100,7 +100,7 @@ def simulate(
     robot, sensing, dt = model.robot, model.sensing, model.dt
     nom, C = plan.nominal, plan.gains.C
     R, N, S = len(seeds), nom.u.shape[0], sensing.positions.shape[0]
-    streams = NoiseStreams(seeds, S, bounded="bounded" in (model.actuator_noise.kind, model.measurement_noise.kind))
+    streams = NoiseStreams(seeds, model.measurement_noise.kind == "bounded", model.actuator_noise.kind == "bounded")
     # Every scenario parameter that may differ between runs of a batch, as an [R, 1] column.
     column = lambda v: np.broadcast_to(np.asarray(v, dtype=float), (R,))[:, None].copy()  # noqa: E731
     rng = column(sensing.range)
@@ -131,13 +131,12 @@ def simulate(
     # A run that blows up is reported by its status (see StepErrors.status), not by numpy warnings.
     with np.errstate(all="ignore"):
         for k in range(N + 1):
-            normal, uniform = streams.sample(k)
             dx, dy = tx[:, None] - sx, ty[:, None] - sy
             d2 = dx * dx + dy * dy
             heard = in_range(d2, range2)
             count = heard.sum(axis=1)
             z: Array = np.where(heard, rho(d2, range2, rho_gain), 0.0)
-            z += measurement_noise(measurement, normal[:, 2:], None if uniform is None else uniform[:, 1], heard)
+            z += measurement_noise(measurement, *streams.measurement(heard), heard)
             z_var = model.measurement_noise.variance(count)
             b = ekf.update_belief(sensing.positions, b, z, heard, range2, rho_gain, z_mean, z_var)
             err.record(k, (tx, ty, tth), b, desired[:, k], nominal[:, k], count)
@@ -154,7 +153,7 @@ def simulate(
             uL_raw = u_nom[k, 1] - (e0 * Ck[1, 0] + e1 * Ck[1, 1] + e2 * Ck[1, 2])
             uR, uL = np.clip(uR_raw, -uR_max, uR_max), np.clip(uL_raw, -uL_max, uL_max)
             err.saturated[:, k] = (np.abs(uR_raw) > uR_max) | (np.abs(uL_raw) > uL_max)  # NaN: not clipped
-            xi = actuator_noise(actuator, normal[:, :2], None if uniform is None else uniform[:, 0])
+            xi = actuator_noise(actuator, *streams.actuator())
             tx, ty, tth = arc(robot, tx, ty, tth, uR + xi[:, 0], uL + xi[:, 1], dt)
             b = ekf.predict_belief(robot, b, uR + xi_mean, uL + xi_mean, dt, u_var)
             if record:

@@ -25,6 +25,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .kinematics import Robot, arc_with_jacobians, wrap_angle
+from .noise import heard_sum
 from .sensing import Sensing, range_terms, rho, rho_slope
 
 Array = NDArray[np.float64]
@@ -98,8 +99,8 @@ def update_belief(
     scale = np.where(heard, rho_slope(d2, range2, k), 0.0)  # rows of H: scale (dx, dy, 0), zero where not heard
     gx, gy = scale * dx, scale * dy
     w = 1.0 / z_var
-    l00, l01, l11 = (gx * gx).sum(1) * w, (gx * gy).sum(1) * w, (gy * gy).sum(1) * w
-    g0, g1 = (gx * nu).sum(1) * w, (gy * nu).sum(1) * w
+    l00, l01, l11 = heard_sum(gx * gx, heard) * w, heard_sum(gx * gy, heard) * w, heard_sum(gy * gy, heard) * w
+    g0, g1 = heard_sum(gx * nu, heard) * w, heard_sum(gy * nu, heard) * w
 
     P = ((b.p00, b.p01, b.p02), (b.p01, b.p11, b.p12), (b.p02, b.p12, b.p22))
     m00, m01 = 1.0 + l00 * b.p00 + l01 * b.p01, l00 * b.p01 + l01 * b.p11  # M = I + Lam P_pp

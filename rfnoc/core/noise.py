@@ -1,7 +1,7 @@
 """Actuator and measurement noise: Gaussian, or uniform in a ball (the paper's bounded statement).
 
-Every run draws from its own ``numpy.random.Generator``, in blocks of ``BLOCK`` samples
-with a fixed layout, so a run's numbers do not depend on which batch it runs in, how
+Every run draws from its own ``numpy.random.Generator``, in a fixed order (the stream layout,
+:data:`STREAM_VERSION`), so a run's numbers do not depend on which batch it runs in, how
 large the batch is, or how many workers share the work.
 """
 
@@ -16,7 +16,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 Array = NDArray[np.float64]
-BLOCK = 64  # samples drawn per generator call; part of the stream layout, do not change casually
+STREAM_VERSION = 2  # the layout below; recorded in every log and sweep. 1: 2 + S normals per sample, in blocks
 
 
 @dataclass(frozen=True)
@@ -43,33 +43,42 @@ class NoiseModel:
 
 
 class NoiseStreams:
-    """Per-run noise for a batch, served one sample at a time from pre-drawn blocks.
-
-    Each block of a run holds ``standard_normal((BLOCK, 2 + S))`` then, when any model is
-    bounded, ``random((BLOCK, 2))``: two wheel components, one per sensor, and the two
-    uniforms that set the radius of the ball draws.
+    """Per-run noise for a batch, drawn as it is used (stream version 2). At sample k each run draws,
+    in this order: one standard normal per sensor it hears (ascending ids); for the ball model of the
+    readings, one uniform if it hears any; then, if an input follows (k < N), two standard normals for
+    the wheels and, for the ball model of the wheels, one uniform. The compiled engine draws the same.
     """
 
-    def __init__(self, seeds: Sequence[np.random.SeedSequence], n_sensors: int, bounded: bool):
+    def __init__(self, seeds: Sequence[np.random.SeedSequence], measurement_bounded: bool, actuator_bounded: bool):
         self._rngs = [np.random.Generator(np.random.PCG64(s)) for s in seeds]
-        self._normal = np.empty((len(seeds), BLOCK, 2 + n_sensors))
-        self._uniform = np.empty((len(seeds), BLOCK, 2)) if bounded else None
-        self._start = -BLOCK
+        self._z_bounded, self._a_bounded = measurement_bounded, actuator_bounded
 
-    def _refill(self, k: int) -> None:
-        self._start = k
-        for g, normal, i in zip(self._rngs, self._normal, range(len(self._rngs)), strict=True):
-            g.standard_normal(out=normal)
-            if self._uniform is not None:
-                g.random(out=self._uniform[i])
+    def measurement(self, heard: NDArray[np.bool_]) -> tuple[Array, Array | None]:
+        """Standard normals ``[R, S]`` at the heard sensors (0 elsewhere) and, for the ball, uniforms ``[R]``."""
+        normal = np.zeros(heard.shape)
+        uniform = np.zeros(heard.shape[0]) if self._z_bounded else None
+        for r, g in enumerate(self._rngs):
+            count = int(heard[r].sum())
+            normal[r, heard[r]] = g.standard_normal(count)
+            if uniform is not None and count:
+                uniform[r] = g.random()
+        return normal, uniform
 
-    def sample(self, k: int) -> tuple[Array, Array | None]:
-        """Standard normals ``[R, 2 + S]`` and uniforms ``[R, 2]`` (or None) for sample ``k``."""
-        if k >= self._start + BLOCK:
-            self._refill(k)
-        i = k - self._start
-        # copies: contiguous arrays make every later operation on them faster
-        return self._normal[:, i].copy(), (None if self._uniform is None else self._uniform[:, i].copy())
+    def actuator(self) -> tuple[Array, Array | None]:
+        """Standard normals ``[R, 2]`` for the wheels and, for the ball, uniforms ``[R]``."""
+        normal = np.empty((len(self._rngs), 2))
+        uniform = np.empty(len(self._rngs)) if self._a_bounded else None
+        for r, g in enumerate(self._rngs):
+            normal[r] = g.standard_normal(2)
+            if uniform is not None:
+                uniform[r] = g.random()
+        return normal, uniform
+
+
+def heard_sum(a: Array, heard: NDArray[np.bool_]) -> Array:
+    """The sum over the heard sensors of each row of ``a [R, S]``, added in ascending order from 0
+    (not numpy's pairwise order): the order of the compiled engine, which visits only those."""
+    return np.cumsum(np.where(heard, a, 0.0), axis=-1)[..., -1] + 0.0  # + 0.0: no -0.0, as a sum from 0 has none
 
 
 def actuator_noise(model: NoiseModel, normal: Array, uniform: Array | None) -> Array:
@@ -92,7 +101,7 @@ def measurement_noise(model: NoiseModel, normal: Array, uniform: Array | None, h
     assert uniform is not None
     g = np.where(heard, normal, 0.0)
     s = heard.sum(axis=-1)
-    norm = np.linalg.norm(g, axis=-1)
+    norm = np.sqrt(heard_sum(g * g, heard))
     # libm's pow (numpy's own power differs in the last bit between CPUs): the same as the compiled engine
     exponent = 1.0 / np.maximum(s, 1)
     radius = np.ravel(model.scale * np.array([math.pow(u, e) for u, e in zip(uniform, exponent, strict=True)])[:, None])

@@ -21,7 +21,6 @@ from ..core.closed_loop import EstimatorStart, Model, Outcome, Plan, Trace
 from ..core.metrics import StepErrors
 
 ENGINE_DIR = Path(__file__).parent
-STREAM_VERSION = 1  # the layout of the random streams (see noise.py); recorded in logs and sweeps
 
 
 @functools.cache
@@ -52,7 +51,7 @@ def _configure_numba() -> None:
 
 _configure_numba()
 
-from . import kernel, noise  # noqa: E402
+from . import kernel, noise, random  # noqa: E402
 from . import sensing as sensing_models  # noqa: E402 - after the cache directory is set
 
 _MARK = ".compiled"
@@ -60,7 +59,7 @@ _MARK = ".compiled"
 
 def needs_compile() -> bool:
     """Whether the next :func:`simulate` in this process compiles the kernel (about 10 s) first."""
-    if kernel.run.signatures:
+    if kernel.run_batch.signatures:
         return False
     where = kernel_cache_dir()
     return where is None or not (where / _MARK).exists()
@@ -76,8 +75,14 @@ def _kind(name: str) -> int:
     return noise.BOUNDED if name == "bounded" else noise.GAUSSIAN
 
 
+def _f64(a: object) -> np.ndarray:
+    """An own, writable, C-ordered float64 copy: numba compiles one signature per array layout and
+    flags, so every call must pass the same kind (a broadcast view would be read-only)."""
+    return np.array(a, dtype=float, order="C")
+
+
 def _per_run(v: object, R: int) -> np.ndarray:
-    return np.ascontiguousarray(np.broadcast_to(np.asarray(v, dtype=float), (R,)))
+    return _f64(np.broadcast_to(np.asarray(v, dtype=float), (R,)))
 
 
 def simulate(
@@ -89,9 +94,9 @@ def simulate(
 ) -> Outcome:
     """Run ``len(seeds)`` independent closed loops; run i draws only from ``seeds[i]``."""
     robot, sensing, dt = model.robot, model.sensing, float(model.dt)
-    nom, C = plan.nominal, np.ascontiguousarray(plan.gains.C, dtype=float)
+    nom, C = plan.nominal, _f64(plan.gains.C)
     R, N, S = len(seeds), nom.u.shape[0], sensing.positions.shape[0]
-    f64 = lambda a: np.ascontiguousarray(a, dtype=float)  # noqa: E731
+    f64 = _f64
     sx, sy = f64(sensing.positions[:, 0]), f64(sensing.positions[:, 1])
     desired, nominal, u_nom = f64(nom.desired), f64(nom.pose), f64(nom.u)
     u_max = f64(robot.u_max)
@@ -110,17 +115,14 @@ def simulate(
         np.empty((R, N, 2) if record else (0, 0, 2)),
     )  # fmt: skip
     a_kind, z_kind = _kind(a.kind), _kind(zm.kind)
-    bounded = noise.BOUNDED in (a_kind, z_kind)
     r, l = float(robot.wheel_radius), float(robot.wheel_base)  # noqa: E741
     compiling = needs_compile()
-    for i, seed in enumerate(seeds):
-        normal, uniform = noise.draw(np.random.Generator(np.random.PCG64(seed)), N + 1, S, bounded)
-        kernel.run(
-            normal, uniform, i, kernel.EKF, sensing_models.QUARTIC, sx, sy, r, l, u_max, dt,
-            desired, nominal, u_nom, C, rng[i], peak[i], a_kind, a_mean[i], a_scale[i], z_kind, z_mean[i],
-            z_scale[i], x0[i], P0[i], err, ok, saturated, record,
-            tr.truth, tr.estimate, tr.covariance, tr.heard, tr.readings, tr.control,
-        )  # fmt: skip
+    states = np.array([random.state_of(seed) for seed in seeds], dtype=np.uint64).reshape(R, 4)
+    kernel.run_batch(
+        states, kernel.EKF, sensing_models.QUARTIC, sx, sy, r, l, u_max, dt, desired, nominal, u_nom, C,
+        rng, peak, a_kind, a_mean, a_scale, z_kind, z_mean, z_scale, x0, P0, err, ok, saturated, record,
+        tr.truth, tr.estimate, tr.covariance, tr.heard, tr.readings, tr.control,
+    )  # fmt: skip
     if compiling:
         _mark_compiled()
     errors = StepErrors(err[0], err[1], err[2], err[3], err[4], ok, err[5], saturated)

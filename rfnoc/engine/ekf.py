@@ -12,9 +12,8 @@ from __future__ import annotations
 import numpy as np
 
 from . import sensing
-from .jit import jit
+from .jit import step as jit
 from .motion import arc_with_jacobians, wrap_angle
-from .noise import row_sum
 
 STATE_SIZE = 9
 
@@ -34,36 +33,27 @@ def summary(b: np.ndarray, out: np.ndarray) -> None:
 
 @jit
 def update(
-    b: np.ndarray, model: int, sx: np.ndarray, sy: np.ndarray, z: np.ndarray, heard: np.ndarray,
-    range2: float, k: float, z_mean: float, z_var: float, work: np.ndarray,
+    b: np.ndarray, model: int, sx: np.ndarray, sy: np.ndarray, z: np.ndarray, heard_ids: np.ndarray, count: int,
+    range2: float, k: float, z_mean: float, z_var: float,
 ) -> None:  # fmt: skip
-    """Joseph-form update with the heard sensors (2x2 algebra in the information of the heard set)."""
-    S = sx.shape[0]
+    """Joseph-form update with the ``count`` heard sensors ``heard_ids[:count]`` (2x2 algebra in the
+    information of the heard set), their sums taken in ascending order."""
     bx, by = b[0], b[1]
-    gx, gy, nu = work[0], work[1], work[2]
-    for j in range(S):
+    s00 = s01 = s11 = s0 = s1 = 0.0
+    for a in range(count):
+        j = heard_ids[a]
         dx, dy = bx - sx[j], by - sy[j]
         d2 = dx * dx + dy * dy
-        n = z[j] - z_mean - sensing.mean(model, d2, range2, k) if heard[j] else 0.0
-        scale = sensing.slope(model, d2, range2, k) if heard[j] else 0.0
-        gx[j], gy[j], nu[j] = scale * dx, scale * dy, n
+        nu = z[j] - z_mean - sensing.mean(model, d2, range2, k)
+        scale = sensing.slope(model, d2, range2, k)
+        gx, gy = scale * dx, scale * dy
+        s00 += gx * gx
+        s01 += gx * gy
+        s11 += gy * gy
+        s0 += gx * nu
+        s1 += gy * nu
     w = 1.0 / z_var
-    prod = work[3]
-    for j in range(S):
-        prod[j] = gx[j] * gx[j]
-    l00 = row_sum(prod) * w
-    for j in range(S):
-        prod[j] = gx[j] * gy[j]
-    l01 = row_sum(prod) * w
-    for j in range(S):
-        prod[j] = gy[j] * gy[j]
-    l11 = row_sum(prod) * w
-    for j in range(S):
-        prod[j] = gx[j] * nu[j]
-    g0 = row_sum(prod) * w
-    for j in range(S):
-        prod[j] = gy[j] * nu[j]
-    g1 = row_sum(prod) * w
+    l00, l01, l11, g0, g1 = s00 * w, s01 * w, s11 * w, s0 * w, s1 * w
 
     p00, p01, p02, p11, p12, p22 = b[3], b[4], b[5], b[6], b[7], b[8]
     P = ((p00, p01, p02), (p01, p11, p12), (p02, p12, p22))

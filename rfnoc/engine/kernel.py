@@ -16,24 +16,25 @@ import numpy as np
 
 from . import ekf, noise, sensing
 from .jit import jit
+from .jit import step as inlined
 from .motion import arc, wrap_angle
 
 EKF = 0  # estimator kinds (estimator.kind in the scenario)
 
 
-@jit
-def estimator_update(kind, b, model, sx, sy, z, heard, range2, k, z_mean, z_var, work):
+@inlined
+def estimator_update(kind, b, model, sx, sy, z, heard_ids, count, range2, k, z_mean, z_var):
     if kind == EKF:
-        ekf.update(b, model, sx, sy, z, heard, range2, k, z_mean, z_var, work)
+        ekf.update(b, model, sx, sy, z, heard_ids, count, range2, k, z_mean, z_var)
 
 
-@jit
+@inlined
 def estimator_predict(kind, b, r, l, uR, uL, dt, q):  # noqa: E741
     if kind == EKF:
         ekf.predict(b, r, l, uR, uL, dt, q)
 
 
-@jit
+@inlined
 def record_errors(i, k, tx, ty, tth, m, desired, nominal, count, err, ok):
     """Column k of the step errors (metrics.StepErrors) from the truth and the estimate's summary m."""
     ex, ey, et = tx - m[0], ty - m[1], wrap_angle(tth - m[2])
@@ -55,38 +56,37 @@ def record_errors(i, k, tx, ty, tth, m, desired, nominal, count, err, ok):
 
 @jit
 def run(
-    normal, uniform, i, kind, model, sx, sy, r, l, u_max, dt, desired, nominal, u_nom, C,
+    st, i, kind, model, sx, sy, r, l, u_max, dt, desired, nominal, u_nom, C,
     range_, peak, a_kind, a_mean, a_scale, z_kind, z_mean, z_scale, x0, P0,
     err, ok, saturated, record, tr_truth, tr_est, tr_cov, tr_heard, tr_z, tr_u,
 ):  # fmt: skip
-    """Simulate run ``i`` from its noise (``normal [>N, 2 + S]``, ``uniform [>N, 2]``: sample k's draws
-    in row k, see :mod:`rfnoc.engine.noise`); write its row of ``err [6, R, N+1]``
-    (to_desired, to_nominal, est_position_sq, est_heading_sq, nees, heard), ``ok``, ``saturated``,
-    and, if ``record``, of the trace arrays."""
+    """Simulate run ``i`` drawing from its PCG64 state ``st`` (in the order of the stream layout, see
+    :mod:`rfnoc.core.noise`); write its row of ``err [6, R, N+1]`` (to_desired, to_nominal,
+    est_position_sq, est_heading_sq, nees, heard), ``ok``, ``saturated`` and, if ``record``, of the
+    trace arrays. Each sample: hear, update, record, then (k < N) the control law, move, predict."""
     S, N = sx.shape[0], u_nom.shape[0]
     range2 = range_ * range_
     k_rho = peak / (range2 * range2)
     u_var = noise.variance(a_kind, a_scale, 2)
-    b = np.empty(ekf.STATE_SIZE)
-    m = np.empty(9)
+    b, m = np.empty(ekf.STATE_SIZE), np.empty(9)
     ekf.init(b, x0, P0)
-    z = np.empty(S)
-    heard = np.empty(S, dtype=np.bool_)
-    work = np.empty((4, S))
+    z, work = np.empty(S), np.empty(S)
+    heard, heard_ids = np.empty(S, dtype=np.bool_), np.empty(S, dtype=np.int64)
     tx, ty, tth = nominal[0, 0], nominal[0, 1], nominal[0, 2]
     for k in range(N + 1):
-        nk, uk = normal[k], uniform[k]
         # hear: the sensors within range of the true position, their readings with noise
         count = 0
         for j in range(S):
             dx, dy = tx - sx[j], ty - sy[j]
             d2 = dx * dx + dy * dy
             heard[j] = sensing.heard(model, d2, range2)
-            count += heard[j]
             z[j] = sensing.mean(model, d2, range2, k_rho) if heard[j] else 0.0
-        noise.measurement(z_kind, z_mean, z_scale, nk, uk[1], heard, count, work[3], z)
+            if heard[j]:
+                heard_ids[count] = j
+                count += 1
+        noise.measurement(st, z_kind, z_mean, z_scale, heard_ids, count, work, z)
         z_var = noise.variance(z_kind, z_scale, count)
-        estimator_update(kind, b, model, sx, sy, z, heard, range2, k_rho, z_mean, z_var, work)
+        estimator_update(kind, b, model, sx, sy, z, heard_ids, count, range2, k_rho, z_mean, z_var)
         ekf.summary(b, m)
         record_errors(i, k, tx, ty, tth, m, desired, nominal, count, err, ok)
         if record:
@@ -109,8 +109,23 @@ def run(
         uL = -u_max[1] if uL_raw < -u_max[1] else (u_max[1] if uL_raw > u_max[1] else uL_raw)
         saturated[i, k] = (abs(uR_raw) > u_max[0]) or (abs(uL_raw) > u_max[1])
         # move the truth with noisy wheels; predict with the commanded input plus the known noise mean
-        xiR, xiL = noise.actuator(a_kind, a_mean, a_scale, nk[0], nk[1], uk[0])
+        xiR, xiL = noise.actuator(st, a_kind, a_mean, a_scale)
         tx, ty, tth = arc(r, l, tx, ty, tth, uR + xiR, uL + xiL, dt)
         estimator_predict(kind, b, r, l, uR + a_mean, uL + a_mean, dt, u_var)
         if record:
             tr_u[i, k, 0], tr_u[i, k, 1] = uR, uL
+
+
+@jit
+def run_batch(
+    states, kind, model, sx, sy, r, l, u_max, dt, desired, nominal, u_nom, C,
+    range_, peak, a_kind, a_mean, a_scale, z_kind, z_mean, z_scale, x0, P0,
+    err, ok, saturated, record, tr_truth, tr_est, tr_cov, tr_heard, tr_z, tr_u,
+):  # fmt: skip
+    """:func:`run` for every run i of a batch: its own state ``states[i]`` and parameters ``[i]``."""
+    for i in range(states.shape[0]):
+        run(
+            states[i], i, kind, model, sx, sy, r, l, u_max, dt, desired, nominal, u_nom, C,
+            range_[i], peak[i], a_kind, a_mean[i], a_scale[i], z_kind, z_mean[i], z_scale[i], x0[i], P0[i],
+            err, ok, saturated, record, tr_truth, tr_est, tr_cov, tr_heard, tr_z, tr_u,
+        )  # fmt: skip

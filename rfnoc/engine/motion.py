@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import math
 
-from .jit import jit
+from .jit import step as jit
 
 PI = math.pi
 TWO_PI = 2.0 * math.pi

@@ -1,10 +1,6 @@
-"""Per-run noise: the numpy engine's stream layout and formulas.
-
-Layout (stream version 1): every ``BLOCK`` samples, ``BLOCK x (2 + S)`` standard normals (two
-wheels, one per sensor), then, when a model is bounded, ``BLOCK x 2`` uniforms. The draws are
-made by numpy (:func:`draw`, outside the kernel: a compiled function that takes a Generator
-cannot be cached), the formulas that turn them into noise are compiled.
-"""
+"""Per-run noise, compiled: the formulas of :mod:`rfnoc.core.noise`, drawing from the run's PCG64
+state ``st`` (:mod:`rfnoc.engine.random`) in the order of its stream layout (version 2: what is
+used, as it is used)."""
 
 from __future__ import annotations
 
@@ -12,23 +8,10 @@ import math
 
 import numpy as np
 
-from .jit import jit
+from . import random
+from .jit import step as jit
 
-BLOCK = 64
 GAUSSIAN, BOUNDED = 0, 1
-
-
-def draw(g: np.random.Generator, samples: int, sensors: int, bounded: bool) -> tuple[np.ndarray, np.ndarray]:
-    """A run's standard normals ``[B * BLOCK, 2 + S]`` and uniforms ``[B * BLOCK, 2]`` for ``samples`` samples."""
-    rows = -(-samples // BLOCK) * BLOCK
-    normal, uniform = np.empty((rows, 2 + sensors)), np.empty((rows, 2))
-    if not bounded:
-        g.standard_normal(out=normal)  # consecutive blocks are one sequential fill
-        return normal, uniform
-    for start in range(0, rows, BLOCK):
-        g.standard_normal(out=normal[start : start + BLOCK])
-        g.random(out=uniform[start : start + BLOCK])
-    return normal, uniform
 
 
 @jit
@@ -102,34 +85,37 @@ def row_sum(a: np.ndarray) -> float:
 
 
 @jit
-def actuator(kind: int, mean: float, scale: float, n0: float, n1: float, u0: float):
-    """Wheel noise (xi_R, xi_L) from two standard normals (and a uniform for the ball)."""
+def actuator(st, kind: int, mean: float, scale: float):
+    """Wheel noise (xi_R, xi_L): two standard normals, and for the ball a uniform for its radius."""
+    n0, n1 = random.standard_normal(st), random.standard_normal(st)
     if kind == GAUSSIAN:
         return mean + scale * n0, mean + scale * n1
+    u0 = random.next_double(st)
     norm = math.sqrt(0.0 + ((0.0 + n0 * n0) + n1 * n1))
     k = scale * math.sqrt(u0)
     return mean + k * (n0 / norm), mean + k * (n1 / norm)
 
 
 @jit
-def measurement(
-    kind: int, mean: float, scale: float, normal: np.ndarray, u1: float, heard: np.ndarray, count: int,
-    work: np.ndarray, out: np.ndarray,
-) -> None:  # fmt: skip
-    """Add the reading noise of the heard sensors to ``out`` (normals at ``normal[2:]``)."""
-    S = out.shape[0]
+def measurement(st, kind: int, mean: float, scale: float, heard_ids: np.ndarray, count: int, work: np.ndarray,
+                out: np.ndarray) -> None:  # fmt: skip
+    """Add the reading noise of the ``count`` heard sensors ``heard_ids[:count]`` (ascending) to ``out``:
+    one standard normal each, and for the ball a uniform for its radius."""
     if kind == GAUSSIAN:
-        for j in range(S):
-            out[j] += mean + scale * normal[2 + j] if heard[j] else 0.0
+        for a in range(count):
+            out[heard_ids[a]] += mean + scale * random.standard_normal(st)
         return
-    for j in range(S):
-        g = normal[2 + j] if heard[j] else 0.0
-        work[j] = g * g
-    norm = math.sqrt(row_sum(work))
-    radius = scale * (u1 ** (1.0 / max(count, 1)))
-    sc = radius / (norm if norm > 0 else 1.0) if count > 0 else 0.0
-    for j in range(S):
-        out[j] += mean + sc * (normal[2 + j] if heard[j] else 0.0) if heard[j] else 0.0
+    s2 = 0.0
+    for a in range(count):
+        work[a] = random.standard_normal(st)
+        s2 += work[a] * work[a]
+    if count == 0:
+        return
+    norm = math.sqrt(s2)
+    radius = scale * (random.next_double(st) ** (1.0 / count))
+    sc = radius / (norm if norm > 0 else 1.0)
+    for a in range(count):
+        out[heard_ids[a]] += mean + sc * work[a]
 
 
 @jit

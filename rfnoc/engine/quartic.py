@@ -6,7 +6,7 @@ the mean reading there, and the slope factor c of its gradient, d rho / d(x, y) 
 
 from __future__ import annotations
 
-from .jit import jit
+from .jit import step as jit
 
 
 @jit

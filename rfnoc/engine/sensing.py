@@ -4,7 +4,7 @@ and each model (one file, like ``quartic``) answers them; ``kind`` picks the mod
 from __future__ import annotations
 
 from . import quartic
-from .jit import jit
+from .jit import step as jit
 
 QUARTIC = 0  # sensing.model in the scenario (the paper's)
 
