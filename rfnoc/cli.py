@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import errno
+import importlib
 import json
 import os
 import signal
 import sys
+import threading
 import time
 from pathlib import Path
 from typing import Annotated, Any, NoReturn
@@ -74,10 +76,19 @@ def _on_sigterm(signum: int, frame: Any) -> None:
     raise Terminated
 
 
+_SIGNALLED = {"interrupt": False, "said": False}  # a Ctrl-C arrived; its one line was printed
+
+
+def _on_sigint(signum: int, frame: Any) -> None:
+    _SIGNALLED["interrupt"] = True
+    raise KeyboardInterrupt
+
+
 def interrupted(e: KeyboardInterrupt, what: str = "") -> NoReturn:
     """Ctrl-C (exit 130) or SIGTERM (143): one line, no traceback."""
     terminated = isinstance(e, Terminated)
     err.print(f"{'terminated' if terminated else 'interrupted'}{': ' + what if what else ''}", highlight=False)
+    _SIGNALLED["said"] = True
     raise typer.Exit(143 if terminated else 130)
 
 
@@ -90,13 +101,13 @@ def single_value(text: str) -> tuple[str, Any]:
 
 
 def compile_engine() -> None:
-    """Compile the engine (or load it from its cache) before the work, saying so if it takes a while."""
+    """Compile the engine now, saying so, if it is not in its cache yet (a cached one loads on first use)."""
     from . import engine
 
     if engine.needs_compile():
         err.print(f"compiling the engine once, ~10 s (cached in {engine.kernel_cache_dir() or 'rfnoc/engine'})",
                   highlight=False)  # fmt: skip
-    engine.warm_up()
+        engine.warm_up()
 
 
 def _oserror(e: OSError) -> str:
@@ -200,6 +211,10 @@ def sweep_command(
         fail(f"--executor must be local or dask, not {executor!r}")
     signal.signal(signal.SIGTERM, _on_sigterm)  # a clean stop, like Ctrl-C
     try:
+        if executor == "local" and workers > 1:
+            from . import executors
+
+            executors.start_local_workers()  # its start-up overlaps the planning below
         sc, text = read_scenario(scenario)
         axes: list[Axis] = ([parse_range(range_)] if range_ is not None else []) + [parse_set(t) for t in set_ or []]
         plan = plan_sweep(
@@ -243,6 +258,8 @@ def execute_with_progress(plan: SweepPlan, executor: str, workers: int, schedule
 
     from . import executors
 
+    # The statistics at the end need scipy.special (0.2 s to import): load it while the workers run.
+    threading.Thread(target=importlib.import_module, args=("scipy.special",), daemon=True).start()
     todo = plan.total - plan.done
     columns = (
         TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
@@ -252,12 +269,12 @@ def execute_with_progress(plan: SweepPlan, executor: str, workers: int, schedule
         task = progress.add_task("sweep", total=plan.total, completed=plan.done, rate="-")
         start, finished = time.perf_counter(), 0
 
-        def on_done(chunk: Any, rows: list[dict[str, Any]]) -> None:
+        def on_done(chunk: Any, lines: str) -> None:
             nonlocal finished
-            plan.table.append(rows)
-            finished += len(rows)
+            plan.table.append(lines)
+            finished += len(chunk.runs)
             rate = finished / max(time.perf_counter() - start, 1e-9)
-            progress.update(task, advance=len(rows), rate=f"{rate:,.0f}")
+            progress.update(task, advance=len(chunk.runs), rate=f"{rate:,.0f}")
 
         if todo == 0:
             return
@@ -508,22 +525,27 @@ def schema_command() -> None:
 
 
 def main() -> None:
+    signal.signal(signal.SIGINT, _on_sigint)
     try:
         app()  # usage errors, Exit and Abort are handled by typer; anything else comes here
     except KeyboardInterrupt:
         err.print("interrupted")
         sys.exit(130)
-    except OSError as e:
-        if DEBUG:
-            raise
-        if e.errno in (errno.ENOSPC, errno.EDQUOT):
-            err.print(f"[bold red]error:[/] no space left on the device: {_oserror(e)}", highlight=False)
-        else:
-            err.print(f"[bold red]error:[/] {_oserror(e)}", highlight=False)
-        sys.exit(1)
+    except SystemExit as e:  # typer turns a Ctrl-C it catches into a silent exit 130: say it
+        if e.code == 130 and not _SIGNALLED["said"]:
+            err.print("interrupted")
+        raise
     except Exception as e:
         if DEBUG:
             raise
+        if _SIGNALLED["interrupt"]:  # e.g. an import cut short by Ctrl-C raises ImportError
+            err.print("interrupted")
+            sys.exit(130)
+        if isinstance(e, OSError):
+            full = e.errno in (errno.ENOSPC, errno.EDQUOT)
+            err.print(f"[bold red]error:[/] {'no space left on the device: ' if full else ''}{_oserror(e)}",
+                      highlight=False)  # fmt: skip
+            sys.exit(1)
         err.print(f"[bold red]internal error:[/] {type(e).__name__}: {e} (run with --debug for the traceback)",
                   highlight=False)  # fmt: skip
         sys.exit(1)

@@ -1,6 +1,6 @@
 """Where sweep chunks run: in this process, local worker processes, or a Dask cluster.
 
-Each executor calls ``on_done(chunk, rows)`` in this process as chunks finish, in any
+Each executor calls ``on_done(chunk, lines)`` in this process as chunks finish, in any
 order; a chunk whose worker raised comes back as error rows, never as a crash, except a
 full disk (:class:`DiskFull`), which ends the sweep. Local workers import the same rfnoc
 as this process, and die with it: nothing keeps running after the sweep is killed.
@@ -24,7 +24,7 @@ import rfnoc
 
 from .sweep import Chunk, error_rows, raise_if_disk_full, run_chunk
 
-OnDone = Callable[[Chunk, list[dict[str, Any]]], None]
+OnDone = Callable[[Chunk, str], None]  # a chunk and its results.csv lines
 ATTEMPTS = 3  # a chunk whose worker dies this many times is reported as failed
 BLAS_THREADS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
 
@@ -37,7 +37,7 @@ def pin_blas_threads() -> None:
         os.environ[name] = "1"
 
 
-def _safe_run(chunk: Chunk) -> list[dict[str, Any]]:
+def _safe_run(chunk: Chunk) -> str:
     try:
         return run_chunk(chunk)
     except OSError as e:
@@ -115,20 +115,30 @@ def _death(pool: ProcessPoolExecutor) -> str:
     return f"worker process exited with code {code}"
 
 
+def _context() -> Any:
+    if not sys.platform.startswith("linux"):
+        return mp.get_context("spawn")
+    ctx = mp.get_context("forkserver")
+    ctx.set_forkserver_preload(["rfnoc.sweep", "rfnoc.engine.preload"])  # workers fork from a process ready to run
+    return ctx
+
+
+def start_local_workers() -> None:
+    """Start the forkserver now, so that its imports and kernel load overlap the sweep's planning."""
+    if sys.platform.startswith("linux"):
+        _context()
+        with _worker_environment():
+            pass  # _worker_environment starts the forkserver
+
+
 def run_local(chunks: Sequence[Chunk], on_done: OnDone, workers: int) -> None:
     """A process pool; if a worker dies the pool is rebuilt and unfinished chunks resubmitted."""
-    if sys.platform.startswith("linux"):
-        ctx = mp.get_context("forkserver")
-        ctx.set_forkserver_preload(
-            ["rfnoc.sweep", "rfnoc.engine"]
-        )  # workers fork from a process that has imported rfnoc
-    else:
-        ctx = mp.get_context("spawn")
+    ctx = _context()
     attempts = {c.key: 0 for c in chunks}
     pending = list(chunks)
     probed = False
     while pending:
-        futures: dict[Future[list[dict[str, Any]]], Chunk] = {}
+        futures: dict[Future[str], Chunk] = {}
         with _deferred_signals():  # a Ctrl-C while workers start takes effect once they have started
             with _worker_environment():
                 pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_worker_init,

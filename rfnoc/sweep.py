@@ -316,8 +316,9 @@ def batch_inputs(runs: Sequence[tuple[Point, int]], prepared: dict[str, Prepared
     return model, start
 
 
-def run_chunk(chunk: Chunk) -> list[dict[str, Any]]:
-    """Simulate a chunk and write the logs it asks for; one result row per run."""
+def run_chunk(chunk: Chunk) -> str:
+    """Simulate a chunk and write the logs it asks for; its ``results.csv`` lines, one per run
+    (formatted here, in the worker, so the sweep's process only appends them)."""
     model, start = batch_inputs(chunk.runs, chunk.prepared)
     plan = chunk.prepared[chunk.runs[0][0].point_id].plan
     from .engine import simulate
@@ -336,7 +337,7 @@ def run_chunk(chunk: Chunk) -> list[dict[str, Any]]:
             record = {"seed": str(chunk.root_seed), "rep": str(rep), "seed_entropy": json.dumps([chunk.root_seed, rep])}
             seed = run_seed(chunk.root_seed, rep)
             run_logged(chunk.prepared[pt.point_id], seed, record, path, force=True, viz=chunk.viz)
-    return rows
+    return csv_lines(rows)
 
 
 def make_row(
@@ -350,10 +351,20 @@ def make_row(
     return row
 
 
-def error_rows(chunk: Chunk, message: str) -> list[dict[str, Any]]:
+def error_rows(chunk: Chunk, message: str) -> str:
+    """The ``results.csv`` lines of a chunk that failed: status ``error`` and the first line of the reason."""
     nan = {k: float("nan") for k in METRICS}
     first_line = message.strip().splitlines()[0] if message.strip() else "unknown error"
-    return [make_row(pt, r, chunk.root_seed, "error", nan, first_line) for pt, r in chunk.runs]
+    return csv_lines([make_row(pt, r, chunk.root_seed, "error", nan, first_line) for pt, r in chunk.runs])
+
+
+def csv_lines(rows: Sequence[dict[str, Any]]) -> str:
+    """Rows made by :func:`make_row` (their keys in the order of :func:`columns`) as CSV lines."""
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    for r in rows:
+        w.writerow([_cell(v) for v in r.values()])
+    return buf.getvalue()
 
 
 def make_chunks(
@@ -397,10 +408,19 @@ def columns(defn: SweepDefinition) -> list[str]:
 
 def rerun_command(point: Point, rep: int, root_seed: int) -> str:
     """The command that reruns this row alone with its full log, from the sweep's directory."""
-    import shlex
+    return f"rfnoc run scenario.yaml --seed {root_seed} --rep {rep}{_set_options(point.point_id, point.coords)}"
 
-    sets = [f"--set {shlex.quote(f'{path}={json.dumps(value)}')}" for path, value in point.coords]
-    return " ".join(["rfnoc run scenario.yaml", f"--seed {root_seed}", f"--rep {rep}", *sets])
+
+_SET_OPTIONS: dict[str, str] = {}
+
+
+def _set_options(point_id: str, coords: tuple[tuple[str, Any], ...]) -> str:
+    """`` --set path=value`` for each coordinate of a point (made once per point)."""
+    if point_id not in _SET_OPTIONS:
+        import shlex
+
+        _SET_OPTIONS[point_id] = "".join(f" --set {shlex.quote(f'{p}={json.dumps(v)}')}" for p, v in coords)
+    return _SET_OPTIONS[point_id]
 
 
 def _cell(v: Any) -> str:
@@ -413,12 +433,19 @@ def _cell(v: Any) -> str:
 
 def read_results(path: Path) -> tuple[list[dict[str, str]], bool]:
     """The rows of a ``results.csv`` and whether its last line was torn (cut by a crash: dropped)."""
+    header, rows, torn = _read_lines(path)
+    return [dict(zip(header, r, strict=True)) for r in rows], torn
+
+
+def _read_lines(path: Path) -> tuple[list[str], list[list[str]], bool]:
+    """Header, the complete rows (as many cells as the header) and whether a torn last line was dropped."""
     text = path.read_text(encoding="utf-8")
     torn = bool(text) and not text.endswith("\n")
     if torn:
         text = text[: text.rfind("\n") + 1]
-    rows = csv.DictReader(io.StringIO(text))  # a short row has None values, a long one a None key
-    return [r for r in rows if None not in r.values() and None not in r], torn
+    lines = csv.reader(io.StringIO(text))
+    header = next(lines, [])
+    return header, [r for r in lines if len(r) == len(header)], torn
 
 
 class ResultsTable:
@@ -441,20 +468,14 @@ class ResultsTable:
                 with open(self.path, "r+b") as f:
                     f.truncate(data.rfind(b"\n") + 1)
 
-    def append(self, rows: list[dict[str, Any]]) -> None:
-        """Append whole rows, flushed to disk; a failed write (a full disk) is undone, so the
-        table never holds a torn line, and raises :class:`DiskFull` or the OSError."""
-        new = not self.path.exists()
-        buf = io.StringIO()
-        w = csv.writer(buf, lineterminator="\n")
-        if new:
-            w.writerow(self.header)
-        for r in rows:
-            w.writerow([_cell(r[c]) for c in self.header])
+    def append(self, lines: str) -> None:
+        """Append whole CSV lines (:func:`csv_lines`), flushed to disk; a failed write (a full disk) is
+        undone, so the table never holds a torn line, and raises :class:`DiskFull` or the OSError."""
+        header = "" if self.path.exists() else ",".join(self.header) + "\n"
         with open(self.path, "ab") as f:
             size = f.tell()
             try:
-                f.write(buf.getvalue().encode("utf-8"))
+                f.write((header + lines).encode("utf-8"))
                 f.flush()
                 os.fsync(f.fileno())
             except OSError as e:
@@ -464,13 +485,16 @@ class ResultsTable:
 
     def rewrite_sorted(self, order: dict[str, int]) -> list[dict[str, str]]:
         """Rewrite atomically, one row per run (the latest), in grid then repetition order."""
-        rows = sorted(self.read().values(), key=lambda r: (order[r["point"]], int(r["rep"])))
+        header, lines, _ = _read_lines(self.path)
+        rid, pt, rep = header.index("run_id"), header.index("point"), header.index("rep")
+        latest = {r[rid]: r for r in lines}
+        rows = sorted(latest.values(), key=lambda r: (order[r[pt]], int(r[rep])))
         buf = io.StringIO()
-        w = csv.DictWriter(buf, self.header, lineterminator="\n")
-        w.writeheader()
+        w = csv.writer(buf, lineterminator="\n")
+        w.writerow(header)
         w.writerows(rows)
         write_atomic(self.path, buf.getvalue())
-        return rows
+        return [dict(zip(header, r, strict=True)) for r in rows]
 
 
 def _truncate(f: Any, size: int) -> None:
@@ -637,7 +661,9 @@ def _open_directory(
     nan = {k: float("nan") for k in METRICS}
     for pt in points:  # a failed Riccati solve fails every run of its points: rows now, no work
         if pt.point_id in failed and todo[pt.point_id]:
-            table.append([make_row(pt, r, root_seed, "riccati", nan, failed[pt.point_id]) for r in todo[pt.point_id]])
+            table.append(
+                csv_lines([make_row(pt, r, root_seed, "riccati", nan, failed[pt.point_id]) for r in todo[pt.point_id]])
+            )
             todo[pt.point_id] = []
     remaining = sum(len(v) for v in todo.values())
     size = chunk_runs or chunk_size(remaining, workers, steps, sensors)

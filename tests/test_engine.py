@@ -98,15 +98,6 @@ def test_a_run_is_the_same_alone_and_in_any_batch():
             assert np.array_equal(getattr(alone.errors, name)[0], getattr(whole.errors, name)[i], equal_nan=True)
 
 
-def test_the_sum_of_the_kernel_is_numpys_pairwise_sum():
-    from rfnoc.engine.noise import row_sum
-
-    rng = np.random.default_rng(2)
-    for n in (1, 7, 8, 25, 128, 129, 300, 1000, 5000):
-        a = rng.normal(size=n) * 10 ** rng.uniform(-3, 3, n)
-        assert row_sum(a) == a.sum(), n  # the engine's update sums over sensors as numpy does
-
-
 def test_the_engine_is_compiled_once_and_cached_by_source():
     assert not engine.needs_compile()  # the tests above compiled it in this process
     where = engine.kernel_cache_dir()

@@ -211,9 +211,10 @@ def test_a_failing_chunk_becomes_error_rows_and_the_sweep_goes_on(reference):
     good = sweep_mod.Chunk(((points[1], 0), (points[1], 1)), prepared, 1, (), None)
     broken = sweep_mod.Chunk(((points[0], 0), (points[0], 1)), {}, 1, (), None)
     got: list = []
-    run_serial([broken, good], lambda c, rows: got.extend(rows))
+    header = sweep_mod.columns(defn)
+    run_serial([broken, good], lambda c, lines: got.extend(csv.DictReader(lines.splitlines(), header)))
     assert [r["status"] for r in got] == ["error", "error", "ok", "ok"]
-    assert "KeyError" in got[0]["reason"] and np.isnan(got[0]["E_nominal"])
+    assert "KeyError" in got[0]["reason"] and np.isnan(float(got[0]["E_nominal"]))
 
 
 def test_a_sweep_row_reruns_alone_with_its_full_log(tmp_path):

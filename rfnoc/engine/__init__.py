@@ -5,6 +5,7 @@ engine of :mod:`rfnoc.core.closed_loop` to the bit, several times faster.
 :class:`Outcome`. The kernel is compiled once and cached on disk (``RFNOC_CACHE_DIR``, default
 ``~/.cache/rfnoc``, in ``engine-<digest of the engine's source>``; ``NUMBA_CACHE_DIR`` overrides),
 so a source change compiles afresh; :func:`needs_compile` says whether the next call will compile.
+Importing this package does not import numba: the kernel is loaded on the first :func:`simulate`.
 """
 
 from __future__ import annotations
@@ -14,6 +15,8 @@ import hashlib
 import os
 from collections.abc import Sequence
 from pathlib import Path
+from types import SimpleNamespace
+from typing import Any
 
 import numpy as np
 
@@ -25,7 +28,9 @@ ENGINE_DIR = Path(__file__).parent
 
 @functools.cache
 def source_digest() -> str:
-    h = hashlib.sha256()
+    from importlib.metadata import version
+
+    h = hashlib.sha256(version("numba").encode())
     for f in sorted(ENGINE_DIR.glob("*.py")):
         h.update(f.name.encode() + f.read_bytes())
     return h.hexdigest()[:16]
@@ -38,28 +43,28 @@ def kernel_cache_dir() -> Path | None:
     from ..plan_cache import cache_dir
 
     root = cache_dir()
-    return None if root is None else root / f"engine-{source_digest()}"
+    return None if root is None else root / f"engine-{source_digest()}"  # the digest covers numba's version
 
 
-def _configure_numba() -> None:
+@functools.cache
+def _kernel() -> Any:
+    """The kernel modules, imported once numba is told where its cache is (read as they are decorated)."""
     import numba
 
     where = kernel_cache_dir()
     if where is not None and not os.environ.get("NUMBA_CACHE_DIR"):
-        numba.config.CACHE_DIR = str(where)  # type: ignore[attr-defined]  # read when the kernels below are decorated
+        numba.config.CACHE_DIR = str(where)  # type: ignore[attr-defined]
+    from . import kernel, noise, random, sensing
 
+    return SimpleNamespace(kernel=kernel, noise=noise, random=random, sensing=sensing)
 
-_configure_numba()
-
-from . import kernel, noise, random  # noqa: E402
-from . import sensing as sensing_models  # noqa: E402 - after the cache directory is set
 
 _MARK = ".compiled"
 
 
 def needs_compile() -> bool:
     """Whether the next :func:`simulate` in this process compiles the kernel (about 10 s) first."""
-    if kernel.run_batch.signatures:
+    if _kernel.cache_info().currsize and _kernel().kernel.run_batch.signatures:
         return False
     where = kernel_cache_dir()
     return where is None or not (where / _MARK).exists()
@@ -69,10 +74,6 @@ def numba_version() -> str:
     import numba
 
     return str(numba.__version__)
-
-
-def _kind(name: str) -> int:
-    return noise.BOUNDED if name == "bounded" else noise.GAUSSIAN
 
 
 def _f64(a: object) -> np.ndarray:
@@ -114,12 +115,13 @@ def simulate(
         np.zeros((*shape, S if record else 0), dtype=bool), np.empty((*shape, S if record else 0)),
         np.empty((R, N, 2) if record else (0, 0, 2)),
     )  # fmt: skip
-    a_kind, z_kind = _kind(a.kind), _kind(zm.kind)
     r, l = float(robot.wheel_radius), float(robot.wheel_base)  # noqa: E741
     compiling = needs_compile()
-    states = np.array([random.state_of(seed) for seed in seeds], dtype=np.uint64).reshape(R, 4)
-    kernel.run_batch(
-        states, kernel.EKF, sensing_models.QUARTIC, sx, sy, r, l, u_max, dt, desired, nominal, u_nom, C,
+    k = _kernel()
+    a_kind, z_kind = (k.noise.BOUNDED if m.kind == "bounded" else k.noise.GAUSSIAN for m in (a, zm))
+    states = np.array([k.random.state_of(seed) for seed in seeds], dtype=np.uint64).reshape(R, 4)
+    k.kernel.run_batch(
+        states, k.kernel.EKF, k.sensing.QUARTIC, sx, sy, r, l, u_max, dt, desired, nominal, u_nom, C,
         rng, peak, a_kind, a_mean, a_scale, z_kind, z_mean, z_scale, x0, P0, err, ok, saturated, record,
         tr.truth, tr.estimate, tr.covariance, tr.heard, tr.readings, tr.control,
     )  # fmt: skip
