@@ -69,6 +69,29 @@ for target in map(int, sys.argv[2:]):
 """
 
 
+BASELINE_COMMIT = "cb2d3f3"  # the last commit with the numpy engine as the engine (stream version 1)
+
+
+def numpy_engine_before() -> object | None:
+    """The numpy engine as it was the engine (before the compiled one), from git: its ``simulate``."""
+    import importlib
+    import sys as _sys
+
+    root = Path(tempfile.mkdtemp()) / "rfnoc_v1_core"
+    root.mkdir()
+    try:
+        names = subprocess.run(["git", "ls-tree", "--name-only", f"{BASELINE_COMMIT}:rfnoc/core"], cwd=ROOT,
+                               capture_output=True, text=True, check=True).stdout.split()  # fmt: skip
+        for name in names:
+            text = subprocess.run(["git", "show", f"{BASELINE_COMMIT}:rfnoc/core/{name}"], cwd=ROOT,
+                                  capture_output=True, text=True, check=True).stdout  # fmt: skip
+            (root / name).write_text(text)
+    except (OSError, subprocess.CalledProcessError):
+        return None  # not a git checkout with that history
+    _sys.path.insert(0, str(root.parent))
+    return importlib.import_module("rfnoc_v1_core.closed_loop").simulate
+
+
 def worker_peak_rss(*after: int) -> list[tuple[int, float]]:
     """Peak RSS (MiB) of a process doing a sweep worker's job (chunks of 1000 runs) after so many runs."""
     res = subprocess.run([sys.executable, "-c", WORKER, str(PAPER), *map(str, after)], capture_output=True,
@@ -95,7 +118,11 @@ def main() -> None:
         return R / best_of(lambda: sim(p.model, p.plan, p.start, seeds), 3)
 
     rows.append(("(a) naive per-run loop (solve_ivp Riccati + per-step EKF)", 1 / best_of(naive, 2)))
-    rows.append(("(b) numpy engine (the test oracle), batch of 1000", batch(closed_loop.simulate, 1000)))
+    before = numpy_engine_before()
+    if before is not None:
+        rows.append((f"(b) numpy engine as it was the engine ({BASELINE_COMMIT}), batch of 1000", batch(before, 1000)))
+    rows.append(("(b') numpy engine now, the test oracle (per-run draws in Python), batch of 1000",
+                 batch(closed_loop.simulate, 1000)))  # fmt: skip
     rows.append(("(c) rfnoc single run: prepare + simulate", 1 / best_of(lambda: engine.simulate(
         p.model, prepare(sc).plan, p.start, [np.random.SeedSequence(1)]), 3)))  # fmt: skip
     for R in (1, 10, 100, 1000):

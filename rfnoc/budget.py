@@ -10,10 +10,9 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass
 
-# Measured on the README's machine (paper scenario, 25 sensors); rough on purpose.
-ENGINE_RUN_STEP_S = 1.0e-6  # s per run-step of a large batch, plus ...
-ENGINE_SENSOR_STEP_S = 0.03e-6  # ... s per sensor of a run-step
-ENGINE_STEP_OVERHEAD_S = 250e-6  # s per step of a batch, whatever its size (numpy call overhead)
+# Measured on the README's machine (paper scenario, 25 sensors, bench_speed.py); rough on purpose.
+ENGINE_RUN_STEP_S = 0.2e-6  # s per run-step of the compiled engine, plus ...
+ENGINE_SENSOR_STEP_S = 0.003e-6  # ... s per sensor of a run-step (measured 0.28 us at 25 sensors)
 PLAN_STEP_S = {"continuous": 3e-4, "discrete": 2e-5}  # s per step of the Riccati solve
 LOG_STEP_S, VIZ_STEP_S = 4e-4, 4e-4  # s per logged sample (JSON, MCAP), and with the Foxglove view
 LOG_STEP_BYTES = 2500  # Python objects held per logged sample while the log is written
@@ -22,11 +21,17 @@ POINT_BYTES = 20_000  # one grid point: its validated scenario and prepared mode
 BATCH_BYTES = 256 << 20  # the memory a batch of runs may take; larger chunks are split
 
 MAX_SECONDS = 600.0  # beyond this, a run or sweep needs an explicit yes
+POOL_START_S = 0.6  # starting worker processes (forkserver, imports, the kernel): measured 0.5-0.6 s
 
 
 def batch_bytes_per_run(steps: int, sensors: int) -> int:
     """Memory of one run in a batch (metrics only): per-step error signals, per-sensor work arrays."""
     return 64 * (steps + 1) + 8 * sensors * 30 + 8 * 64 * (2 + sensors)
+
+
+def serial_is_faster(runs: int, steps: int, sensors: int) -> bool:
+    """Whether a sweep's runs take less time in this process than starting worker processes costs."""
+    return runs * steps * (ENGINE_RUN_STEP_S + ENGINE_SENSOR_STEP_S * sensors) < 2 * POOL_START_S
 
 
 def physical_memory() -> int:
@@ -71,7 +76,7 @@ def run_estimate(steps: int, sensors: int, riccati: str, viz: bool) -> Estimate:
     memory = 8 * 23 * (steps + 1) + trace + LOG_STEP_BYTES * (steps + 1) * (2 if viz else 1) + 100e6
     seconds = steps * (
         PLAN_STEP_S.get(riccati, PLAN_STEP_S["continuous"])
-        + ENGINE_STEP_OVERHEAD_S
+        + ENGINE_RUN_STEP_S
         + ENGINE_SENSOR_STEP_S * sensors
         + LOG_STEP_S
         + (VIZ_STEP_S if viz else 0.0)
@@ -79,12 +84,16 @@ def run_estimate(steps: int, sensors: int, riccati: str, viz: bool) -> Estimate:
     return Estimate(memory, seconds, f"one run of {steps:,} steps x {sensors:,} sensors")
 
 
-def sweep_estimate(points: int, seeds: int, steps: int, sensors: int, workers: int, chunk_runs: int) -> Estimate:
-    """A sweep of ``points x seeds`` runs in chunks of ``chunk_runs`` on ``workers`` processes."""
+def sweep_estimate(
+    points: int, seeds: int, steps: int, sensors: int, workers: int, chunk_runs: int, plans: int = 1,
+    riccati: str = "continuous",
+) -> Estimate:  # fmt: skip
+    """A sweep of ``points x seeds`` runs in chunks of ``chunk_runs`` on ``workers`` processes, after
+    solving ``plans`` distinct plans (nominal and Riccati, one process)."""
     runs = points * seeds
     per_run_step = ENGINE_RUN_STEP_S + ENGINE_SENSOR_STEP_S * sensors
-    chunks = -(-runs // max(1, chunk_runs))
-    seconds = (runs * steps * per_run_step + chunks * steps * ENGINE_STEP_OVERHEAD_S) / max(1, workers)
+    solve = plans * steps * PLAN_STEP_S.get(riccati, PLAN_STEP_S["continuous"])
+    seconds = solve + runs * steps * per_run_step / max(1, workers)
     in_flight = batch_bytes_per_run(steps, sensors) * min(chunk_runs, runs) * max(1, workers)
     memory = in_flight + ROW_BYTES * runs + POINT_BYTES * points + 8 * 23 * (steps + 1) + 200e6
     what = f"{points:,} grid points x {seeds:,} seeds = {runs:,} runs of {steps:,} steps x {sensors:,} sensors"

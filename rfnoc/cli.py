@@ -5,6 +5,7 @@ from __future__ import annotations
 import errno
 import importlib
 import json
+import math
 import os
 import signal
 import sys
@@ -211,12 +212,16 @@ def sweep_command(
         fail(f"--executor must be local or dask, not {executor!r}")
     signal.signal(signal.SIGTERM, _on_sigterm)  # a clean stop, like Ctrl-C
     try:
-        if executor == "local" and workers > 1:
-            from . import executors
-
-            executors.start_local_workers()  # its start-up overlaps the planning below
         sc, text = read_scenario(scenario)
         axes: list[Axis] = ([parse_range(range_)] if range_ is not None else []) + [parse_set(t) for t in set_ or []]
+        if executor == "local" and workers > 1:
+            from . import budget, executors
+
+            runs = math.prod(len(a.values) for a in axes) * seeds
+            if budget.serial_is_faster(runs, sc.time.steps, sc.sensors.count()):
+                workers = 1  # starting worker processes would cost more than they save
+            else:
+                executors.start_local_workers()  # its start-up overlaps the planning below
         plan = plan_sweep(
             sc, text, axes, seeds, sc.seed if seed is None else seed,
             out_dir, logs, resume, workers, chunk, viz, allow_large,

@@ -39,7 +39,7 @@ from .core.noise import NoiseModel
 from .core.riccati import RiccatiFailure
 from .core.sensing import Sensing
 from .experiment import Prepared, prepare, run_logged
-from .plan_cache import plan_key
+from .plan_cache import PLAN_FIELDS, plan_key
 from .scenario import Scenario, ScenarioError, set_path, validate_data, yaml_load
 from .stats import RANGE_PATH, summarize_group
 
@@ -604,8 +604,11 @@ def plan_sweep(
     def estimate(steps: int, sensors: int) -> None:
         size = chunk_runs or chunk_size(n_points * seeds, workers, steps, sensors)
         if not allow_large:
-            budget.check(budget.sweep_estimate(n_points, seeds, steps, sensors, workers, size))
+            plans = n_points if any(a.path.split(".")[0] in PLAN_FIELDS for a in axes) else 1
+            estimate = budget.sweep_estimate(n_points, seeds, steps, sensors, workers, size, plans, riccati)
+            budget.check(estimate)
 
+    riccati = scenario.controller.riccati
     estimate(scenario.time.steps, scenario.sensors.count())  # before the grid is expanded
     base = scenario.model_dump(mode="json")
     defn = SweepDefinition(base, tuple(axes), seeds, root_seed)

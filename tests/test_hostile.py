@@ -287,8 +287,8 @@ def alive(pid: int) -> bool:
 def start_sweep(out, *extra):
     import subprocess
 
-    cmd = [RFNOC, "sweep", PAPER, "--out", str(out), "--range", "2:6:1", "--seeds", "400", "--workers", "2",
-           "--chunk", "20", "--logs", "none", *extra]  # fmt: skip
+    cmd = [RFNOC, "sweep", PAPER, "--out", str(out), "--range", "2:6:1", "--seeds", "2000", "--workers", "2",
+           "--chunk", "50", "--logs", "none", *extra]  # fmt: skip
     return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 
@@ -312,7 +312,7 @@ def test_a_second_sweep_on_a_directory_in_use_is_refused_and_a_killed_sweep_leav
     proc = start_sweep(out)
     wait_for_rows(out, proc)
     for args in ([], ["--resume"]):  # the same sweep again, or its own resume, while it runs
-        res = runner.invoke(app, ["sweep", PAPER, "--out", str(out), "--range", "2:6:1", "--seeds", "400", *args])
+        res = runner.invoke(app, ["sweep", PAPER, "--out", str(out), "--range", "2:6:1", "--seeds", "2000", *args])
         assert res.exit_code == 2 and "in use by another rfnoc sweep" in res.stderr and "Traceback" not in res.output
     below = descendants(proc.pid)
     assert len(below) >= 3  # the forkserver, the resource tracker, workers
@@ -322,13 +322,13 @@ def test_a_second_sweep_on_a_directory_in_use_is_refused_and_a_killed_sweep_leav
     while time.monotonic() < deadline and any(alive(p) for p in below):
         time.sleep(0.05)
     assert not [p for p in below if alive(p)], "processes outlived the killed sweep"
-    resume = ["sweep", PAPER, "--out", str(out), "--range", "2:6:1", "--seeds", "400", "--logs", "none", "--resume"]
+    resume = ["sweep", PAPER, "--out", str(out), "--range", "2:6:1", "--seeds", "2000", "--logs", "none", "--resume"]
     res = runner.invoke(app, resume)  # the lock died with the killed sweep
     assert res.exit_code == 0, res.output
     from rfnoc.sweep import read_results
 
     rows, torn = read_results(out / "results.csv")
-    assert len(rows) == 2000 and len({r["run_id"] for r in rows}) == 2000 and not torn
+    assert len(rows) == 10000 and len({r["run_id"] for r in rows}) == 10000 and not torn
     assert not [r for r in rows if r["status"] == "error"]
 
 
@@ -417,7 +417,7 @@ def test_a_real_full_disk_is_reported_as_such(tmp_path):
         (["--seeds", "100000000000"], "100,000,000,000 runs"),
         (["--range", "1:1000000:1"], "1,000,000 grid points"),
         (["--range", "1:1e12:1"], "an axis has at most 1e6"),
-        (["--set", "time.horizon=100000.0"], "steps"),
+        (["--set", "time.horizon=1000000.0"], "steps"),
         (["--set", "seed=1,2"], "'seed' cannot be swept"),
         (["--set", "description=a,b"], "'description' cannot be swept"),
         (["--range", "3,3,3"], "sensing.range: 3.0 is given 3 times"),
