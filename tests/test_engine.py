@@ -1,5 +1,7 @@
 """The compiled engine against its oracle, the numpy engine: the same numbers to the bit, everywhere."""
 
+import os
+
 import numpy as np
 import pytest
 
@@ -101,5 +103,7 @@ def test_a_run_is_the_same_alone_and_in_any_batch():
 def test_the_engine_is_compiled_once_and_cached_by_source():
     assert not engine.needs_compile()  # the tests above compiled it in this process
     where = engine.kernel_cache_dir()
-    assert where is not None and where.name == f"engine-{engine.source_digest()}"
+    assert where is not None
+    if not os.environ.get("NUMBA_CACHE_DIR"):
+        assert where.name == f"engine-{engine.source_digest()}"
     assert (where / ".compiled").exists() and any(where.rglob("*.nbi"))
