@@ -4,4 +4,7 @@ from it starts with the kernel in memory (rather than each loading it from the d
 from . import needs_compile, warm_up
 
 if not needs_compile():  # a kernel not compiled yet is compiled by the sweep itself, once, first
-    warm_up()
+    try:
+        warm_up()
+    except Exception:  # noqa: BLE001 - a forkserver that fails here would start no worker; they load it themselves
+        pass
