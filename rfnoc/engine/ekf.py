@@ -12,26 +12,26 @@ from __future__ import annotations
 import numpy as np
 
 from . import sensing
-from .jit import step as jit
+from .jit import inlined
 from .motion import arc_with_jacobians, wrap_angle
 
 STATE_SIZE = 9
 
 
-@jit
+@inlined
 def init(b: np.ndarray, x0: np.ndarray, P0: np.ndarray) -> None:
     b[0], b[1], b[2] = x0[0], x0[1], x0[2]
     b[3], b[4], b[5], b[6], b[7], b[8] = P0[0, 0], P0[0, 1], P0[0, 2], P0[1, 1], P0[1, 2], P0[2, 2]
 
 
-@jit
+@inlined
 def summary(b: np.ndarray, out: np.ndarray) -> None:
     """Mean (3) and the 6 upper entries of the covariance."""
     for i in range(9):
         out[i] = b[i]
 
 
-@jit
+@inlined
 def update(
     b: np.ndarray, model: int, sx: np.ndarray, sy: np.ndarray, z: np.ndarray, heard_ids: np.ndarray, count: int,
     range2: float, k: float, z_mean: float, z_var: float,
@@ -87,7 +87,7 @@ def update(
     b[3], b[4], b[5], b[6], b[7], b[8] = j00, j01, j02, j11, j12, j22
 
 
-@jit
+@inlined
 def predict(b: np.ndarray, r: float, l: float, uR: float, uL: float, dt: float, q: float) -> None:  # noqa: E741
     """Through the exact arc: P+ = A P A' + q B B' (A the identity but for its theta column)."""
     x, y, th, a02, a12, bxR, byR, bxL, byL, bt = arc_with_jacobians(r, l, b[0], b[1], b[2], uR, uL, dt)

@@ -6,4 +6,4 @@ from numba import njit
 # exception; no fastmath, so no reordering or FMA contraction: the numpy engine's numbers to the bit.
 jit = njit(cache=True, error_model="numpy")
 # The steps of the loop: inlined into it (a call that passes a dozen arrays costs more than the step).
-step = njit(cache=True, error_model="numpy", inline="always")
+inlined = njit(cache=True, error_model="numpy", inline="always")

@@ -1,6 +1,6 @@
 """The closed loop of one run, compiled: hear, update, record, control law, move, predict.
 
-One call simulates one run from its own generator and writes its row of the outputs. Each
+One call simulates one run from its own PCG64 state and writes its row of the outputs. Each
 named step is a function of its own file (the sensing model in ``quartic``, the estimator
 in ``ekf``, the noise in ``noise``, the motion in ``motion``), behind the seams of
 ``sensing`` and of :func:`estimator_update` / :func:`estimator_predict`; the loop is written once.
@@ -15,8 +15,7 @@ import math
 import numpy as np
 
 from . import ekf, noise, sensing
-from .jit import jit
-from .jit import step as inlined
+from .jit import inlined, jit
 from .motion import arc, wrap_angle
 
 EKF = 0  # estimator kinds (estimator.kind in the scenario)

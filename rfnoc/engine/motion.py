@@ -8,20 +8,20 @@ from __future__ import annotations
 
 import math
 
-from .jit import step as jit
+from .jit import inlined
 
 PI = math.pi
 TWO_PI = 2.0 * math.pi
 EPS = 2.220446049250313e-16  # np.finfo(float).eps, numpy's sinc at 0
 
 
-@jit
+@inlined
 def wrap_angle(a: float) -> float:
     """np.mod(a + pi, 2 pi) - pi: Python's % has numpy's sign rule for floats."""
     return ((a + PI) % TWO_PI) - PI
 
 
-@jit
+@inlined
 def sinc_of(half: float) -> float:
     """np.sinc(half / pi), written as numpy computes it."""
     y = PI * (half / PI)
@@ -30,7 +30,7 @@ def sinc_of(half: float) -> float:
     return math.sin(y) / y
 
 
-@jit
+@inlined
 def arc(r: float, l: float, x: float, y: float, th: float, uR: float, uL: float, dt: float):  # noqa: E741
     """Pose after dt at constant wheel speeds (kinematics.arc)."""
     v, w = 0.5 * r * (uR + uL), (r / l) * (uR - uL)
@@ -40,7 +40,7 @@ def arc(r: float, l: float, x: float, y: float, th: float, uR: float, uL: float,
     return x + step * math.cos(heading), y + step * math.sin(heading), wrap_angle(th + w * dt)
 
 
-@jit
+@inlined
 def arc_with_jacobians(r: float, l: float, x: float, y: float, th: float, uR: float, uL: float, dt: float):  # noqa: E741
     """kinematics.arc_with_jacobians: the pose and (a02, a12, bxR, byR, bxL, byL, bt)."""
     v, w = 0.5 * r * (uR + uL), (r / l) * (uR - uL)

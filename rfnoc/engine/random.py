@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 from numba.np.random._constants import fi_double, ki_double, wi_double, ziggurat_nor_inv_r, ziggurat_nor_r
 
-from .jit import step as jit
+from .jit import inlined
 
 _MASK = (1 << 64) - 1
 MUL_HI, MUL_LO = np.uint64(2549297995355413924), np.uint64(4865540595714422341)  # PCG_DEFAULT_MULTIPLIER_128
@@ -25,7 +25,7 @@ def state_of(seed: np.random.SeedSequence) -> tuple[int, int, int, int]:
     return s["state"] >> 64, s["state"] & _MASK, s["inc"] >> 64, s["inc"] & _MASK
 
 
-@jit
+@inlined
 def _mul64(a, b):
     """The 128-bit product of two uint64, as (high, low)."""
     a0, a1 = a & _M32, a >> _S32
@@ -35,7 +35,7 @@ def _mul64(a, b):
     return p11 + (p01 >> _S32) + (p10 >> _S32) + (mid >> _S32), (p00 & _M32) | (mid << _S32)
 
 
-@jit
+@inlined
 def next_uint64(st):
     """state = state * multiplier + inc (mod 2^128), then the XSL-RR output of the new state."""
     hi, lo = _mul64(st[1], MUL_LO)
@@ -47,12 +47,12 @@ def next_uint64(st):
     return (x >> rot) | (x << ((_64 - rot) & _63))
 
 
-@jit
+@inlined
 def next_double(st):
     return float(next_uint64(st) >> np.uint64(11)) * (1.0 / 9007199254740992.0)
 
 
-@jit
+@inlined
 def standard_normal(st):
     """numpy's random_standard_normal: the 256-layer ziggurat."""
     while True:
