@@ -18,6 +18,7 @@ import threading
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
+from pathlib import Path
 from typing import Any
 
 import rfnoc
@@ -83,12 +84,16 @@ _PROBE = "import rfnoc.sweep, rfnoc.executors\nif rfnoc.__file__ != {expected!r}
 
 @contextlib.contextmanager
 def _worker_environment() -> Iterator[None]:
-    """Start the forkserver with one BLAS thread and a safe sys.path (Python 3.11's forkserver puts
-    the working directory first and ignores the parent's path, so a folder named rfnoc there would
-    shadow the installed one); this process's environment is restored afterwards."""
-    names = (*BLAS_THREADS, "PYTHONSAFEPATH")
+    """Start the forkserver with one BLAS thread, importing the rfnoc this process imported:
+    Python 3.11's forkserver ignores the parent's sys.path and puts the working directory first,
+    so a folder named rfnoc there, or a checkout beside an installed copy, would be imported
+    instead. No working directory on the path, and the directory holding this process's rfnoc
+    first. This process's environment is restored afterwards."""
+    names = (*BLAS_THREADS, "PYTHONSAFEPATH", "PYTHONPATH")
     saved = {n: os.environ.get(n) for n in names}
-    os.environ.update({**dict.fromkeys(BLAS_THREADS, "1"), "PYTHONSAFEPATH": "1"})
+    here = str(Path(rfnoc.__file__).resolve().parent.parent)
+    path = os.pathsep.join([here, *([saved["PYTHONPATH"]] if saved["PYTHONPATH"] else [])])
+    os.environ.update({**dict.fromkeys(BLAS_THREADS, "1"), "PYTHONSAFEPATH": "1", "PYTHONPATH": path})
     try:
         if sys.platform.startswith("linux"):
             from multiprocessing import forkserver
