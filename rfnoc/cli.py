@@ -130,14 +130,15 @@ def summary_table(result: RunResult) -> Table:
 def run_command(
     scenario: Annotated[Path, typer.Argument(help="scenario YAML file")],
     seed: Annotated[
-        int | None, typer.Option(min=0, help="seed of the run's random stream [default: the scenario's]")
+        int | None, typer.Option(min=0, help="seed of the run's random stream \\[default: the scenario's]")
     ] = None,
     out_dir: Annotated[Path, typer.Option("--out", help="directory for the log")] = Path("runs"),
     force: Annotated[bool, typer.Option(help="overwrite an existing log of the same name")] = False,
     viz: Annotated[bool, typer.Option(help="add the Foxglove channels (/tf, /scene, /events, ...) to the log")] = True,
     allow_large: Annotated[bool, typer.Option(help=ALLOW_LARGE_HELP)] = False,
     rep: Annotated[
-        int | None, typer.Option(min=0, help="draw repetition REP's stream, SeedSequence([seed, REP]), as a sweep does")
+        int | None,
+        typer.Option(min=0, help="draw repetition REP's stream, SeedSequence(\\[seed, REP]), as sweeps do"),
     ] = None,
     set_: Annotated[
         list[str] | None, typer.Option("--set", help="change a field: dotted.path=value (repeatable)")
@@ -190,19 +191,19 @@ def sweep_command(
         list[str] | None, typer.Option("--set", help="sweep a field: dotted.path=v1,v2 (repeatable)")
     ] = None,
     workers: Annotated[
-        int | None, typer.Option(min=1, help="worker processes [default: the number of cores]", show_default=False)
+        int | None, typer.Option(min=1, help="worker processes \\[default: the number of cores]", show_default=False)
     ] = None,
     executor: Annotated[str, typer.Option(help="local (processes on this machine) or dask")] = "local",
     scheduler: Annotated[
-        str | None, typer.Option(help="Dask scheduler address, e.g. tcp://host:8786 [default: a local cluster]")
+        str | None, typer.Option(help="Dask scheduler address, e.g. tcp://host:8786 \\[default: a local cluster]")
     ] = None,
     out_dir: Annotated[
-        Path | None, typer.Option("--out", help="sweep directory [default: runs/NAME-sweep-HASH]")
+        Path | None, typer.Option("--out", help="sweep directory \\[default: runs/NAME-sweep-HASH]")
     ] = None,
     logs: Annotated[str, typer.Option(help="MCAP logs to keep: none, first (repetition 0 per point) or all")] = "first",
     resume: Annotated[bool, typer.Option(help="continue the sweep in --out, running only what is missing")] = False,
-    seed: Annotated[int | None, typer.Option(min=0, help="root seed [default: the scenario's]")] = None,
-    chunk: Annotated[int | None, typer.Option(help="runs per task [default: runs / workers, 32 to 1000]")] = None,
+    seed: Annotated[int | None, typer.Option(min=0, help="root seed \\[default: the scenario's]")] = None,
+    chunk: Annotated[int | None, typer.Option(help="runs per task \\[default: runs / workers, 32 to 1000]")] = None,
     viz: Annotated[bool, typer.Option(help="add the Foxglove channels to the logs kept")] = False,
     allow_large: Annotated[bool, typer.Option(help=ALLOW_LARGE_HELP)] = False,
 ) -> None:
@@ -467,7 +468,7 @@ def write_figures(
 def recover_command(
     part: Annotated[Path, typer.Argument(help="a log cut short, e.g. runs/NAME-seedN.mcap.1a2b3c4d.part")],
     out_path: Annotated[
-        Path | None, typer.Option("--out", help="[default: NAME-seedN.recovered.mcap beside it]")
+        Path | None, typer.Option("--out", help="\\[default: NAME-seedN.recovered.mcap beside it]")
     ] = None,
     force: Annotated[bool, typer.Option(help="overwrite an existing output file")] = False,
 ) -> None:
