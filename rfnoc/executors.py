@@ -78,8 +78,11 @@ def _die_with(pid: int) -> None:
 
 
 # Run in a worker before any chunk: says where it imports rfnoc from, or raises the real reason it cannot.
-_PROBE = "import rfnoc.sweep, rfnoc.executors\nif rfnoc.__file__ != {expected!r}: raise ImportError(" \
-    "f'workers import rfnoc from {{rfnoc.__file__}}, not {expected}')"  # fmt: skip
+_PROBE = (
+    "import os, rfnoc.sweep, rfnoc.executors\n"
+    "if os.path.realpath(rfnoc.__file__) != {expected!r}:\n"
+    "    raise ImportError(f'workers import rfnoc from {{rfnoc.__file__}}, not {expected}')"
+)
 
 
 @contextlib.contextmanager
@@ -179,7 +182,7 @@ def run_local(chunks: Sequence[Chunk], on_done: OnDone, workers: int) -> None:
 
 def _probe(pool: ProcessPoolExecutor) -> None:
     try:
-        pool.submit(exec, _PROBE.format(expected=rfnoc.__file__)).result()
+        pool.submit(exec, _PROBE.format(expected=os.path.realpath(rfnoc.__file__))).result()
     except BrokenProcessPool:
         raise RuntimeError(f"the worker processes cannot start: {_death(pool)}") from None
     except Exception as e:
