@@ -105,3 +105,15 @@ def test_paper_riccati_is_symmetric_positive_definite_everywhere(paper_prepared,
     assert np.array_equal(gains.P, np.swapaxes(gains.P, 1, 2))
     assert np.linalg.eigvalsh(gains.P).min() > 0
     assert gains.C.shape == (600, 2, 3)
+
+
+def test_the_gain_at_every_sample_is_r_inverse_g_transpose_p_at_that_sample(paper_prepared):
+    """C_k = R^-1 G(theta_o(t_k))' P(t_k) for every k, with P the solution at that sample (not another's)."""
+    plan, sc = paper_prepared.plan, paper_prepared.scenario
+    P, C = plan.gains.P, plan.gains.C
+    v, _ = body_rates(paper_prepared.model.robot, plan.nominal.u)
+    R = np.asarray(sc.controller.R)
+    for k in (0, 1, 150, 300, len(C) - 1):
+        _, G = continuous_jacobians(paper_prepared.model.robot, plan.nominal.pose[k, 2], v[k])
+        np.testing.assert_allclose(C[k], np.linalg.solve(R, G.T @ P[k]), rtol=1e-12, atol=1e-14)
+    assert not np.allclose(P[0], P[len(C) // 2])  # the solution varies along the horizon
