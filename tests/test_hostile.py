@@ -502,3 +502,18 @@ def test_ctrl_c_in_the_first_moments_prints_no_traceback(tmp_path):
         assert proc.returncode == 130 and "Traceback" not in stderr, (delay, stderr)
         assert "interrupted" in stderr, (delay, stderr)
     assert subprocess  # noqa: B018
+
+
+def test_recover_stops_at_a_gap_in_the_time_sequence(tmp_path):
+    from rfnoc.log import NS, TOPICS, LogWriter, recover
+
+    part = tmp_path / "gap.mcap.00000000.part"
+    with open(part, "wb") as f:
+        w = LogWriter(f, "test")
+        w.metadata("rfnoc.model", {"dt": "0.1", "horizon": "1.0"})
+        for k in (0, 1, 3):  # sample 2 is missing on every topic
+            for topic in TOPICS:
+                w.message(topic, int(round(k * 0.1 * NS)), {"t": k * 0.1})
+        w.finish()
+    kept, last, stopped = recover(part, tmp_path / "out.mcap", "test")
+    assert kept == 2 and last == 0.1 and "a gap in the time sequence" in stopped and "0.2 s was due" in stopped
