@@ -493,6 +493,9 @@ def test_ctrl_c_in_the_first_moments_prints_no_traceback(tmp_path):
     import subprocess
     import time
 
+    from rfnoc import engine
+
+    engine.warm_up()  # the kernel in the cache: what is timed below is start-up, not a first compile
     for delay in (0.1, 0.25, 0.4, 0.55, 0.7):
         out = tmp_path / f"s{delay}"
         proc = start_sweep(out)
