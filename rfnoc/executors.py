@@ -13,6 +13,7 @@ import multiprocessing as mp
 import os
 import select
 import signal
+import site
 import sys
 import threading
 from collections.abc import Callable, Iterator, Sequence
@@ -95,8 +96,12 @@ def _worker_environment() -> Iterator[None]:
     names = (*BLAS_THREADS, "PYTHONSAFEPATH", "PYTHONPATH")
     saved = {n: os.environ.get(n) for n in names}
     here = str(Path(rfnoc.__file__).resolve().parent.parent)
-    path = os.pathsep.join([here, *([saved["PYTHONPATH"]] if saved["PYTHONPATH"] else [])])
+    installed = {os.path.realpath(d) for d in [*site.getsitepackages(), site.getusersitepackages()]}
+    first = [] if here in installed else [here]  # an installed copy is found there anyway, after the stdlib
+    path = os.pathsep.join([*first, *([saved["PYTHONPATH"]] if saved["PYTHONPATH"] else [])])
     os.environ.update({**dict.fromkeys(BLAS_THREADS, "1"), "PYTHONSAFEPATH": "1", "PYTHONPATH": path})
+    if not path:
+        del os.environ["PYTHONPATH"]  # an empty one could put the working directory back on the path
     try:
         if sys.platform.startswith("linux"):
             from multiprocessing import forkserver
