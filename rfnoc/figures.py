@@ -1,6 +1,8 @@
-"""Figures from run logs and sweep reports (matplotlib, headless; the ``plot`` extra).
+"""Figures from run logs and sweep reports (matplotlib, the ``plot`` extra).
 
 Each function returns a Figure (for tests and notebooks) and does no I/O; the CLI saves them.
+Figures are made without pyplot, so importing this module leaves the user's backend and
+pyplot's figure list alone (a notebook shows a returned Figure inline all the same).
 """
 
 from __future__ import annotations
@@ -17,10 +19,6 @@ from .log import RunLog
 from .report import SweepReport
 
 try:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
     from matplotlib.figure import Figure
     from matplotlib.patches import Circle, Ellipse
 except ImportError as e:  # pragma: no cover - exercised only without the extra
@@ -73,7 +71,8 @@ def run_figure(log: RunLog, snapshot_times: Sequence[float] | None = None) -> Fi
     """The paper's Fig. 2: (a) paths, (c) pose error to the nominal, (e) wheel speeds; (b, d, f) snapshots."""
     horizon = float(log.t[-1])
     times = snapshot_times or (min(0.2, horizon), horizon / 2, max(horizon - 1.0, 0.0))
-    fig, axes = plt.subplots(3, 2, figsize=(12, 14), layout="constrained")
+    fig = Figure(figsize=(12, 14), layout="constrained")
+    axes = fig.subplots(3, 2)
     ax = axes[0, 0]
     sensors = _sensor_field(ax, log)
     _paths(ax, log)
@@ -116,7 +115,8 @@ def run_figure(log: RunLog, snapshot_times: Sequence[float] | None = None) -> Fi
 
 def estimation_figure(log: RunLog) -> Figure:
     """Sensors heard against time, and the estimate's error with its 2-sigma band."""
-    fig, axes = plt.subplots(4, 1, figsize=(10, 11), sharex=True, layout="constrained")
+    fig = Figure(figsize=(10, 11), layout="constrained")
+    axes = fig.subplots(4, 1, sharex=True)
     heard = np.array([len(v) for v in log.visible])
     axes[0].step(log.t, heard, where="post", color="k", lw=1)
     axes[0].fill_between(log.t, 0, heard, step="post", color="tab:orange", alpha=0.3)
@@ -146,7 +146,8 @@ def sweep_figure(report: SweepReport) -> Figure:
         groups.setdefault(label, []).append(p)
     panels = (("E_nominal", "E_nominal (m·s)"), ("rmse_position", "estimate RMSE (m)"),
               ("blind_fraction", "fraction of time blind"))  # fmt: skip
-    fig, axes = plt.subplots(1, 3, figsize=(15, 4.6), layout="constrained")
+    fig = Figure(figsize=(15, 4.6), layout="constrained")
+    axes = fig.subplots(1, 3)
     for ax, (metric, ylabel) in zip(axes, panels, strict=True):
         for label, pts in groups.items():
             pts = sorted(pts, key=lambda p: p[RANGE_PATH])
@@ -179,7 +180,8 @@ def animate(log: RunLog, path: Path, seconds_per_frame: float = 1.0, fps: int = 
     """
     from matplotlib.animation import FuncAnimation, PillowWriter
 
-    fig, ax = plt.subplots(figsize=(7, 7))  # no constrained layout: it would be re-solved every frame
+    fig = Figure(figsize=(7, 7))  # no constrained layout: it would be re-solved every frame
+    ax = fig.subplots()
     fig.subplots_adjust(left=0.1, right=0.97, bottom=0.08, top=0.94)
     sensors = _sensor_field(ax, log)
     _field_limits(ax, sensors, log)
@@ -211,11 +213,9 @@ def animate(log: RunLog, path: Path, seconds_per_frame: float = 1.0, fps: int = 
         return [lit, trail, est_trail, robot, est, ring, ell]
 
     FuncAnimation(fig, draw, frames=frames, blit=False).save(str(path), writer=PillowWriter(fps=fps), dpi=80)
-    plt.close(fig)
     return len(frames)
 
 
 def save(fig: Figure, path: Path) -> Path:
     fig.savefig(path, dpi=DPI)
-    plt.close(fig)
     return path

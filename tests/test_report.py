@@ -162,3 +162,17 @@ def test_a_file_that_is_not_a_log(tmp_path):
     junk.write_bytes(b"not an mcap file at all")
     res = runner.invoke(app, ["report", str(junk)])
     assert res.exit_code == 2 and "not a readable rfnoc log" in res.stderr
+
+
+def test_importing_the_figures_leaves_the_users_matplotlib_backend_alone():
+    import os
+    import subprocess
+    import sys
+
+    code = (
+        "import rfnoc, matplotlib; b = matplotlib.get_backend(); import rfnoc.figures; "
+        "assert matplotlib.get_backend() == b, matplotlib.get_backend()"
+    )
+    env = {**os.environ, "MPLBACKEND": "svg"}  # not Agg, which is what the figures render with
+    res = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr
