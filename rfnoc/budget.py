@@ -25,8 +25,9 @@ POOL_START_S = 0.6  # starting worker processes (forkserver, imports, the kernel
 
 
 def batch_bytes_per_run(steps: int, sensors: int) -> int:
-    """Memory of one run in a batch (metrics only): per-step error signals, per-sensor work arrays."""
-    return 64 * (steps + 1) + 8 * sensors * 30 + 8 * 64 * (2 + sensors)
+    """Memory of one run in a batch (metrics only): its per-step error signals (six floats and two
+    flags, then the metrics computed from them) and a little per sensor."""
+    return 64 * (steps + 1) + 16 * sensors
 
 
 def serial_is_faster(runs: int, steps: int, sensors: int) -> bool:

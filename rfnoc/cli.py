@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import errno
 import importlib
 import json
 import math
@@ -25,7 +24,7 @@ from .experiment import RunResult, prepare, run, write_failed_run
 from .log import LogExists
 from .scenario import ScenarioError, read_scenario
 from .stats import AGGREGATED
-from .sweep import Axis, DiskFull, SweepError, SweepPlan, finish_sweep, parse_range, parse_set, plan_sweep
+from .sweep import Axis, DiskFull, SweepError, SweepPlan, disk_full, finish_sweep, parse_range, parse_set, plan_sweep
 
 app = typer.Typer(add_completion=False, no_args_is_help=True, help=__doc__, pretty_exceptions_enable=False)
 # Piped output (files, CI logs) is not cut to 80 columns: tables stay one line per row.
@@ -175,7 +174,7 @@ def run_command(
     except LogExists as e:
         fail(str(e))
     except OSError as e:
-        fail(f"cannot write the log: {_oserror(e)}", code=1 if e.errno == errno.ENOSPC else 2)
+        fail(f"cannot write the log: {_oserror(e)}", code=1 if disk_full(e) else 2)
     out.print(str(result.path), highlight=False)
     out.print(summary_table(result))
 
@@ -548,8 +547,8 @@ def main() -> None:
             err.print("interrupted")
             sys.exit(130)
         if isinstance(e, OSError):
-            full = e.errno in (errno.ENOSPC, errno.EDQUOT)
-            err.print(f"[bold red]error:[/] {'no space left on the device: ' if full else ''}{_oserror(e)}",
+            full = "no space left on the device: " if disk_full(e) else ""
+            err.print(f"[bold red]error:[/] {full}{_oserror(e)}",
                       highlight=False)  # fmt: skip
             sys.exit(1)
         err.print(f"[bold red]internal error:[/] {type(e).__name__}: {e} (run with --debug for the traceback)",

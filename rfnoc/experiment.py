@@ -119,8 +119,16 @@ def run(
     path = out_dir / log_name(prepared.scenario, seed, rep)
     if rep is None:
         return run_logged(prepared, np.random.SeedSequence(seed), {"seed": str(seed)}, path, scenario_file, force, viz)
-    record = {"seed": str(seed), "rep": str(rep), "seed_entropy": json.dumps([seed, rep])}
-    return run_logged(prepared, np.random.SeedSequence([seed, rep]), record, path, scenario_file, force, viz)
+    return run_logged(prepared, *repetition_stream(seed, rep), path, scenario_file, force, viz)
+
+
+def repetition_stream(seed: int, rep: int) -> tuple[np.random.SeedSequence, dict[str, str]]:
+    """Repetition ``rep``'s stream, ``SeedSequence([seed, rep])`` (a sweep's), and how its log records it."""
+    return np.random.SeedSequence([seed, rep]), {
+        "seed": str(seed),
+        "rep": str(rep),
+        "seed_entropy": json.dumps([seed, rep]),
+    }
 
 
 def run_logged(

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import csv
 import errno
+import functools
 import hashlib
 import io
 import itertools
@@ -38,7 +39,7 @@ from .core.metrics import METRICS, summarize
 from .core.noise import NoiseModel
 from .core.riccati import RiccatiFailure
 from .core.sensing import Sensing
-from .experiment import Prepared, prepare, run_logged
+from .experiment import Prepared, prepare, repetition_stream, run_logged
 from .plan_cache import PLAN_FIELDS, plan_key
 from .scenario import Scenario, ScenarioError, set_path, validate_data, yaml_load
 from .stats import RANGE_PATH, summarize_group
@@ -61,8 +62,12 @@ class DiskFull(Exception):
     """The disk filled while the sweep wrote; what was written before is kept consistent."""
 
 
+def disk_full(e: OSError) -> bool:
+    return e.errno in (errno.ENOSPC, errno.EDQUOT)
+
+
 def raise_if_disk_full(e: OSError, what: str) -> None:
-    if e.errno in (errno.ENOSPC, errno.EDQUOT):
+    if disk_full(e):
         raise DiskFull(f"no space left on the device holding {what}") from None
 
 
@@ -198,6 +203,13 @@ class Point:
     plan_key: str
     batch_key: str  # points with the same key can run in one batch (per-run parameters differ)
 
+    @functools.cached_property
+    def set_options(self) -> str:
+        """`` --set path=value`` for each coordinate: this point from the sweep's base scenario."""
+        import shlex
+
+        return "".join(f" --set {shlex.quote(f'{p}={json.dumps(v)}')}" for p, v in self.coords)
+
 
 def expand(defn: SweepDefinition) -> list[Point]:
     """All grid points, each re-validated; raise SweepError listing every invalid one."""
@@ -269,7 +281,7 @@ def prepare_points(points: Sequence[Point]) -> tuple[dict[str, Prepared], dict[s
 
 
 def run_seed(root_seed: int, rep: int) -> np.random.SeedSequence:
-    return np.random.SeedSequence([root_seed, rep])
+    return repetition_stream(root_seed, rep)[0]
 
 
 def run_id(point_id: str, rep: int) -> str:
@@ -334,8 +346,7 @@ def run_chunk(chunk: Chunk) -> str:
     if chunk.log_dir is not None:
         for pt, rep in chunk.logs:
             path = Path(chunk.log_dir) / f"{run_id(pt.point_id, rep)}.mcap"
-            record = {"seed": str(chunk.root_seed), "rep": str(rep), "seed_entropy": json.dumps([chunk.root_seed, rep])}
-            seed = run_seed(chunk.root_seed, rep)
+            seed, record = repetition_stream(chunk.root_seed, rep)
             run_logged(chunk.prepared[pt.point_id], seed, record, path, force=True, viz=chunk.viz)
     return csv_lines(rows)
 
@@ -408,19 +419,7 @@ def columns(defn: SweepDefinition) -> list[str]:
 
 def rerun_command(point: Point, rep: int, root_seed: int) -> str:
     """The command that reruns this row alone with its full log, from the sweep's directory."""
-    return f"rfnoc run scenario.yaml --seed {root_seed} --rep {rep}{_set_options(point.point_id, point.coords)}"
-
-
-_SET_OPTIONS: dict[str, str] = {}
-
-
-def _set_options(point_id: str, coords: tuple[tuple[str, Any], ...]) -> str:
-    """`` --set path=value`` for each coordinate of a point (made once per point)."""
-    if point_id not in _SET_OPTIONS:
-        import shlex
-
-        _SET_OPTIONS[point_id] = "".join(f" --set {shlex.quote(f'{p}={json.dumps(v)}')}" for p, v in coords)
-    return _SET_OPTIONS[point_id]
+    return f"rfnoc run scenario.yaml --seed {root_seed} --rep {rep}{point.set_options}"
 
 
 def _cell(v: Any) -> str:

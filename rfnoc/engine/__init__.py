@@ -97,15 +97,14 @@ def simulate(
     robot, sensing, dt = model.robot, model.sensing, float(model.dt)
     nom, C = plan.nominal, _f64(plan.gains.C)
     R, N, S = len(seeds), nom.u.shape[0], sensing.positions.shape[0]
-    f64 = _f64
-    sx, sy = f64(sensing.positions[:, 0]), f64(sensing.positions[:, 1])
-    desired, nominal, u_nom = f64(nom.desired), f64(nom.pose), f64(nom.u)
-    u_max = f64(robot.u_max)
+    sx, sy = _f64(sensing.positions[:, 0]), _f64(sensing.positions[:, 1])
+    desired, nominal, u_nom = _f64(nom.desired), _f64(nom.pose), _f64(nom.u)
+    u_max = _f64(robot.u_max)
     rng, peak = _per_run(sensing.range, R), _per_run(sensing.peak, R)
     a, zm = model.actuator_noise, model.measurement_noise
     a_mean, a_scale, z_mean, z_scale = (_per_run(v, R) for v in (a.mean, a.scale, zm.mean, zm.scale))
-    x0 = f64(np.broadcast_to(np.asarray(start.estimate, dtype=float), (R, 3)))
-    P0 = f64(np.broadcast_to(np.asarray(start.covariance, dtype=float), (R, 3, 3)))
+    x0 = _f64(np.broadcast_to(np.asarray(start.estimate, dtype=float), (R, 3)))
+    P0 = _f64(np.broadcast_to(np.asarray(start.covariance, dtype=float), (R, 3, 3)))
     err = np.zeros((6, R, N + 1))
     ok = np.ones((R, N + 1), dtype=bool)
     saturated = np.zeros((R, N), dtype=bool)
@@ -156,5 +155,4 @@ def warm_up() -> None:
                   NoiseModel("gaussian", 0.0, 0.1), 0.1)  # fmt: skip
     plan = Plan(Nominal(z(2), z((2, 3)), z((2, 3)), z((1, 2))), Gains(z((2, 3, 3)), z((1, 2, 3))))
     start = EstimatorStart(z(3), np.eye(3))
-    for record in (False, True):
-        simulate(model, plan, start, [np.random.SeedSequence(0)], record)
+    simulate(model, plan, start, [np.random.SeedSequence(0)], record=True)  # record is a value, not a type
