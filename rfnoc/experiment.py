@@ -14,11 +14,12 @@ from typing import Any
 import numpy as np
 
 from . import __version__
-from .core.closed_loop import EstimatorStart, Model, Plan
-from .core.metrics import METRICS, summarize
+from .core.closed_loop import Estimator, EstimatorStart, Model, Plan
+from .core.closed_loop import Trace
+from .core.metrics import METRICS, StepErrors, summarize
 from .core.nominal import InfeasibleTrajectory, flatness_nominal, tracking_nominal
 from .core.riccati import nominal_gains
-from .log import LogWriter, open_log, write_run
+from .log import Filtered, LogWriter, open_log, write_run
 from .scenario import Scenario, ScenarioError
 from .viz import SCHEMAS, Painter, RunView
 from .viz import TOPICS as VIZ_TOPICS
@@ -32,6 +33,10 @@ class Prepared:
     model: Model
     plan: Plan
     start: EstimatorStart
+
+    @property
+    def estimator(self) -> Estimator:
+        return self.scenario.estimator_settings()
 
 
 def prepare(scenario: Scenario, cache: bool = False) -> Prepared:
@@ -83,6 +88,11 @@ def model_metadata(s: Scenario, m: Model) -> dict[str, str]:
         "R": s.controller.R,
         "Pf": s.controller.Pf,
         "riccati": s.controller.riccati,
+        "estimator": s.estimator.kind,
+        "negative_information": s.estimator.negative_information,
+        "detection_model": s.sensing.detection.model,
+        "detection_width": s.sensing.detection.width,
+        "detection_miss": s.sensing.detection.miss,
     }
     for name, cfg in (("actuator", a), ("measurement", z)):
         key, value = ("std", cfg.std) if cfg.model == "gaussian" else ("radius", cfg.radius)
@@ -147,11 +157,20 @@ def run_logged(
     p = prepared
     from .engine import simulate
 
-    outcome = simulate(p.model, p.plan, p.start, [seed], record=True)
+    outcome = simulate(p.model, p.plan, p.start, [seed], record=True, estimator=p.estimator)
     tr = outcome.trace
     assert tr is not None
-    metrics = {k: float(v[0]) for k, v in summarize(outcome.errors, p.model.dt).items()}
-    status, reason = outcome.status[0], outcome.reason[0]
+    return write_logged(p, outcome.errors, tr, outcome.status[0], outcome.reason[0], seed_record, path,
+                        scenario_file, force, viz)  # fmt: skip
+
+
+def write_logged(
+    p: Prepared, errors: StepErrors, tr: Trace, status: str, reason: str, seed_record: dict[str, str], path: Path,
+    scenario_file: tuple[str, bytes] | None = None, force: bool = False, viz: bool = False,
+) -> RunResult:  # fmt: skip
+    """Write the log of one simulated (or replayed) run, row 0 of ``errors`` and ``tr``."""
+    assert errors.nis is not None and errors.ess is not None and tr.prior is not None and tr.prior_covariance is not None
+    metrics = {k: float(v[0]) for k, v in summarize(errors, p.model.dt).items()}
     nom, gains = p.plan.nominal, p.plan.gains
     with open_log(path, __version__, force=force) as w:
         # What the run is comes first, so a log cut short still says it (see rfnoc recover).
@@ -160,13 +179,14 @@ def run_logged(
         if viz:
             view = RunView(
                 nom.t, nom.desired, nom.pose, tr.truth[0], tr.estimate[0], tr.covariance[0], tr.heard[0],
-                outcome.errors.saturated[0], p.model.sensing.positions, float(p.model.sensing.range), status, reason,
+                errors.saturated[0], p.model.sensing.positions, float(p.model.sensing.range), status, reason,
             )  # fmt: skip
             topics = {topic: (name, SCHEMAS[name]) for topic, name in VIZ_TOPICS.items()}
             extra = Painter(view).messages
         write_run(
             w, nom.t, nom.desired, nom.pose, nom.u, tr.truth[0], tr.estimate[0], tr.covariance[0],
-            tr.heard[0], tr.readings[0], tr.control[0], gains.P, gains.C, topics, extra,
+            tr.heard[0], tr.readings[0], tr.control[0], gains.P, gains.C,
+            Filtered(errors.nis[0], errors.ess[0], tr.prior[0], tr.prior_covariance[0]), topics, extra,
         )  # fmt: skip
         w.metadata("rfnoc.summary", summary_record(metrics, status, reason))
     return RunResult(path, metrics, status, reason)

@@ -35,11 +35,16 @@ TOPICS: dict[str, dict[str, Any]] = {
     "/desired": _POSE,
     "/nominal": {**_POSE, "uR": _NUM, "uL": _NUM},
     "/truth": _POSE,
-    "/estimate": {**_POSE, "P": {**_ARR, "minItems": 9, "maxItems": 9}},
+    "/estimate": {**_POSE, "P": {**_ARR, "minItems": 9, "maxItems": 9}, "nis": _NUM, "nis_dof": {"type": "integer"},
+                  "ess": _NUM},  # fmt: skip
+    "/prior": {**_POSE, "P": {**_ARR, "minItems": 9, "maxItems": 9}},
     "/sensors": {"t": _NUM, "visible": {"type": "array", "items": {"type": "integer"}}, "z": _ARR},
     "/control": {"t": _NUM, "uR": _NUM, "uL": _NUM},
     "/gain": {"t": _NUM, "P": {**_ARR, "minItems": 9, "maxItems": 9}, "C": {**_ARR, "minItems": 6, "maxItems": 6}},
 }
+
+
+NEWER_TOPICS = ("/prior",)  # topics that logs of earlier versions do not have
 
 
 def schema_of(topic: str) -> dict[str, Any]:
@@ -156,6 +161,18 @@ def part_stem(part: Path) -> str:
     return name.removesuffix(".mcap")
 
 
+@dataclass(frozen=True)
+class Filtered:
+    """What the estimator says beside its estimate, per sample: the NIS of the heard readings
+    against the prior (NaN when nothing is heard), the effective sample size (NaN but for a particle
+    filter), and the prior itself (after the predict, before the update), ``[N+1, 3]``, ``[N+1, 3, 3]``."""
+
+    nis: Array
+    ess: Array
+    prior: Array
+    prior_covariance: Array
+
+
 def write_run(
     w: LogWriter,
     t: Array,
@@ -170,6 +187,7 @@ def write_run(
     control: Array,
     gain_P: Array,
     gain_C: Array,
+    filtered: Filtered,
     extra_topics: dict[str, tuple[str, dict[str, Any]]] | None = None,
     extra: Callable[[int], Iterable[tuple[str, dict[str, Any]]]] | None = None,
 ) -> None:
@@ -195,6 +213,8 @@ def write_run(
         "gP": _json_rows(gain_P[:N].reshape(-1, 9)),
         "gC": _json_rows(gain_C.reshape(-1, 6)),
     }
+    rows.update(nis=_json_rows(filtered.nis), ess=_json_rows(filtered.ess), prior=_json_rows(filtered.prior),
+                    prior_cov=_json_rows(filtered.prior_covariance.reshape(-1, 9)))  # fmt: skip
     ids = np.arange(heard.shape[1])
     for topic, (name, schema) in (extra_topics or {}).items():
         w.channel(topic, schema, name)
@@ -205,8 +225,11 @@ def write_run(
         w.message("/desired", ns, {"t": tk, "x": d[0], "y": d[1], "theta": d[2]})
         w.message("/nominal", ns, {"t": tk, "x": n[0], "y": n[1], "theta": n[2], "uR": u[0], "uL": u[1]})
         w.message("/truth", ns, {"t": tk, "x": q[0], "y": q[1], "theta": q[2]})
-        w.message("/estimate", ns, {"t": tk, "x": e[0], "y": e[1], "theta": e[2], "P": rows["cov"][k]})
         vis = ids[heard[k]]
+        w.message("/estimate", ns, {"t": tk, "x": e[0], "y": e[1], "theta": e[2], "P": rows["cov"][k],
+                                    "nis": rows["nis"][k], "nis_dof": int(vis.size), "ess": rows["ess"][k]})  # fmt: skip
+        pr = rows["prior"][k]
+        w.message("/prior", ns, {"t": tk, "x": pr[0], "y": pr[1], "theta": pr[2], "P": rows["prior_cov"][k]})
         w.message("/sensors", ns, {"t": tk, "visible": vis.tolist(), "z": _json_rows(readings[k, vis])})
         if k < N:
             c = rows["control"][k]
@@ -244,6 +267,10 @@ class RunLog:
     control: Array
     gain_P: Array
     gain_C: Array
+    nis: Array  # NaN where nothing was heard, and in logs written before rfnoc logged it
+    ess: Array
+    prior: Array  # [N+1, 3]; empty in logs written before rfnoc logged it
+    prior_covariance: Array
     metadata: dict[str, dict[str, str]]
     attachments: dict[str, bytes]
 
@@ -298,7 +325,11 @@ def read_run(path: str | Path) -> RunLog:
     def pose(rows: list[dict[str, Any]]) -> Array:
         return np.array([[r["x"], r["y"], r["theta"]] for r in rows], dtype=float).reshape(-1, 3)
 
-    est, gain, ctrl = cols["/estimate"], cols["/gain"], cols["/control"]
+    est, gain, ctrl, prior = cols["/estimate"], cols["/gain"], cols["/control"], cols["/prior"]
+
+    def field(rows: list[dict[str, Any]], name: str) -> Array:
+        return np.array([np.nan if r.get(name) is None else r[name] for r in rows], dtype=float)
+
     return RunLog(
         t=np.array([r["t"] for r in cols["/truth"]], dtype=float),
         desired=pose(cols["/desired"]),
@@ -313,6 +344,10 @@ def read_run(path: str | Path) -> RunLog:
         control=np.array([[r["uR"], r["uL"]] for r in ctrl], dtype=float).reshape(-1, 2),
         gain_P=np.array([r["P"] for r in gain], dtype=float).reshape(-1, 3, 3),
         gain_C=np.array([r["C"] for r in gain], dtype=float).reshape(-1, 2, 3),
+        nis=field(est, "nis"),
+        ess=field(est, "ess"),
+        prior=pose(prior),
+        prior_covariance=np.array([r["P"] for r in prior], dtype=float).reshape(-1, 3, 3),
         metadata=metadata,
         attachments=attachments,
     )
@@ -404,6 +439,8 @@ def _complete_samples(by_topic: dict[str, list[Message]], steps: int, dt: float)
         for topic in TOPICS:
             if topic in INPUT_TOPICS and k == steps:
                 continue  # no input is applied at t_N
+            if topic in NEWER_TOPICS and topic not in by_topic:
+                continue  # a log of an earlier version
             msgs = by_topic.get(topic, [])
             if k >= len(msgs):
                 return k, ""

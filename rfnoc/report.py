@@ -33,7 +33,8 @@ def recompute_metrics(log: RunLog) -> dict[str, float]:
     heard = np.array([len(v) for v in log.visible], dtype=float)
     # A logged command exactly at a wheel limit was clipped there.
     saturated = np.any(np.isclose(np.abs(log.control), u_max, rtol=0, atol=1e-12), axis=1)
-    errors = StepErrors.from_poses(log.desired, log.nominal, log.truth, log.estimate, log.covariance, heard, saturated)
+    errors = StepErrors.from_poses(log.desired, log.nominal, log.truth, log.estimate, log.covariance, heard, saturated,
+                                   log.nis)  # fmt: skip
     return {k: float(v[0]) for k, v in summarize(errors, float(model["dt"])).items()}
 
 

@@ -17,12 +17,12 @@ import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from .core import trajectories as traj
-from .core.closed_loop import EstimatorStart, Model
+from .core.closed_loop import Estimator, EstimatorStart, Model
 from .core.kinematics import Robot
 from .core.noise import NoiseModel
 from .core.nominal import TrackingGains
 from .core.riccati import Weights
-from .core.sensing import Sensing
+from .core.sensing import Detection, Sensing
 
 Pos = Annotated[float, Field(gt=0)]
 Pair = Annotated[list[float], Field(min_length=2, max_length=2)]
@@ -202,9 +202,29 @@ class SensorsConfig(_Strict):
         return np.column_stack([rng.uniform(r.x[0], r.x[1], r.count), rng.uniform(r.y[0], r.y[1], r.count)])
 
 
+class DetectionConfig(_Strict):
+    model: Literal["hard", "logistic"] = Field(
+        "hard", description="hard: heard exactly when d <= range; logistic: 1 / (1 + exp((d - range) / width))"
+    )
+    width: Pos | None = Field(None, description="width of the logistic edge, m (logistic only)")
+    miss: Annotated[float, Field(ge=0.0, lt=1.0)] = Field(0.0, description="missed-detection probability in range")
+
+    @model_validator(mode="after")
+    def _width(self) -> DetectionConfig:
+        if self.model == "logistic" and self.width is None:
+            raise ValueError("logistic detection needs 'width' (m)")
+        if self.model == "hard" and self.width is not None:
+            raise ValueError("hard detection takes no 'width'")
+        return self
+
+    def to_core(self) -> Detection:
+        return Detection(self.model, self.width or 0.0, self.miss)
+
+
 class SensingConfig(_Strict):
     peak: Pos = Field(1.0, description="m_bar, reading at a sensor")
     range: Pos = Field(4.0, description="d_bar, sensing range, m")
+    detection: DetectionConfig = Field(DetectionConfig(), description="probability of hearing a sensor")
 
 
 class NoiseConfig(_Strict):
@@ -330,8 +350,18 @@ class ControllerConfig(_Strict):
 
 
 class EstimatorConfig(_Strict):
+    kind: Literal["ekf", "ukf", "pf"] = Field("ekf", description="extended or unscented Kalman, or particle filter")
+    negative_information: bool = Field(False, description="use the heard / not-heard state of every sensor")
     initial_estimate: Pose = Field(description="q_hat(0)")
     initial_covariance: Matrix = Field(description="P(0), 3 diagonal entries or 3x3 (m^2, rad^2)")
+    sample_initial_truth: bool = Field(False, description="draw the true start from N(q_hat(0), P(0))")
+    particles: Annotated[int, Field(ge=10, le=1_000_000)] = Field(1000, description="pf: number of particles")
+    resample_threshold: Annotated[float, Field(gt=0.0, le=1.0)] = Field(
+        0.5, description="pf: resample (systematic) when the ESS falls below this share of the particles"
+    )
+    roughening: Annotated[float, Field(ge=0.0)] = Field(
+        0.2, description="pf: K of roughening after resampling, jitter K E n^(-1/3); 0: none"
+    )
 
     @field_validator("initial_covariance")
     @classmethod
@@ -360,7 +390,8 @@ class Scenario(_Strict):
         rb = self.robot
         robot = Robot(rb.wheel_radius, rb.wheel_base, (rb.u_max_right, rb.u_max_left))
         sensing = Sensing(self.sensors.positions_array(), self.sensing.peak, self.sensing.range)
-        return Model(robot, sensing, self.noise.actuator.to_core(), self.noise.measurement.to_core(), self.time.dt)
+        return Model(robot, sensing, self.noise.actuator.to_core(), self.noise.measurement.to_core(), self.time.dt,
+                     self.sensing.detection.to_core())  # fmt: skip
 
     def desired(self) -> traj.Trajectory:
         c = self.trajectory
@@ -384,7 +415,11 @@ class Scenario(_Strict):
 
     def estimator_start(self) -> EstimatorStart:
         e = self.estimator
-        return EstimatorStart(np.asarray(e.initial_estimate), np.asarray(e.initial_covariance))
+        return EstimatorStart(np.asarray(e.initial_estimate), np.asarray(e.initial_covariance), e.sample_initial_truth)
+
+    def estimator_settings(self) -> Estimator:
+        e = self.estimator
+        return Estimator(e.kind, e.negative_information, e.particles, e.resample_threshold, e.roughening)
 
     def times(self) -> np.ndarray:
         return np.arange(self.time.steps + 1) * self.time.dt

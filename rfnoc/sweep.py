@@ -235,14 +235,24 @@ def expand(defn: SweepDefinition) -> list[Point]:
     return points
 
 
+# The scenario fields that may differ between the runs of one batch (the engine takes them per run);
+# every other field, the estimator's kind and settings among them, splits batches.
+PER_RUN_FIELDS = (
+    "name", "sensing.range", "sensing.peak", "noise.actuator.mean", "noise.actuator.std", "noise.actuator.radius",
+    "noise.measurement.mean", "noise.measurement.std", "noise.measurement.radius", "estimator.initial_estimate",
+    "estimator.initial_covariance",
+)  # fmt: skip
+
+
 def _shared_part(resolved: dict[str, Any]) -> dict[str, Any]:
-    """What runs of one batch must share: all but the parameters the engine takes per run."""
+    """What runs of one batch must share: all but :data:`PER_RUN_FIELDS`."""
     shared = json.loads(json.dumps(resolved))
-    shared.pop("estimator")
-    shared.pop("name")
-    shared["sensing"] = None
-    for noise in shared["noise"].values():
-        noise["mean"] = noise["std"] = noise["radius"] = None
+    for path in PER_RUN_FIELDS:
+        *parents, leaf = path.split(".")
+        node = shared
+        for key in parents:
+            node = node[key]
+        node[leaf] = None
     return shared
 
 
@@ -323,8 +333,9 @@ def batch_inputs(runs: Sequence[tuple[Point, int]], prepared: dict[str, Prepared
             per_run(lambda p: getattr(p.model, name).scale),
         )
 
-    model = Model(first.robot, sensing, noise("actuator_noise"), noise("measurement_noise"), first.dt)
-    start = EstimatorStart(per_run(lambda p: p.start.estimate), per_run(lambda p: p.start.covariance))
+    model = Model(first.robot, sensing, noise("actuator_noise"), noise("measurement_noise"), first.dt, first.detection)
+    start = EstimatorStart(per_run(lambda p: p.start.estimate), per_run(lambda p: p.start.covariance),
+                           preps[0].start.sample_truth)  # fmt: skip
     return model, start
 
 
@@ -335,7 +346,8 @@ def run_chunk(chunk: Chunk) -> str:
     plan = chunk.prepared[chunk.runs[0][0].point_id].plan
     from .engine import simulate
 
-    outcome = simulate(model, plan, start, [run_seed(chunk.root_seed, rep) for _, rep in chunk.runs])
+    estimator = chunk.prepared[chunk.runs[0][0].point_id].estimator
+    outcome = simulate(model, plan, start, [run_seed(chunk.root_seed, rep) for _, rep in chunk.runs], estimator=estimator)
     metrics = summarize(outcome.errors, model.dt)
     rows = [
         make_row(

@@ -51,9 +51,9 @@ def test_log_layout_follows_the_contract(logged):
             counts.setdefault(channel.topic, []).append(message.log_time)
         meta = {m.name: m.metadata for m in reader.iter_metadata()}
         attachments = {a.name: a.data for a in reader.iter_attachments()}
-    assert summary is not None and summary.statistics.message_count == 601 * 5 + 600 * 2
+    assert summary is not None and summary.statistics.message_count == 601 * 6 + 600 * 2
     grid = [k * 100_000_000 for k in range(601)]
-    for topic in ("/desired", "/nominal", "/truth", "/estimate", "/sensors"):
+    for topic in ("/desired", "/nominal", "/truth", "/estimate", "/prior", "/sensors"):
         assert counts[topic] == grid
     assert counts["/control"] == counts["/gain"] == grid[:-1]
     model = meta["rfnoc.model"]
@@ -76,12 +76,17 @@ def test_log_layout_follows_the_contract(logged):
         "R",
         "Pf",
         "riccati",
+        "estimator",
+        "negative_information",
+        "detection_model",
     ):
         assert key in model, key
     assert len(json.loads(model["sensors"])) == 25 and model["noise_model"] == "gaussian"
     assert json.loads(model["Q"]) == [[1.0, 0, 0], [0, 1.0, 0], [0, 0, 0.5]]
     scenario = meta["rfnoc.scenario"]
-    assert json.loads(scenario["json"])["sensing"] == {"peak": 1.0, "range": 4.0} and scenario["seed"] == "5"
+    sensing = json.loads(scenario["json"])["sensing"]
+    assert sensing == {"peak": 1.0, "range": 4.0, "detection": {"model": "hard", "width": None, "miss": 0.0}}
+    assert scenario["seed"] == "5"
     assert set(json.loads(meta["rfnoc.summary"]["json"])) == set(METRICS)
     assert attachments == {"paper.yaml": b"name: paper\n"}
 

@@ -20,10 +20,11 @@ def hand_errors() -> StepErrors:
         to_nominal=f([0.5, 0.5, 1.5, 2.5], [0.0, 2.0, 0.0, 2.0]),
         est_position_sq=f([4.0, 0.0, 0.0, 0.0], [1.0, 1.0, 1.0, 1.0]),
         est_heading_sq=f([0.0, 0.25, 0.0, 0.0], [0.01, 0.01, 0.01, 0.01]),
-        nees=f([1.0, 2.0, 3.0, 6.0], [3.0, 3.0, 3.0, 3.0]),
+        nees=f([0.1, 2.0, 3.0, 6.9], [3.0, 3.0, 3.0, 3.0]),
         covariance_ok=np.ones((2, 4), bool),
         heard=f([0, 2, 4, 0], [1, 1, 1, 1]),
         saturated=np.array([[True, False, False], [False, False, False]]),
+        nis=f([np.nan, 1.0, 14.0, np.nan], [0.0001, 1.0, 2.0, 3.0008]),
     )
 
 
@@ -40,6 +41,12 @@ def test_every_metric_equals_its_hand_worked_value():
         "rmse_position": [1.0, 1.0],  # sqrt(4 / 4), sqrt(1)
         "rmse_heading": [0.25, 0.1],  # sqrt(0.25 / 4), sqrt(0.01)
         "nees_mean": [3.0, 3.0],
+        # chi2(3) 95 % band [0.2158, 9.348]: 0.1 is below it
+        "nees_in_band": [3 / 4, 1.0],
+        # over the steps with something heard: (1 + 14) / (2 + 4); (0.0001 + 1 + 2 + 3.0008) / 4
+        "nis_mean": [2.5, 6.0009 / 4],
+        # chi2(2) [0.0506, 7.378] holds 1, chi2(4) [0.4844, 11.14] not 14; chi2(1) [0.000982, 5.024] not 0.0001
+        "nis_in_band": [1 / 2, 3 / 4],
         "visible_mean": [1.5, 1.0],
         "blind_fraction": [0.5, 0.0],  # samples with nothing heard
         "saturated_fraction": [1 / 3, 0.0],  # over the N = 3 applied inputs

@@ -66,7 +66,7 @@ def test_a_directory_of_logs_and_compare(logs):
 
 def test_a_tampered_summary_is_reported(paper_prepared, tmp_path):
     # Rewrite a log with a wrong summary record: the report trusts the messages and says so.
-    from rfnoc.log import open_log, write_run
+    from rfnoc.log import Filtered, open_log, write_run
 
     result = run(paper_prepared, 3, tmp_path)
     log = read_run(result.path)
@@ -76,7 +76,8 @@ def test_a_tampered_summary_is_reported(paper_prepared, tmp_path):
                   np.array([[j in v for j in range(25)] for v in log.visible]),
                   np.array([[dict(zip(v, z, strict=True)).get(j, 0.0) for j in range(25)]
                             for v, z in zip(log.visible, log.readings, strict=True)]),
-                  log.control, np.vstack([log.gain_P, log.gain_P[-1:]]), log.gain_C)  # fmt: skip
+                  log.control, np.vstack([log.gain_P, log.gain_P[-1:]]), log.gain_C,
+                  Filtered(log.nis, log.ess, log.prior, log.prior_covariance))  # fmt: skip
         for name, data in log.metadata.items():
             if name == "rfnoc.summary":
                 data = {**data, "json": json.dumps({**log.summary, "E_nominal": 1.0})}

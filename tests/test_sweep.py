@@ -22,6 +22,8 @@ from rfnoc.scenario import load_scenario
 
 from .conftest import CONFIGS
 
+ORACLE_LACKS = ("nis_mean", "nis_in_band")  # the numpy oracle computes no NIS (the engine's is tested elsewhere)
+
 runner = CliRunner()
 PAPER = str(CONFIGS / "paper.yaml")
 

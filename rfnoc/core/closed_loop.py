@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 from numpy.typing import NDArray
@@ -22,7 +23,7 @@ from .metrics import StepErrors
 from .noise import NoiseModel, NoiseStreams, actuator_noise, measurement_noise
 from .nominal import Nominal
 from .riccati import Gains
-from .sensing import Sensing, in_range, rho
+from .sensing import Detection, Sensing, in_range, rho
 
 Array = NDArray[np.float64]
 
@@ -40,6 +41,7 @@ class Model:
     actuator_noise: NoiseModel
     measurement_noise: NoiseModel
     dt: float
+    detection: Detection = Detection()  # this numpy engine (the test oracle) knows only the hard rule
 
 
 @dataclass(frozen=True)
@@ -52,10 +54,23 @@ class Plan:
 
 @dataclass(frozen=True)
 class EstimatorStart:
-    """Initial estimate ``[3]`` or ``[R, 3]`` and covariance ``[3, 3]`` or ``[R, 3, 3]``."""
+    """Initial estimate ``[3]`` or ``[R, 3]`` and covariance ``[3, 3]`` or ``[R, 3, 3]``; with
+    ``sample_truth`` the true start is drawn from N(estimate, covariance), else it is the nominal's."""
 
     estimate: Array
     covariance: Array
+    sample_truth: bool = False
+
+
+@dataclass(frozen=True)
+class Estimator:
+    """Which estimator, and its settings (the scenario's ``estimator`` section; see the README)."""
+
+    kind: Literal["ekf", "ukf", "pf"] = "ekf"
+    negative_information: bool = False
+    particles: int = 1000
+    resample_threshold: float = 0.5  # resample when the ESS falls below this share of the particles
+    roughening: float = 0.2  # K of Gordon's roughening; 0: none
 
 
 @dataclass(frozen=True)
@@ -63,7 +78,8 @@ class Trace:
     """Every step of every run, for logs. Shapes: R runs, N samples, S sensors.
 
     truth, estimate ``[R, N+1, 3]``; covariance ``[R, N+1, 3, 3]``; heard ``[R, N+1, S]``;
-    readings ``[R, N+1, S]`` (0 where not heard); control ``[R, N, 2]`` after saturation.
+    readings ``[R, N+1, S]`` (0 where not heard); control ``[R, N, 2]`` after saturation;
+    prior, prior_covariance: the belief before each update (after the predict), like estimate.
     """
 
     truth: Array
@@ -72,6 +88,8 @@ class Trace:
     heard: NDArray[np.bool_]
     readings: Array
     control: Array
+    prior: Array | None = None
+    prior_covariance: Array | None = None
 
 
 @dataclass(frozen=True)

@@ -27,6 +27,9 @@ METRICS = (
     "rmse_position",
     "rmse_heading",
     "nees_mean",
+    "nees_in_band",
+    "nis_mean",
+    "nis_in_band",
     "visible_mean",
     "blind_fraction",
     "saturated_fraction",
@@ -54,7 +57,10 @@ class StepErrors:
 
     Attributes: distance of the true position to the desired and to the nominal one,
     squared position and heading estimate errors, NEES, covariance positive definite,
-    number of sensors heard, wheel saturated over the sample.
+    number of sensors heard, wheel saturated over the sample; where the engine gives them, the
+    NIS of the heard readings (NaN when none is heard), the effective sample size (NaN but for
+    a particle filter) and the readings' expected Fisher information at the truth, ``[3, R, N+1]``
+    (its position block: xx, xy, yy), for the PCRB.
     """
 
     to_desired: Array
@@ -65,6 +71,9 @@ class StepErrors:
     covariance_ok: NDArray[np.bool_]
     heard: Array
     saturated: NDArray[np.bool_]
+    nis: Array | None = None
+    ess: Array | None = None
+    information: Array | None = None
 
     @classmethod
     def empty(cls, runs: int, steps: int) -> StepErrors:
@@ -80,8 +89,9 @@ class StepErrors:
 
     @classmethod
     def from_poses(
-        cls, desired: Array, nominal: Array, truth: Array, est: Array, P: Array, heard: Array, saturated: Array
-    ) -> StepErrors:
+        cls, desired: Array, nominal: Array, truth: Array, est: Array, P: Array, heard: Array, saturated: Array,
+        nis: Array | None = None,
+    ) -> StepErrors:  # fmt: skip
         """Build from one run's logged arrays (``[N+1, 3]`` etc.): time takes the batch's place."""
         b = Belief.from_arrays(est, P)
         c = {
@@ -91,6 +101,7 @@ class StepErrors:
         return cls(
             c["to_desired"], c["to_nominal"], c["est_position_sq"], c["est_heading_sq"], c["nees"],
             c["covariance_ok"].astype(bool), heard[None].astype(float), saturated[None].astype(bool),
+            None if nis is None else nis[None],
         )  # fmt: skip
 
     def status(self, sensing_range: float | Array, dt: float) -> list[tuple[str, str]]:
@@ -139,7 +150,16 @@ def _errors(truth: tuple[Array, Array, Array], b: Belief, desired: Array, nomina
 
 
 def summarize(errors: StepErrors, dt: float) -> dict[str, Array]:
-    """Every metric of :data:`METRICS`, one value per run."""
+    """Every metric of :data:`METRICS`, one value per run (the NIS ones NaN when not recorded).
+
+    ``nees_in_band``: share of steps with the NEES inside its 95 % chi-square(3) band;
+    ``nis_mean``: the NIS per degree of freedom over the steps with something heard (1 when
+    consistent); ``nis_in_band``: share of those steps with the NIS inside its chi-square band.
+    """
+    from .consistency import nees_in_band, nis_in_band, nis_per_dof
+
+    nan = np.full(errors.nees.shape[0], np.nan)
+    nis = errors.nis
 
     def integral(e: Array) -> Array:
         return dt * (e.sum(axis=1) - 0.5 * (e[:, 0] + e[:, -1]))  # trapezoid on the sample grid
@@ -154,6 +174,9 @@ def summarize(errors: StepErrors, dt: float) -> dict[str, Array]:
         "rmse_position": np.sqrt(errors.est_position_sq.mean(axis=1)),
         "rmse_heading": np.sqrt(errors.est_heading_sq.mean(axis=1)),
         "nees_mean": errors.nees.mean(axis=1),
+        "nees_in_band": nees_in_band(errors.nees),
+        "nis_mean": nan if nis is None else nis_per_dof(nis, errors.heard),
+        "nis_in_band": nan if nis is None else nis_in_band(nis, errors.heard),
         "visible_mean": errors.heard.mean(axis=1),
         "blind_fraction": (errors.heard == 0).mean(axis=1),
         "saturated_fraction": errors.saturated.mean(axis=1),

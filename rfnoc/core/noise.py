@@ -17,6 +17,15 @@ from numpy.typing import NDArray
 
 Array = NDArray[np.float64]
 STREAM_VERSION = 2  # the layout below; recorded in every log and sweep. 1: 2 + S normals per sample, in blocks
+# Consumers beside the truth's noise draw from named children of a run's SeedSequence (spawn key
+# extended by these numbers), so adding one never shifts another's numbers: which sensors are heard
+# when hearing is random, the estimator's own draws (particles), the true start when it is sampled.
+DETECTION, ESTIMATOR, INITIAL_TRUTH = 1, 2, 3
+
+
+def child(seed: np.random.SeedSequence, which: int) -> np.random.SeedSequence:
+    """The named child stream ``which`` of a run's seed."""
+    return np.random.SeedSequence(seed.entropy, spawn_key=(*seed.spawn_key, which))
 
 
 @dataclass(frozen=True)

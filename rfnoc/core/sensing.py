@@ -6,6 +6,7 @@ Functions broadcast: positions ``[..., 2]`` against sensors ``[S, 2]`` give ``[.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 from numpy.typing import NDArray
@@ -30,6 +31,16 @@ class Sensing:
     positions: Array
     peak: float | Array
     range: float | Array
+
+
+@dataclass(frozen=True)
+class Detection:
+    """The probability P_d(d) that a sensor at distance d is heard: ``hard`` (d <= range, the paper's)
+    or a ``logistic`` edge of ``width`` m around the range; either times ``1 - miss``."""
+
+    kind: Literal["hard", "logistic"] = "hard"
+    width: float = 0.0
+    miss: float = 0.0
 
 
 def offsets(sensing: Sensing, p: Array) -> Array:

@@ -20,8 +20,9 @@ from typing import Any
 
 import numpy as np
 
-from ..core.closed_loop import EstimatorStart, Model, Outcome, Plan, Trace
+from ..core.closed_loop import Estimator, EstimatorStart, Model, Outcome, Plan, Trace
 from ..core.metrics import StepErrors
+from ..core.noise import DETECTION, ESTIMATOR, INITIAL_TRUTH, NoiseModel, child
 
 ENGINE_DIR = Path(__file__).parent
 
@@ -54,9 +55,9 @@ def _kernel() -> Any:
     where = kernel_cache_dir()
     if where is not None and not os.environ.get("NUMBA_CACHE_DIR"):
         numba.config.CACHE_DIR = str(where)  # type: ignore[attr-defined]
-    from . import kernel, noise, random, sensing
+    from . import detection, kernel, noise, random, sensing
 
-    return SimpleNamespace(kernel=kernel, noise=noise, random=random, sensing=sensing)
+    return SimpleNamespace(kernel=kernel, noise=noise, random=random, sensing=sensing, detection=detection)
 
 
 _MARK = ".compiled"
@@ -92,43 +93,115 @@ def simulate(
     start: EstimatorStart,
     seeds: Sequence[np.random.SeedSequence],
     record: bool = False,
+    estimator: Estimator = Estimator(),
 ) -> Outcome:
-    """Run ``len(seeds)`` independent closed loops; run i draws only from ``seeds[i]``."""
+    """Run ``len(seeds)`` independent closed loops; run i draws only from ``seeds[i]`` (and its children)."""
     robot, sensing, dt = model.robot, model.sensing, float(model.dt)
     nom, C = plan.nominal, _f64(plan.gains.C)
     R, N, S = len(seeds), nom.u.shape[0], sensing.positions.shape[0]
-    sx, sy = _f64(sensing.positions[:, 0]), _f64(sensing.positions[:, 1])
-    desired, nominal, u_nom = _f64(nom.desired), _f64(nom.pose), _f64(nom.u)
-    u_max = _f64(robot.u_max)
-    rng, peak = _per_run(sensing.range, R), _per_run(sensing.peak, R)
-    a, zm = model.actuator_noise, model.measurement_noise
-    a_mean, a_scale, z_mean, z_scale = (_per_run(v, R) for v in (a.mean, a.scale, zm.mean, zm.scale))
-    x0 = _f64(np.broadcast_to(np.asarray(start.estimate, dtype=float), (R, 3)))
-    P0 = _f64(np.broadcast_to(np.asarray(start.covariance, dtype=float), (R, 3, 3)))
-    err = np.zeros((6, R, N + 1))
+    rng = _per_run(sensing.range, R)
+    x0, P0 = _start(start, R)
+    t0 = _f64(np.broadcast_to(nom.pose[0], (R, 3)))
+    if start.sample_truth:
+        t0 = _f64([true_start(x0[i], P0[i], seed) for i, seed in enumerate(seeds)])
+    err = np.zeros((ROWS, R, N + 1))
     ok = np.ones((R, N + 1), dtype=bool)
     saturated = np.zeros((R, N), dtype=bool)
     shape = (R, N + 1) if record else (0, 0)
     tr = Trace(
         np.empty((*shape, 3)), np.empty((*shape, 3)), np.empty((*shape, 3, 3)),
         np.zeros((*shape, S if record else 0), dtype=bool), np.empty((*shape, S if record else 0)),
-        np.empty((R, N, 2) if record else (0, 0, 2)),
+        np.empty((R, N, 2) if record else (0, 0, 2)), np.empty((*shape, 3)), np.empty((*shape, 3, 3)),
     )  # fmt: skip
-    r, l = float(robot.wheel_radius), float(robot.wheel_base)  # noqa: E741
     compiling = needs_compile()
     k = _kernel()
-    a_kind, z_kind = (k.noise.BOUNDED if m.kind == "bounded" else k.noise.GAUSSIAN for m in (a, zm))
-    states = np.array([k.random.state_of(seed) for seed in seeds], dtype=np.uint64).reshape(R, 4)
+    a, zm = model.actuator_noise, model.measurement_noise
     k.kernel.run_batch(
-        states, k.kernel.EKF, k.sensing.QUARTIC, sx, sy, r, l, u_max, dt, desired, nominal, u_nom, C,
-        rng, peak, a_kind, a_mean, a_scale, z_kind, z_mean, z_scale, x0, P0, err, ok, saturated, record,
-        tr.truth, tr.estimate, tr.covariance, tr.heard, tr.readings, tr.control,
+        _states(seeds), *_settings(k, estimator, model), _f64(sensing.positions[:, 0]), _f64(sensing.positions[:, 1]),
+        float(robot.wheel_radius), float(robot.wheel_base), _f64(robot.u_max), dt, _f64(nom.desired), _f64(nom.pose),
+        _f64(nom.u), C, rng, _per_run(sensing.peak, R), _noise_kind(k, a), _per_run(a.mean, R), _per_run(a.scale, R),
+        _noise_kind(k, zm), _per_run(zm.mean, R), _per_run(zm.scale, R), x0, P0, t0, err, ok, saturated, record,
+        tr.truth, tr.estimate, tr.covariance, tr.prior, tr.prior_covariance, tr.heard, tr.readings, tr.control,
     )  # fmt: skip
     if compiling:
         _mark_compiled()
-    errors = StepErrors(err[0], err[1], err[2], err[3], err[4], ok, err[5], saturated)
+    errors = _errors(err, ok, saturated)
     verdicts = errors.status(rng, dt)
     return Outcome(errors, [v[0] for v in verdicts], [v[1] for v in verdicts], tr if record else None)
+
+
+def replay(
+    model: Model,
+    start: EstimatorStart,
+    estimator: Estimator,
+    seed: np.random.SeedSequence,
+    desired: np.ndarray,
+    nominal: np.ndarray,
+    truth: np.ndarray,
+    heard: np.ndarray,
+    readings: np.ndarray,
+    control: np.ndarray,
+) -> tuple[StepErrors, Trace]:
+    """Run an estimator over one logged run: ``heard``, ``readings`` ``[N+1, S]`` and the applied
+    ``control`` ``[N, 2]``, scored against the logged ``truth`` ``[N+1, 3]`` (open loop)."""
+    sensing, N1 = model.sensing, truth.shape[0]
+    x0, P0 = _start(start, 1)
+    err = np.zeros((ROWS, 1, N1))
+    ok = np.ones((1, N1), dtype=bool)
+    tr = Trace(truth[None], np.empty((1, N1, 3)), np.empty((1, N1, 3, 3)), heard[None], readings[None],
+               control[None], np.empty((1, N1, 3)), np.empty((1, N1, 3, 3)))  # fmt: skip
+    k = _kernel()
+    a, zm = model.actuator_noise, model.measurement_noise
+    k.kernel.replay(
+        _states([seed]), *_settings(k, estimator, model), _f64(sensing.positions[:, 0]),
+        _f64(sensing.positions[:, 1]), float(model.robot.wheel_radius), float(model.robot.wheel_base),
+        float(model.dt), _f64(desired), _f64(nominal), float(sensing.range), float(sensing.peak), _noise_kind(k, a),
+        float(a.mean), float(a.scale), _noise_kind(k, zm), float(zm.scale), float(zm.mean), x0[0], P0[0],
+        _f64(truth), np.array(heard, dtype=bool), _f64(readings), _f64(control), err, ok,
+        tr.estimate, tr.covariance, tr.prior, tr.prior_covariance,
+    )  # fmt: skip
+    return _errors(err, ok, np.zeros((1, N1 - 1), dtype=bool)), tr
+
+
+ROWS = 11  # of the kernel's err: to_desired, to_nominal, est_position_sq, est_heading_sq, nees, heard, nis, ess, J_z (3)
+
+
+def _errors(err: np.ndarray, ok: np.ndarray, saturated: np.ndarray) -> StepErrors:
+    return StepErrors(err[0], err[1], err[2], err[3], err[4], ok, err[5], saturated, err[6], err[7], err[8:11])
+
+
+def _start(start: EstimatorStart, R: int) -> tuple[np.ndarray, np.ndarray]:
+    x0 = _f64(np.broadcast_to(np.asarray(start.estimate, dtype=float), (R, 3)))
+    return x0, _f64(np.broadcast_to(np.asarray(start.covariance, dtype=float), (R, 3, 3)))
+
+
+def true_start(x0: np.ndarray, P0: np.ndarray, seed: np.random.SeedSequence) -> np.ndarray:
+    """A draw from N(x0, P0) on the run's initial-truth stream (heading wrapped)."""
+    n = np.random.default_rng(child(seed, INITIAL_TRUTH)).standard_normal(3)
+    q = x0 + np.linalg.cholesky(P0) @ n
+    q[2] = (q[2] + np.pi) % (2 * np.pi) - np.pi
+    return q
+
+
+def _states(seeds: Sequence[np.random.SeedSequence]) -> np.ndarray:
+    """The three PCG64 states of each run: the truth's noise, detection, the estimator's."""
+    k = _kernel()
+    words = [[k.random.state_of(s), k.random.state_of(child(s, DETECTION)), k.random.state_of(child(s, ESTIMATOR))]
+             for s in seeds]  # fmt: skip
+    return np.array(words, dtype=np.uint64).reshape(len(seeds), 3, 4)
+
+
+def _noise_kind(k: Any, m: NoiseModel) -> int:
+    return int(k.noise.BOUNDED if m.kind == "bounded" else k.noise.GAUSSIAN)
+
+
+def _settings(k: Any, e: Estimator, model: Model) -> tuple[Any, ...]:
+    """The kernel's estimator and sensing-model arguments, kind to model."""
+    kind = {"ekf": k.kernel.EKF, "ukf": k.kernel.UKF, "pf": k.kernel.PF}[e.kind]
+    d = model.detection
+    det = k.detection.HARD if d.kind == "hard" else k.detection.LOGISTIC
+    return (kind, bool(e.negative_information), int(e.particles), float(e.resample_threshold), float(e.roughening),
+            k.sensing.QUARTIC, det, float(d.width), float(d.miss))  # fmt: skip
 
 
 def _mark_compiled() -> None:

@@ -1,10 +1,9 @@
-"""The EKF of :mod:`rfnoc.core.ekf`, compiled, on one run's state.
+"""The EKF of :mod:`rfnoc.core.ekf`, compiled, on one run's state (the layout of :mod:`.gaussian`).
 
-State layout ``b[9]``: x, y, theta, then P's upper triangle p00, p01, p02, p11, p12, p22.
 An estimator of this engine is a file like this one: ``update`` (with the heard sensors,
-asking the sensing model for mean and slope) and ``predict`` (through the motion with its
-Jacobians) on a flat state array, plus ``summary`` giving the mean and covariance that
-metrics and logs need; see :mod:`rfnoc.engine.kernel` for where they plug in.
+asking the sensing model for mean and slope, returning the NIS of the readings against the
+prior) and ``predict`` (through the motion with its Jacobians) on a flat state array; see
+:mod:`rfnoc.engine.kernel` for where they plug in.
 """
 
 from __future__ import annotations
@@ -15,31 +14,17 @@ from . import sensing
 from .jit import inlined
 from .motion import arc_with_jacobians, wrap_angle
 
-STATE_SIZE = 9
-
-
-@inlined
-def init(b: np.ndarray, x0: np.ndarray, P0: np.ndarray) -> None:
-    b[0], b[1], b[2] = x0[0], x0[1], x0[2]
-    b[3], b[4], b[5], b[6], b[7], b[8] = P0[0, 0], P0[0, 1], P0[0, 2], P0[1, 1], P0[1, 2], P0[2, 2]
-
-
-@inlined
-def summary(b: np.ndarray, out: np.ndarray) -> None:
-    """Mean (3) and the 6 upper entries of the covariance."""
-    for i in range(9):
-        out[i] = b[i]
-
-
 @inlined
 def update(
     b: np.ndarray, model: int, sx: np.ndarray, sy: np.ndarray, z: np.ndarray, heard_ids: np.ndarray, count: int,
     range2: float, k: float, z_mean: float, z_var: float,
-) -> None:  # fmt: skip
+) -> float:  # fmt: skip
     """Joseph-form update with the ``count`` heard sensors ``heard_ids[:count]`` (2x2 algebra in the
-    information of the heard set), their sums taken in ascending order."""
+    information of the heard set), their sums taken in ascending order. Returns the NIS
+    nu' S^-1 nu (S = H P H' + var I) by the matrix inversion lemma, w nu'nu - g' Kp g: the first
+    two rows of Kp are P_pp (I + Lam P_pp)^-1 = (P_pp^-1 + Lam)^-1. NaN when nothing is heard."""
     bx, by = b[0], b[1]
-    s00 = s01 = s11 = s0 = s1 = 0.0
+    s00 = s01 = s11 = s0 = s1 = nn = 0.0
     for a in range(count):
         j = heard_ids[a]
         dx, dy = bx - sx[j], by - sy[j]
@@ -52,6 +37,7 @@ def update(
         s11 += gy * gy
         s0 += gx * nu
         s1 += gy * nu
+        nn += nu * nu
     w = 1.0 / z_var
     l00, l01, l11, g0, g1 = s00 * w, s01 * w, s11 * w, s0 * w, s1 * w
 
@@ -85,6 +71,9 @@ def update(
     b[1] = by + K1[0] * g0 + K1[1] * g1
     b[2] = wrap_angle(b[2] + K2[0] * g0 + K2[1] * g1)
     b[3], b[4], b[5], b[6], b[7], b[8] = j00, j01, j02, j11, j12, j22
+    if count == 0:
+        return np.nan
+    return w * nn - (g0 * (K0[0] * g0 + K0[1] * g1) + g1 * (K1[0] * g0 + K1[1] * g1))
 
 
 @inlined

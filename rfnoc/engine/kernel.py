@@ -1,11 +1,16 @@
 """The closed loop of one run, compiled: hear, update, record, control law, move, predict.
 
-One call simulates one run from its own PCG64 state and writes its row of the outputs. Each
-named step is a function of its own file (the sensing model in ``quartic``, the estimator
-in ``ekf``, the noise in ``noise``, the motion in ``motion``), behind the seams of
-``sensing`` and of :func:`estimator_update` / :func:`estimator_predict`; the loop is written once.
-Adding an estimator means a file with ``init / update / predict / summary`` on a flat
-state array, and one branch in :func:`estimator_update` and :func:`estimator_predict`.
+One call simulates one run from its own PCG64 states and writes its row of the outputs. Each
+named step is a function of its own file (the sensing model in ``quartic`` and ``detection``,
+the estimators in ``ekf``, ``ukf``, ``pf`` and ``gaussian``, the noise in ``noise``, the motion
+in ``motion``), behind the seams of ``sensing`` and of the ``estimator_*`` functions below; the
+loop is written once, and :func:`replay` runs the same estimator steps over logged data.
+Adding an estimator means a file with ``init / update / predict / summary`` on a flat state
+array, and one branch in each ``estimator_*`` function.
+
+Streams of a run (``states[i]``, three PCG64 states): 0 the truth's noise (layout of
+:mod:`rfnoc.core.noise`), 1 detection (one uniform per sensor whose P_d is not 0 or 1, when
+hearing is random), 2 the estimator's own draws (the particle filter's).
 """
 
 from __future__ import annotations
@@ -14,33 +19,83 @@ import math
 
 import numpy as np
 
-from . import ekf, noise, sensing
+from . import detection, ekf, gaussian, noise, pf, random, sensing, ukf
 from .jit import inlined, jit
 from .motion import arc, wrap_angle
+from .sensing import Field
 
-EKF = 0  # estimator kinds (estimator.kind in the scenario)
+EKF, UKF, PF = 0, 1, 2  # estimator kinds (estimator.kind in the scenario)
 
-
-@inlined
-def estimator_update(kind, b, model, sx, sy, z, heard_ids, count, range2, k, z_mean, z_var):
-    if kind == EKF:
-        ekf.update(b, model, sx, sy, z, heard_ids, count, range2, k, z_mean, z_var)
 
 
 @inlined
-def estimator_predict(kind, b, r, l, uR, uL, dt, q):  # noqa: E741
-    if kind == EKF:
-        ekf.predict(b, r, l, uR, uL, dt, q)
+def estimator_init(kind, b, x0, P0, est_st):
+    if kind == PF:
+        pf.init(b, x0, P0, est_st)
+    else:
+        gaussian.init(b, x0, P0)
 
 
 @inlined
-def record_errors(i, k, tx, ty, tth, m, desired, nominal, count, err, ok):
-    """Column k of the step errors (metrics.StepErrors) from the truth and the estimate's summary m."""
+def estimator_summary(kind, b, m):
+    if kind == PF:
+        pf.summary(b, m)
+    else:
+        gaussian.summary(b, m)
+
+
+@inlined
+def estimator_update(kind, negative, threshold, roughening, b, est_st, f, z, heard, heard_ids, count, z_mean, z_var):
+    """Update with what was heard; returns (NIS, ESS) (ESS: NaN but for the particle filter).
+
+    A Gaussian filter with negative information conditions on the heard set first, so that the
+    readings are linearised where the heard set allows the robot to be; its NIS is still that of
+    the readings against the prior (computed on a copy)."""
+    if kind == PF:
+        return pf.update(b, est_st, f, z, heard, heard_ids, count, z_mean, z_var, negative, threshold, roughening)
+    nis = np.nan
+    if negative:
+        if count > 0:
+            nis = gaussian_update(kind, b.copy(), f, z, heard_ids, count, z_mean, z_var)
+        gaussian.negative_information(b, f, heard)
+        gaussian_update(kind, b, f, z, heard_ids, count, z_mean, z_var)
+    else:
+        nis = gaussian_update(kind, b, f, z, heard_ids, count, z_mean, z_var)
+    return nis, np.nan
+
+
+@inlined
+def gaussian_update(kind, b, f, z, heard_ids, count, z_mean, z_var):
+    if kind == UKF:
+        return ukf.update(b, f, z, heard_ids, count, z_mean, z_var)
+    return ekf.update(b, f.model, f.sx, f.sy, z, heard_ids, count, f.range2, f.k, z_mean, z_var)
+
+
+@inlined
+def estimator_predict(kind, b, est_st, r, l, uR, uL, dt, a_kind, a_mean, a_scale, q):  # noqa: E741
+    """Predict over a sample with the commanded input (uR, uL) and the actuator noise model."""
+    if kind == PF:
+        pf.predict(b, est_st, r, l, uR, uL, dt, a_kind, a_mean, a_scale)
+    elif kind == UKF:
+        ukf.predict(b, r, l, uR + a_mean, uL + a_mean, dt, q)
+    else:
+        ekf.predict(b, r, l, uR + a_mean, uL + a_mean, dt, q)
+
+
+@inlined
+def state_size(kind, particles):
+    return pf.state_size(particles) if kind == PF else gaussian.STATE_SIZE
+
+
+@inlined
+def record_errors(i, k, tx, ty, tth, m, desired, nominal, count, nis, ess, f, z_var, err, ok):
+    """Column k of the step errors (metrics.StepErrors) from the truth and the estimate's summary m,
+    and the readings' expected Fisher information at the truth (for the PCRB)."""
     ex, ey, et = tx - m[0], ty - m[1], wrap_angle(tth - m[2])
     a, c_, c = m[3], m[4], m[5]
-    d, e, f = m[6], m[7], m[8]
-    c00, c01, c02 = d * f - e * e, c * e - c_ * f, c_ * e - c * d
-    c11, c12, c22 = a * f - c * c, c_ * c - a * e, a * d - c_ * c_
+    d, e, f_ = m[6], m[7], m[8]
+    c00, c01, c02 = d * f_ - e * e, c * e - c_ * f_, c_ * e - c * d
+    c11, c12, c22 = a * f_ - c * c, c_ * c - a * e, a * d - c_ * c_
     det = a * c00 + c_ * c01 + c * c02
     quad = c00 * ex * ex + c11 * ey * ey + c22 * et * et + 2.0 * (c01 * ex * ey + c02 * ex * et + c12 * ey * et)
     pd = (a > 0) and (c22 > 0) and (det > 0)
@@ -50,52 +105,79 @@ def record_errors(i, k, tx, ty, tth, m, desired, nominal, count, err, ok):
     err[3, i, k] = et * et
     err[4, i, k] = quad / (det if pd else np.nan)
     err[5, i, k] = count
+    err[6, i, k] = nis
+    err[7, i, k] = ess
+    j00 = j01 = j11 = 0.0
+    for j in range(f.sx.shape[0]):
+        dx, dy = tx - f.sx[j], ty - f.sy[j]
+        d2 = dx * dx + dy * dy
+        s = sensing.slope(f.model, d2, f.range2, f.k)
+        if s != 0.0:
+            w = sensing.probability(f, d2) * s * s / z_var
+            j00 += w * dx * dx
+            j01 += w * dx * dy
+            j11 += w * dy * dy
+    err[8, i, k], err[9, i, k], err[10, i, k] = j00, j01, j11
     ok[i, k] = pd
+
+
+@inlined
+def record_pose(out, i, k, m, cov):
+    for a in range(3):
+        out[i, k, a] = m[a]
+    cov[i, k, 0, 0], cov[i, k, 1, 1], cov[i, k, 2, 2] = m[3], m[6], m[8]
+    cov[i, k, 0, 1] = cov[i, k, 1, 0] = m[4]
+    cov[i, k, 0, 2] = cov[i, k, 2, 0] = m[5]
+    cov[i, k, 1, 2] = cov[i, k, 2, 1] = m[7]
 
 
 @jit
 def run(
-    st, i, kind, model, sx, sy, r, l, u_max, dt, desired, nominal, u_nom, C,
-    range_, peak, a_kind, a_mean, a_scale, z_kind, z_mean, z_scale, x0, P0,
-    err, ok, saturated, record, tr_truth, tr_est, tr_cov, tr_heard, tr_z, tr_u,
+    states, i, kind, negative, particles, threshold, roughening, model, det_kind, width, miss, sx, sy,
+    r, l, u_max, dt, desired, nominal, u_nom, C, range_, peak, a_kind, a_mean, a_scale, z_kind, z_mean, z_scale,
+    x0, P0, t0, err, ok, saturated, record, tr_truth, tr_est, tr_cov, tr_prior, tr_prior_cov, tr_heard, tr_z, tr_u,
 ):  # fmt: skip
-    """Simulate run ``i`` drawing from its PCG64 state ``st`` (in the order of the stream layout, see
-    :mod:`rfnoc.core.noise`); write its row of ``err [6, R, N+1]`` (to_desired, to_nominal,
-    est_position_sq, est_heading_sq, nees, heard), ``ok``, ``saturated`` and, if ``record``, of the
-    trace arrays. Each sample: hear, update, record, then (k < N) the control law, move, predict."""
+    """Simulate run ``i`` drawing from its PCG64 states (module docstring); write its row of
+    ``err [11, R, N+1]`` (rows: see ``rfnoc.engine.ROWS``), ``ok``, ``saturated`` and, if ``record``, of the trace arrays. Each
+    sample: hear, update, record, then (k < N) the control law, move, predict."""
+    st, det_st, est_st = states[0], states[1], states[2]
     S, N = sx.shape[0], u_nom.shape[0]
     range2 = range_ * range_
-    k_rho = peak / (range2 * range2)
+    f = Field(sx, sy, model, range_, range2, peak / (range2 * range2), det_kind, width, miss)
+    random_hearing = detection.is_random(det_kind, miss)
     u_var = noise.variance(a_kind, a_scale, 2)
-    b, m = np.empty(ekf.STATE_SIZE), np.empty(9)
-    ekf.init(b, x0, P0)
+    b, m, mp = np.empty(state_size(kind, particles)), np.empty(9), np.empty(9)
+    estimator_init(kind, b, x0, P0, est_st)
     z, work = np.empty(S), np.empty(S)
     heard, heard_ids = np.empty(S, dtype=np.bool_), np.empty(S, dtype=np.int64)
-    tx, ty, tth = nominal[0, 0], nominal[0, 1], nominal[0, 2]
+    tx, ty, tth = t0[0], t0[1], t0[2]
     for k in range(N + 1):
-        # hear: the sensors within range of the true position, their readings with noise
+        # hear: the sensors the truth hears (within range, or drawn from P_d), their readings with noise
         count = 0
         for j in range(S):
             dx, dy = tx - sx[j], ty - sy[j]
             d2 = dx * dx + dy * dy
-            heard[j] = sensing.heard(model, d2, range2)
-            z[j] = sensing.mean(model, d2, range2, k_rho) if heard[j] else 0.0
+            if random_hearing:
+                p = sensing.probability(f, d2)
+                heard[j] = p > 0.0 and (p >= 1.0 or random.next_double(det_st) < p)
+            else:
+                heard[j] = sensing.heard(model, d2, range2)
+            z[j] = sensing.mean(model, d2, range2, f.k) if heard[j] else 0.0
             if heard[j]:
                 heard_ids[count] = j
                 count += 1
         noise.measurement(st, z_kind, z_mean, z_scale, heard_ids, count, work, z)
         z_var = noise.variance(z_kind, z_scale, count)
-        estimator_update(kind, b, model, sx, sy, z, heard_ids, count, range2, k_rho, z_mean, z_var)
-        ekf.summary(b, m)
-        record_errors(i, k, tx, ty, tth, m, desired, nominal, count, err, ok)
+        if record:
+            estimator_summary(kind, b, mp)
+        nis, ess = estimator_update(kind, negative, threshold, roughening, b, est_st, f, z, heard, heard_ids, count,
+                                    z_mean, z_var)  # fmt: skip
+        estimator_summary(kind, b, m)
+        record_errors(i, k, tx, ty, tth, m, desired, nominal, count, nis, ess, f, z_var, err, ok)
         if record:
             tr_truth[i, k, 0], tr_truth[i, k, 1], tr_truth[i, k, 2] = tx, ty, tth
-            for a in range(3):
-                tr_est[i, k, a] = m[a]
-            tr_cov[i, k, 0, 0], tr_cov[i, k, 1, 1], tr_cov[i, k, 2, 2] = m[3], m[6], m[8]
-            tr_cov[i, k, 0, 1] = tr_cov[i, k, 1, 0] = m[4]
-            tr_cov[i, k, 0, 2] = tr_cov[i, k, 2, 0] = m[5]
-            tr_cov[i, k, 1, 2] = tr_cov[i, k, 2, 1] = m[7]
+            record_pose(tr_est, i, k, m, tr_cov)
+            record_pose(tr_prior, i, k, mp, tr_prior_cov)
             for j in range(S):
                 tr_heard[i, k, j], tr_z[i, k, j] = heard[j], z[j]
         if k == N:
@@ -107,24 +189,60 @@ def run(
         uR = -u_max[0] if uR_raw < -u_max[0] else (u_max[0] if uR_raw > u_max[0] else uR_raw)
         uL = -u_max[1] if uL_raw < -u_max[1] else (u_max[1] if uL_raw > u_max[1] else uL_raw)
         saturated[i, k] = (abs(uR_raw) > u_max[0]) or (abs(uL_raw) > u_max[1])
-        # move the truth with noisy wheels; predict with the commanded input plus the known noise mean
+        # move the truth with noisy wheels; predict with the commanded input and the noise model
         xiR, xiL = noise.actuator(st, a_kind, a_mean, a_scale)
         tx, ty, tth = arc(r, l, tx, ty, tth, uR + xiR, uL + xiL, dt)
-        estimator_predict(kind, b, r, l, uR + a_mean, uL + a_mean, dt, u_var)
+        estimator_predict(kind, b, est_st, r, l, uR, uL, dt, a_kind, a_mean, a_scale, u_var)
         if record:
             tr_u[i, k, 0], tr_u[i, k, 1] = uR, uL
 
 
 @jit
 def run_batch(
-    states, kind, model, sx, sy, r, l, u_max, dt, desired, nominal, u_nom, C,
-    range_, peak, a_kind, a_mean, a_scale, z_kind, z_mean, z_scale, x0, P0,
-    err, ok, saturated, record, tr_truth, tr_est, tr_cov, tr_heard, tr_z, tr_u,
+    states, kind, negative, particles, threshold, roughening, model, det_kind, width, miss, sx, sy,
+    r, l, u_max, dt, desired, nominal, u_nom, C, range_, peak, a_kind, a_mean, a_scale, z_kind, z_mean, z_scale,
+    x0, P0, t0, err, ok, saturated, record, tr_truth, tr_est, tr_cov, tr_prior, tr_prior_cov, tr_heard, tr_z, tr_u,
 ):  # fmt: skip
-    """:func:`run` for every run i of a batch: its own state ``states[i]`` and parameters ``[i]``."""
+    """:func:`run` for every run i of a batch: its own states ``states[i]`` and parameters ``[i]``."""
     for i in range(states.shape[0]):
         run(
-            states[i], i, kind, model, sx, sy, r, l, u_max, dt, desired, nominal, u_nom, C,
-            range_[i], peak[i], a_kind, a_mean[i], a_scale[i], z_kind, z_mean[i], z_scale[i], x0[i], P0[i],
-            err, ok, saturated, record, tr_truth, tr_est, tr_cov, tr_heard, tr_z, tr_u,
+            states[i], i, kind, negative, particles, threshold, roughening, model, det_kind, width, miss, sx, sy,
+            r, l, u_max, dt, desired, nominal, u_nom, C, range_[i], peak[i], a_kind, a_mean[i], a_scale[i],
+            z_kind, z_mean[i], z_scale[i], x0[i], P0[i], t0[i], err, ok, saturated, record,
+            tr_truth, tr_est, tr_cov, tr_prior, tr_prior_cov, tr_heard, tr_z, tr_u,
         )  # fmt: skip
+
+
+@jit
+def replay(
+    states, kind, negative, particles, threshold, roughening, model, det_kind, width, miss, sx, sy,
+    r, l, dt, desired, nominal, range_, peak, a_kind, a_mean, a_scale, z_kind, z_scale, z_mean,
+    x0, P0, truth, heard_log, z_log, u_log, err, ok, tr_est, tr_cov, tr_prior, tr_prior_cov,
+):  # fmt: skip
+    """The estimator alone over one logged run (open loop): update with the logged heard set and
+    readings, score against the logged truth, predict with the logged controls."""
+    est_st = states[2]
+    S, N = sx.shape[0], u_log.shape[0]
+    range2 = range_ * range_
+    f = Field(sx, sy, model, range_, range2, peak / (range2 * range2), det_kind, width, miss)
+    u_var = noise.variance(a_kind, a_scale, 2)
+    b, m, mp = np.empty(state_size(kind, particles)), np.empty(9), np.empty(9)
+    estimator_init(kind, b, x0, P0, est_st)
+    heard_ids = np.empty(S, dtype=np.int64)
+    for k in range(N + 1):
+        count = 0
+        for j in range(S):
+            if heard_log[k, j]:
+                heard_ids[count] = j
+                count += 1
+        z_var = noise.variance(z_kind, z_scale, count)
+        estimator_summary(kind, b, mp)
+        nis, ess = estimator_update(kind, negative, threshold, roughening, b, est_st, f, z_log[k], heard_log[k],
+                                    heard_ids, count, z_mean, z_var)  # fmt: skip
+        estimator_summary(kind, b, m)
+        record_errors(0, k, truth[k, 0], truth[k, 1], truth[k, 2], m, desired, nominal, count, nis, ess, f, z_var,
+                      err, ok)  # fmt: skip
+        record_pose(tr_est, 0, k, m, tr_cov)
+        record_pose(tr_prior, 0, k, mp, tr_prior_cov)
+        if k < N:
+            estimator_predict(kind, b, est_st, r, l, u_log[k, 0], u_log[k, 1], dt, a_kind, a_mean, a_scale, u_var)

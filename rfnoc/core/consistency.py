@@ -1,0 +1,63 @@
+"""Filter consistency (Bar-Shalom, Li & Kirubarajan 2001, ch. 5.4): NEES and NIS against their
+chi-square bands.
+
+For a consistent filter, NEES_k = e' P^-1 e is chi-square with 3 degrees of freedom (the pose),
+NIS_k = nu' S^-1 nu chi-square with as many as sensors heard; averaged over M independent runs,
+M x the average is chi-square with 3 M (or sum of heard) degrees of freedom. The bands are the
+two-sided 95 % intervals of these laws, from scipy.stats.chi2.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.stats import chi2
+
+Array = NDArray[np.float64]
+POSE_DOF = 3
+LEVEL = 0.95
+
+
+def band(dof: Array | float, level: float = LEVEL) -> tuple[Array, Array]:
+    """The two-sided ``level`` interval of chi-square with ``dof`` degrees of freedom (NaN for dof 0)."""
+    dof = np.asarray(dof, dtype=float)
+    with np.errstate(invalid="ignore"):
+        good = dof > 0
+        lo = np.where(good, chi2.ppf((1 - level) / 2, np.where(good, dof, 1)), np.nan)
+        hi = np.where(good, chi2.ppf((1 + level) / 2, np.where(good, dof, 1)), np.nan)
+    return lo, hi
+
+
+def averaged_band(dof: Array | float, runs: Array | int, level: float = LEVEL) -> tuple[Array, Array]:
+    """The band of the average of ``runs`` independent chi-square(dof) values: chi2(runs dof) / runs."""
+    runs = np.asarray(runs, dtype=float)
+    lo, hi = band(np.asarray(dof, dtype=float) * runs, level)
+    return lo / runs, hi / runs
+
+
+def inside(value: Array, lo: Array, hi: Array) -> NDArray[np.bool_]:
+    """lo <= value <= hi; NaN (nothing to test, or a blown-up filter) is not inside."""
+    with np.errstate(invalid="ignore"):
+        return (value >= lo) & (value <= hi)
+
+
+def nees_in_band(nees: Array) -> Array:
+    """Per run (rows): the share of steps whose NEES lies inside the 95 % chi-square(3) band."""
+    lo, hi = band(POSE_DOF)
+    return inside(nees, lo, hi).mean(axis=-1)
+
+
+def nis_in_band(nis: Array, dof: Array) -> Array:
+    """Per run: the share of the steps with something heard whose NIS lies inside its chi-square(dof) band."""
+    lo, hi = band(dof)
+    heard = dof > 0
+    with np.errstate(invalid="ignore"):
+        return np.sum(inside(nis, lo, hi) & heard, axis=-1) / np.sum(heard, axis=-1)
+
+
+def nis_per_dof(nis: Array, dof: Array) -> Array:
+    """Per run: the NIS summed over the steps with something heard over the degrees of freedom summed,
+    1 for a consistent filter (the time average of Bar-Shalom's test, for a varying heard set)."""
+    heard = dof > 0
+    with np.errstate(invalid="ignore"):
+        return np.sum(np.where(heard, nis, 0.0), axis=-1) / np.sum(np.where(heard, dof, 0.0), axis=-1)
