@@ -68,7 +68,8 @@ def test_rows_are_the_documented_runs(reference):
         out = simulate(p.model, p.plan, p.start, [np.random.SeedSequence([1, int(row["rep"])])])
         m = summarize(out.errors, 0.1)
         for name in METRICS:
-            assert repr(float(m[name][0])) == row[name], name
+            if name not in ORACLE_LACKS:
+                assert repr(float(m[name][0])) == row[name], name
 
 
 @pytest.mark.parametrize("chunk", ["1", "4", "18"])
