@@ -13,6 +13,8 @@ from dataclasses import dataclass
 # Measured on the README's machine (paper scenario, 25 sensors, bench_speed.py); rough on purpose.
 ENGINE_RUN_STEP_S = 0.2e-6  # s per run-step of the compiled engine, plus ...
 ENGINE_SENSOR_STEP_S = 0.003e-6  # ... s per sensor of a run-step (measured 0.28 us at 25 sensors)
+PARTICLE_STEP_S = 6e-9  # s per particle and (sensor + 8) of a run-step of the particle filter (measured 0.2 ms
+# per step at 1,000 particles, 25 sensors, with negative information)
 PLAN_STEP_S = {"continuous": 3e-4, "discrete": 2e-5}  # s per step of the Riccati solve
 LOG_STEP_S, VIZ_STEP_S = 4e-4, 4e-4  # s per logged sample (JSON, MCAP), and with the Foxglove view
 LOG_STEP_BYTES = 2500  # Python objects held per logged sample while the log is written
@@ -25,14 +27,19 @@ POOL_START_S = 0.6  # starting worker processes (forkserver, imports, the kernel
 
 
 def batch_bytes_per_run(steps: int, sensors: int) -> int:
-    """Memory of one run in a batch (metrics only): its per-step error signals (six floats and two
-    flags, then the metrics computed from them) and a little per sensor."""
-    return 64 * (steps + 1) + 16 * sensors
+    """Memory of one run in a batch (metrics only): its per-step error signals (eleven floats and two
+    flags, then the metrics and per-step sums computed from them) and a little per sensor."""
+    return 112 * (steps + 1) + 16 * sensors
 
 
-def serial_is_faster(runs: int, steps: int, sensors: int) -> bool:
+def run_step_seconds(sensors: int, particles: int = 0) -> float:
+    """One run-step of the compiled engine; ``particles`` of a particle filter (0: a Gaussian filter)."""
+    return ENGINE_RUN_STEP_S + ENGINE_SENSOR_STEP_S * sensors + PARTICLE_STEP_S * particles * (sensors + 8)
+
+
+def serial_is_faster(runs: int, steps: int, sensors: int, particles: int = 0) -> bool:
     """Whether a sweep's runs take less time in this process than starting worker processes costs."""
-    return runs * steps * (ENGINE_RUN_STEP_S + ENGINE_SENSOR_STEP_S * sensors) < 2 * POOL_START_S
+    return runs * steps * run_step_seconds(sensors, particles) < 2 * POOL_START_S
 
 
 def physical_memory() -> int:
@@ -71,14 +78,13 @@ def check(estimate: Estimate, max_memory: float | None = None, max_seconds: floa
         raise TooLarge(estimate, f"more than {_duration(max_seconds)}")
 
 
-def run_estimate(steps: int, sensors: int, riccati: str, viz: bool) -> Estimate:
+def run_estimate(steps: int, sensors: int, riccati: str, viz: bool, particles: int = 0) -> Estimate:
     """One logged run: plan, closed loop with its full trace, and the log."""
     trace = 8 * (steps + 1) * (3 + 3 + 9 + 2 + 8) + 9 * (steps + 1) * sensors
     memory = 8 * 23 * (steps + 1) + trace + LOG_STEP_BYTES * (steps + 1) * (2 if viz else 1) + 100e6
     seconds = steps * (
         PLAN_STEP_S.get(riccati, PLAN_STEP_S["continuous"])
-        + ENGINE_RUN_STEP_S
-        + ENGINE_SENSOR_STEP_S * sensors
+        + run_step_seconds(sensors, particles)
         + LOG_STEP_S
         + (VIZ_STEP_S if viz else 0.0)
     )
@@ -87,12 +93,12 @@ def run_estimate(steps: int, sensors: int, riccati: str, viz: bool) -> Estimate:
 
 def sweep_estimate(
     points: int, seeds: int, steps: int, sensors: int, workers: int, chunk_runs: int, plans: int = 1,
-    riccati: str = "continuous",
+    riccati: str = "continuous", particles: int = 0,
 ) -> Estimate:  # fmt: skip
     """A sweep of ``points x seeds`` runs in chunks of ``chunk_runs`` on ``workers`` processes, after
     solving ``plans`` distinct plans (nominal and Riccati, one process)."""
     runs = points * seeds
-    per_run_step = ENGINE_RUN_STEP_S + ENGINE_SENSOR_STEP_S * sensors
+    per_run_step = run_step_seconds(sensors, particles)
     solve = plans * steps * PLAN_STEP_S.get(riccati, PLAN_STEP_S["continuous"])
     seconds = solve + runs * steps * per_run_step / max(1, workers)
     in_flight = batch_bytes_per_run(steps, sensors) * min(chunk_runs, runs) * max(1, workers)

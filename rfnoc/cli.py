@@ -156,7 +156,8 @@ def run_command(
             sc = override(sc, dict(single_value(t) for t in set_))
         run_seed = sc.seed if seed is None else seed
         if not allow_large:
-            budget.check(budget.run_estimate(sc.time.steps, sc.sensors.count(), sc.controller.riccati, viz))
+            budget.check(budget.run_estimate(sc.time.steps, sc.sensors.count(), sc.controller.riccati, viz,
+                                             sc.particles()))  # fmt: skip
         compile_engine()
         try:
             prepared = prepare(sc, cache=True)
@@ -221,7 +222,7 @@ def sweep_command(
             from . import budget, executors
 
             runs = math.prod(len(a.values) for a in axes) * seeds
-            if budget.serial_is_faster(runs, sc.time.steps, sc.sensors.count()):
+            if budget.serial_is_faster(runs, sc.time.steps, sc.sensors.count(), sc.particles()):
                 workers = 1  # starting worker processes would cost more than they save
             else:
                 executors.start_local_workers()  # its start-up overlaps the planning below
@@ -295,7 +296,7 @@ def execute_with_progress(plan: SweepPlan, executor: str, workers: int, schedule
 
 
 SHORT = {"E_desired": "E_des", "E_nominal": "E_nom", "rmse_position": "RMSE_pos", "visible_mean": "heard",
-         "blind_fraction": "blind", "nees_mean": "NEES"}  # fmt: skip
+         "blind_fraction": "blind", "nees_mean": "NEES", "nees_in_band": "NEES in band", "nis_mean": "NIS/dof"}  # fmt: skip
 
 
 def aggregate_table(agg: list[dict[str, Any]], plan: SweepPlan) -> Table:
@@ -393,10 +394,16 @@ def run_tables(runs: list[Any], compare: bool) -> list[Table]:
 def sweep_table(sr: Any) -> Table:
     t = Table(title=f"{sr.path}: mean ± 95 % CI over ok runs ({sr.seeds} seeds per point)")
     axes = sr.axes
-    for name in [*(a.split(".")[-1] for a in axes), "runs", "failed", "E_nom median", *(SHORT[m] for m in AGGREGATED)]:
+    bound = bool(sr.timelines)
+    extra = ["PCRB", "NEES avg in band"] if bound else []
+    for name in [*(a.split(".")[-1] for a in axes), "runs", "failed", "diverged", "E_nom median", "RMSE median",
+                 *extra, *(SHORT[m] for m in AGGREGATED)]:  # fmt: skip
         t.add_column(name, justify="right", no_wrap=True)
     for p in sr.points:
-        cells = [str(p[a]) for a in axes] + [str(p["runs"]), f"{p['failed']:.0%}", f"{p['E_nominal_median']:.3g}"]
+        cells = [str(p[a]) for a in axes] + [str(p["runs"]), f"{p['failed']:.0%}", f"{p['diverged']:.0%}",
+                                             f"{p['E_nominal_median']:.3g}", f"{p['rmse_position_median']:.3g}"]  # fmt: skip
+        if bound:
+            cells += [f"{p.get('pcrb_position', float('nan')):.3g}", f"{p.get('nees_avg_in_band', float('nan')):.0%}"]
         cells += [f"{p[m]:.3g}±{p[m + '_ci95']:.1g}" for m in AGGREGATED]
         t.add_row(*cells)
     captions = []
@@ -409,6 +416,9 @@ def sweep_table(sr: Any) -> Table:
         best = c["best_median_E_nominal"]
         rule = f"median E_nominal within {sr.tolerance:g}x the best, {best:.3g}"
         captions.append(f"critical range{' (' + where + ')' if where else ''}: {span} ({rule})")
+    if bound:
+        captions.append("PCRB: the posterior Cramér-Rao bound from the readings alone (time RMS, over the runs' "
+                        "truths); an estimator that uses the heard set can beat it")  # fmt: skip
     t.caption = "\n".join(captions) or None
     return t
 
@@ -442,7 +452,8 @@ def write_figures(
     from .log import read_run
 
     targets = [plot / f"{r.path.stem}-{kind}.png" for r in runs for kind in ("fig2", "estimation")] if plot else []
-    targets += [plot / f"{s.path.name}-sweep.png" for s in sweeps] if plot else []
+    kinds = ("sweep", "bound", "consistency")
+    targets += [plot / f"{s.path.name}-{kind}.png" for s in sweeps for kind in kinds] if plot else []
     taken = [t for t in [*targets, *([animate] if animate else [])] if t.exists()]
     if taken and not force:
         fail(f"{taken[0]} exists{f' (and {len(taken) - 1} more)' if len(taken) > 1 else ''}; pass --force to overwrite")
@@ -455,6 +466,9 @@ def write_figures(
                       highlight=False)  # fmt: skip
         for s in sweeps:
             out.print(str(figures.save(figures.sweep_figure(s), plot / f"{s.path.name}-sweep.png")), highlight=False)
+            if s.timelines:
+                for kind, make in (("bound", figures.bound_figure), ("consistency", figures.consistency_figure)):
+                    out.print(str(figures.save(make(s), plot / f"{s.path.name}-{kind}.png")), highlight=False)
     if animate is not None:
         if len(runs) != 1:
             fail(f"--animate replays one run log; {len(runs)} were given")
@@ -507,7 +521,8 @@ def validate_command(
     try:
         sc = read_scenario(scenario)[0]
         try:
-            budget.check(budget.run_estimate(sc.time.steps, sc.sensors.count(), sc.controller.riccati, False))
+            budget.check(budget.run_estimate(sc.time.steps, sc.sensors.count(), sc.controller.riccati, False,
+                                             sc.particles()))  # fmt: skip
         except TooLarge as e:
             too_large = e  # the wheel limits and the Riccati solve would take as long: not tried
         if too_large is None:

@@ -164,6 +164,59 @@ def sweep_figure(report: SweepReport) -> Figure:
     return fig
 
 
+def _by_others(report: SweepReport) -> dict[str, list[dict[str, Any]]]:
+    from .stats import RANGE_PATH
+
+    others = [a for a in report.axes if a != RANGE_PATH]
+    groups: dict[str, list[dict[str, Any]]] = {}
+    for p in report.points:
+        label = ", ".join(f"{a.split('.')[-1]}={p[a]}" for a in others) or "all"
+        groups.setdefault(label, []).append(p)
+    return groups
+
+
+def bound_figure(report: SweepReport) -> Figure:
+    """Median run RMSE (position) and the readings-only PCRB against sensing range, one colour per
+    combination of the other swept fields (e.g. the estimator): the bound dashed."""
+    from .stats import RANGE_PATH
+
+    fig = Figure(figsize=(7.5, 4.8), layout="constrained")
+    ax = fig.subplots()
+    for label, pts in _by_others(report).items():
+        pts = sorted((p for p in pts if "pcrb_position" in p), key=lambda p: p[RANGE_PATH])
+        r = np.array([p[RANGE_PATH] for p in pts], dtype=float)
+        (line,) = ax.plot(r, [p["rmse_position_median"] for p in pts], "o-", ms=4, label=f"{label}: median RMSE")
+        ax.plot(r, [p["pcrb_position"] for p in pts], "--", color=line.get_color(), lw=1, label=f"{label}: PCRB")
+    ax.set_yscale("log")
+    ax.set_xlabel("sensing range d̄ (m)")
+    ax.set_ylabel("position error (m)")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=7)
+    ax.set_title("RMSE and the readings-only PCRB (the heard set can beat it)", fontsize=10)
+    return fig
+
+
+def consistency_figure(report: SweepReport) -> Figure:
+    """Run-averaged NEES and NIS per dof against time with their 95 % bands, one row per grid point."""
+    tls = report.timelines or {}
+    pts = [p for p in report.points if p["point"] in tls]
+    fig = Figure(figsize=(12, 2.2 * max(1, len(pts)) + 0.6), layout="constrained")
+    axes = fig.subplots(max(1, len(pts)), 2, squeeze=False)
+    for row, p in zip(axes, pts, strict=False):
+        tl = tls[p["point"]]
+        name = ", ".join(f"{a.split('.')[-1]}={p[a]}" for a in report.axes)
+        for ax, (label, (avg, lo, hi)) in zip(row, (("NEES", tl.nees), ("NIS / dof", tl.nis)), strict=True):
+            ax.fill_between(tl.t, lo, hi, color="tab:green", alpha=0.25, lw=0, label="95 % band")
+            ax.plot(tl.t, avg, color="k", lw=0.8, label=f"run average ({p['runs']} runs)")
+            ax.set_yscale("log")
+            ax.set_ylabel(label)
+            ax.set_title(name, fontsize=8)
+    axes[0, 0].legend(fontsize=7)
+    for ax in axes[-1]:
+        ax.set_xlabel("t (s)")
+    return fig
+
+
 def _ellipse(P: np.ndarray, center: np.ndarray) -> Ellipse:
     """The 2-sigma ellipse of the position block of P."""
     vals, vecs = np.linalg.eigh(P[:2, :2])

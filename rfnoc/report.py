@@ -104,6 +104,19 @@ def run_report(path: Path) -> RunReport:
 
 
 @dataclass(frozen=True)
+class PointTimeline:
+    """Per step over a grid point's runs: RMSE, the readings-only bound (Monte Carlo over the runs'
+    truths, and along the nominal), the run-averaged NEES and NIS per dof with their 95 % bands."""
+
+    t: np.ndarray
+    rmse: np.ndarray
+    pcrb: np.ndarray
+    pcrb_nominal: np.ndarray
+    nees: tuple[np.ndarray, np.ndarray, np.ndarray]
+    nis: tuple[np.ndarray, np.ndarray, np.ndarray]
+
+
+@dataclass(frozen=True)
 class SweepReport:
     path: Path
     axes: list[str]
@@ -112,6 +125,7 @@ class SweepReport:
     critical: list[dict[str, Any]]
     tolerance: float
     torn: bool = False  # results.csv ended in a line cut short by a crash (it was left out)
+    timelines: dict[str, PointTimeline] | None = None  # by point id, where the sweep kept per-step statistics
 
     def to_json(self) -> dict[str, Any]:
         clean = lambda d: {k: (_finite(v) if isinstance(v, float) else v) for k, v in d.items()}  # noqa: E731
@@ -146,11 +160,50 @@ def sweep_report(path: Path, tolerance: float = 2.0) -> SweepReport:
     points = []
     for key in sorted(groups, key=lambda k: [(str(type(v)), v if not isinstance(v, list) else str(v)) for v in k]):
         entry = summarize_group(dict(zip(axes, key, strict=True)), groups[key])
-        finite = [float(r["E_nominal"]) for r in groups[key] if math.isfinite(float(r["E_nominal"]))]
-        entry["E_nominal_median"] = float(np.median(finite)) if finite else float("nan")
+        entry["point"] = groups[key][0]["point"]
+        for m in ("E_nominal", "rmse_position"):
+            finite = [float(r[m]) for r in groups[key] if math.isfinite(float(r[m]))]
+            entry[m + "_median"] = float(np.median(finite)) if finite else float("nan")
+        entry["diverged"] = sum(r["status"] == "diverged" for r in groups[key]) / len(groups[key])
         points.append(entry)
     critical = critical_ranges(points, axes, tolerance)
-    return SweepReport(path, axes, int(definition["seeds"]), points, critical, tolerance, torn)
+    timelines = _timelines(path, definition, points)
+    return SweepReport(path, axes, int(definition["seeds"]), points, critical, tolerance, torn, timelines)
+
+
+def _timelines(path: Path, definition: dict[str, Any], points: list[dict[str, Any]]) -> dict[str, PointTimeline]:
+    """Per-step statistics and the bound of each point, from ``steps/`` (none in sweeps of earlier versions);
+    adds to each point the time averages: RMSE and bound (RMS over time), the share of steps whose
+    run-averaged NEES and NIS lie in their bands."""
+    from . import steps as step_stats
+    from .core import pcrb
+    from .experiment import prepare
+    from .sweep import Axis, SweepDefinition, expand
+
+    stats = step_stats.read(path)
+    if not stats:
+        return {}
+    axes = tuple(Axis(a["path"], tuple(a["values"])) for a in definition["axes"])
+    defn = SweepDefinition(definition["scenario"], axes, int(definition["seeds"]), int(definition["root_seed"]))
+    scenarios = {pt.point_id: pt.scenario for pt in expand(defn)}
+    out = {}
+    for entry in points:
+        pid = entry["point"]
+        if pid not in stats or pid not in scenarios:
+            continue
+        st, p = stats[pid], prepare(scenarios[pid], cache=True)
+        nom, P0 = p.plan.nominal, np.asarray(p.start.covariance, dtype=float)
+        mc = pcrb.position_rms(pcrb.from_information(p.model, nom, P0, st.information()))
+        along = pcrb.position_rms(pcrb.along_nominal(p.model, nom, P0))
+        tl = PointTimeline(nom.t, st.rmse(), mc, along, st.nees_average(), st.nis_average())
+        out[pid] = tl
+        rms = lambda a: float(np.sqrt(np.mean(a * a)))  # noqa: E731
+        entry.update(rmse_time=rms(tl.rmse), pcrb_position=rms(mc), pcrb_nominal=rms(along))
+        for name, (avg, lo, hi) in (("nees", tl.nees), ("nis", tl.nis)):
+            judged = np.isfinite(lo)
+            inside = (avg[judged] >= lo[judged]) & (avg[judged] <= hi[judged])
+            entry[f"{name}_avg_in_band"] = float(inside.mean()) if judged.any() else float("nan")
+    return out
 
 
 def classify(paths: list[Path]) -> tuple[list[Path], list[Path]]:

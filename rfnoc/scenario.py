@@ -417,6 +417,10 @@ class Scenario(_Strict):
         e = self.estimator
         return EstimatorStart(np.asarray(e.initial_estimate), np.asarray(e.initial_covariance), e.sample_initial_truth)
 
+    def particles(self) -> int:
+        """The particle filter's particles, 0 for a Gaussian filter (what a run-step costs)."""
+        return self.estimator.particles if self.estimator.kind == "pf" else 0
+
     def estimator_settings(self) -> Estimator:
         e = self.estimator
         return Estimator(e.kind, e.negative_information, e.particles, e.resample_threshold, e.roughening)

@@ -34,6 +34,7 @@ import numpy as np
 import yaml
 
 from . import __version__, budget
+from . import steps as step_stats
 from .core.closed_loop import EstimatorStart, Model
 from .core.metrics import METRICS, summarize
 from .core.noise import NoiseModel
@@ -308,6 +309,7 @@ class Chunk:
     logs: tuple[tuple[Point, int], ...]
     log_dir: str | None
     viz: bool = False
+    steps_dir: str | None = None  # where its per-step statistics go (rfnoc.steps)
 
     @property
     def key(self) -> str:
@@ -349,6 +351,12 @@ def run_chunk(chunk: Chunk) -> str:
     estimator = chunk.prepared[chunk.runs[0][0].point_id].estimator
     outcome = simulate(model, plan, start, [run_seed(chunk.root_seed, rep) for _, rep in chunk.runs], estimator=estimator)
     metrics = summarize(outcome.errors, model.dt)
+    if chunk.steps_dir is not None:
+        by_point: dict[str, list[int]] = {}
+        for i, (pt, _) in enumerate(chunk.runs):
+            by_point.setdefault(pt.point_id, []).append(i)
+        sums = {pid: step_stats.sums(outcome.errors, np.array(idx)) for pid, idx in by_point.items()}
+        step_stats.write(Path(chunk.steps_dir) / f"{chunk.key}.npz", [run_id(pt.point_id, r) for pt, r in chunk.runs], sums)
     rows = [
         make_row(
             pt, rep, chunk.root_seed, outcome.status[i], {k: float(v[i]) for k, v in metrics.items()}, outcome.reason[i]
@@ -399,6 +407,7 @@ def make_chunks(
     logs: str,
     log_dir: Path,
     viz: bool = False,
+    steps_dir: Path | None = None,
 ) -> list[Chunk]:
     """Chunks of at most ``chunk_runs`` runs, each from points of one batch key."""
     groups: dict[str, list[tuple[Point, int]]] = {}
@@ -410,7 +419,8 @@ def make_chunks(
             part = tuple(runs[i : i + chunk_runs])
             wanted = tuple((pt, r) for pt, r in part if logs == "all" or (logs == "first" and r == 0))
             used = {pt.point_id: prepared[pt.point_id] for pt, _ in part}
-            chunks.append(Chunk(part, used, root_seed, wanted, str(log_dir) if wanted else None, viz))
+            chunks.append(Chunk(part, used, root_seed, wanted, str(log_dir) if wanted else None, viz,
+                                None if steps_dir is None else str(steps_dir)))  # fmt: skip
     return chunks
 
 
@@ -612,21 +622,21 @@ def plan_sweep(
     check_axes(axes)
     n_points = math.prod(len(a.values) for a in axes)
 
-    def estimate(steps: int, sensors: int) -> None:
+    def estimate(steps: int, sensors: int, particles: int) -> None:
         size = chunk_runs or chunk_size(n_points * seeds, workers, steps, sensors)
         if not allow_large:
             plans = n_points if any(a.path.split(".")[0] in PLAN_FIELDS for a in axes) else 1
-            estimate = budget.sweep_estimate(n_points, seeds, steps, sensors, workers, size, plans, riccati)
+            estimate = budget.sweep_estimate(n_points, seeds, steps, sensors, workers, size, plans, riccati, particles)
             budget.check(estimate)
 
     riccati = scenario.controller.riccati
-    estimate(scenario.time.steps, scenario.sensors.count())  # before the grid is expanded
+    estimate(scenario.time.steps, scenario.sensors.count(), scenario.particles())  # before the grid is expanded
     base = scenario.model_dump(mode="json")
     defn = SweepDefinition(base, tuple(axes), seeds, root_seed)
     points = expand(defn)
     steps = max(pt.scenario.time.steps for pt in points)
     sensors = max(pt.scenario.sensors.count() for pt in points)
-    estimate(steps, sensors)  # an axis may lengthen the horizon or add sensors
+    estimate(steps, sensors, max(pt.scenario.particles() for pt in points))  # an axis may change them
     prepared, failed = prepare_points(points)
     out = out_dir or Path("runs") / f"{scenario.name}-sweep-{defn.digest()[:8]}"
     out.mkdir(parents=True, exist_ok=True)
@@ -681,7 +691,7 @@ def _open_directory(
             todo[pt.point_id] = []
     remaining = sum(len(v) for v in todo.values())
     size = chunk_runs or chunk_size(remaining, workers, steps, sensors)
-    chunks = make_chunks(points, prepared, todo, root_seed, size, logs, out / "logs", viz)
+    chunks = make_chunks(points, prepared, todo, root_seed, size, logs, out / "logs", viz, out / "steps")
     if any(c.logs for c in chunks):
         (out / "logs").mkdir(exist_ok=True)
     return SweepPlan(out, defn, points, chunks, len(points) * seeds - remaining, len(points) * seeds, table, lock)

@@ -43,6 +43,16 @@ class Detection:
     miss: float = 0.0
 
 
+def detection_probability(detection: Detection, d2: Array, range_: Array | float) -> Array:
+    """P_d at squared distance d2 (the compiled engine's :mod:`rfnoc.engine.detection`, in numpy)."""
+    if detection.kind == "hard":
+        p = np.where(d2 <= np.asarray(range_) ** 2, 1.0, 0.0)
+    else:
+        with np.errstate(over="ignore"):
+            p = 1.0 / (1.0 + np.exp((np.sqrt(d2) - range_) / detection.width))
+    return (1.0 - detection.miss) * p
+
+
 def offsets(sensing: Sensing, p: Array) -> Array:
     """Robot-minus-sensor offsets ``[..., S, 2]`` for positions ``p[..., 2]``."""
     return p[..., None, :] - sensing.positions
