@@ -183,6 +183,38 @@ def run_command(
     out.print(summary_table(result))
 
 
+@app.command("replay")
+def replay_command(
+    log: Annotated[Path, typer.Argument(help="a run log (.mcap) written by rfnoc run or sweep")],
+    set_: Annotated[
+        list[str] | None, typer.Option("--set", help="change the estimator: dotted.path=value (repeatable)")
+    ] = None,
+    out_dir: Annotated[Path | None, typer.Option("--out", help="directory for the log \\[default: beside LOG]")] = None,
+    force: Annotated[bool, typer.Option(help="overwrite an existing log of the same name")] = False,
+) -> None:
+    """Run an estimator over LOG's readings and controls (open loop, scored against its truth) and
+    write a log in the usual contract: estimators compared on the very same data."""
+    from .experiment import ReplayError, replay
+    from .log import LogCorrupt
+
+    try:
+        changes = dict(single_value(t) for t in set_ or [])
+        compile_engine()
+        result = replay(log, changes, out_dir, force)
+    except (ScenarioError, SweepError, ReplayError, LogCorrupt) as e:
+        fail(str(e))
+    except FileNotFoundError:
+        fail(f"{log}: no such file")
+    except KeyboardInterrupt as e:
+        interrupted(e, "no log written")
+    except LogExists as e:
+        fail(str(e))
+    except OSError as e:
+        fail(f"cannot write the log: {_oserror(e)}", code=1 if disk_full(e) else 2)
+    out.print(str(result.path), highlight=False)
+    out.print(summary_table(result))
+
+
 @app.command("sweep")
 def sweep_command(
     scenario: Annotated[Path, typer.Argument(help="scenario YAML file")],

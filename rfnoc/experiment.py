@@ -225,3 +225,44 @@ def write_failed_run(
 def _finite(metrics: dict[str, float]) -> dict[str, float | None]:
     """JSON has no NaN: a metric that is not finite is written as null."""
     return {k: (v if np.isfinite(v) else None) for k, v in metrics.items()}
+
+
+class ReplayError(ValueError):
+    """A log that cannot be replayed, or changes that do not fit it."""
+
+
+def replay(source: Path, changes: dict[str, Any], out_dir: Path | None = None, force: bool = False) -> RunResult:
+    """Run the estimator of the log's scenario, with ``changes`` (dotted paths, e.g. ``estimator.kind``),
+    over the logged run: its heard sets, readings and applied controls, scored against its truth
+    (open loop). Writes a log in the usual contract to ``out_dir`` (default: beside the source),
+    named ``<source>-<kind>[-neg].mcap``; its ``rfnoc.scenario`` record says what was replayed."""
+    from .engine import replay as replay_run
+    from .log import read_run
+    from .scenario import override, validate_data
+
+    log = read_run(source)
+    meta = log.metadata.get("rfnoc.scenario")
+    if meta is None or log.t.size == 0:
+        raise ReplayError(f"{source}: not an rfnoc run log with samples (no rfnoc.scenario record or no messages)")
+    scenario = override(validate_data(json.loads(meta["json"])), changes) if changes else \
+        validate_data(json.loads(meta["json"]))  # fmt: skip
+    p = prepare(scenario, cache=True)
+    sensors = p.model.sensing.positions.shape[0]
+    if sensors != len(log.model["sensors"]) or p.plan.nominal.t.size != log.t.size:
+        raise ReplayError(f"{source}: the changes alter the sensors or the time grid of the logged run; "
+                          "replay can change the estimator and its model, not what was recorded")  # fmt: skip
+    seed = np.random.SeedSequence(json.loads(meta["seed_entropy"]) if "seed_entropy" in meta else int(meta["seed"]))
+    heard = np.zeros((log.t.size, sensors), dtype=bool)
+    readings = np.zeros((log.t.size, sensors))
+    for k, (ids, z) in enumerate(zip(log.visible, log.readings, strict=True)):
+        heard[k, ids], readings[k, ids] = True, z
+    errors, tr = replay_run(p.model, p.start, p.estimator, seed, log.desired, log.nominal, log.truth, heard,
+                            readings, log.control)  # fmt: skip
+    u_max = np.array([scenario.robot.u_max_right, scenario.robot.u_max_left])
+    errors.saturated[0] = np.any(np.isclose(np.abs(log.control), u_max, rtol=0, atol=1e-12), axis=1)
+    status, reason = errors.status(p.model.sensing.range, p.model.dt)[0]
+    e = scenario.estimator
+    name = f"{source.name.removesuffix('.mcap')}-{e.kind}{'-neg' if e.negative_information else ''}.mcap"
+    record = {k: v for k, v in meta.items() if k in ("seed", "rep", "seed_entropy")}
+    record["replay_of"] = source.name
+    return write_logged(p, errors, tr, status, reason, record, (out_dir or source.parent) / name, force=force)

@@ -153,7 +153,7 @@ def replay(
     k = _kernel()
     a, zm = model.actuator_noise, model.measurement_noise
     k.kernel.replay(
-        _states([seed]), *_settings(k, estimator, model), _f64(sensing.positions[:, 0]),
+        _states([seed])[0], *_settings(k, estimator, model), _f64(sensing.positions[:, 0]),
         _f64(sensing.positions[:, 1]), float(model.robot.wheel_radius), float(model.robot.wheel_base),
         float(model.dt), _f64(desired), _f64(nominal), float(sensing.range), float(sensing.peak), _noise_kind(k, a),
         float(a.mean), float(a.scale), _noise_kind(k, zm), float(zm.scale), float(zm.mean), x0[0], P0[0],
