@@ -328,7 +328,8 @@ def execute_with_progress(plan: SweepPlan, executor: str, workers: int, schedule
 
 
 SHORT = {"E_desired": "E_des", "E_nominal": "E_nom", "rmse_position": "RMSE_pos", "visible_mean": "heard",
-         "blind_fraction": "blind", "nees_mean": "NEES", "nees_in_band": "NEES in band", "nis_mean": "NIS/dof"}  # fmt: skip
+         "blind_fraction": "blind", "nees_mean": "NEES", "nees_in_band": "NEES in band",
+         "nis_mean": "NIS/dof"}  # fmt: skip
 
 
 def aggregate_table(agg: list[dict[str, Any]], plan: SweepPlan) -> Table:
@@ -432,8 +433,8 @@ def sweep_table(sr: Any) -> Table:
                  *extra, *(SHORT[m] for m in AGGREGATED)]:  # fmt: skip
         t.add_column(name, justify="right", no_wrap=True)
     for p in sr.points:
-        cells = [str(p[a]) for a in axes] + [str(p["runs"]), f"{p['failed']:.0%}", f"{p['diverged']:.0%}",
-                                             f"{p['E_nominal_median']:.3g}", f"{p['rmse_position_median']:.3g}"]  # fmt: skip
+        cells = [str(p[a]) for a in axes] + [str(p["runs"]), f"{p['failed']:.0%}", f"{p['diverged']:.0%}"]
+        cells += [f"{p['E_nominal_median']:.3g}", f"{p['rmse_position_median']:.3g}"]
         if bound:
             cells += [f"{p.get('pcrb_position', float('nan')):.3g}", f"{p.get('nees_avg_in_band', float('nan')):.0%}"]
         cells += [f"{p[m]:.3g}±{p[m + '_ci95']:.1g}" for m in AGGREGATED]

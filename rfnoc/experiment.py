@@ -14,8 +14,7 @@ from typing import Any
 import numpy as np
 
 from . import __version__
-from .core.closed_loop import Estimator, EstimatorStart, Model, Plan
-from .core.closed_loop import Trace
+from .core.closed_loop import Estimator, EstimatorStart, Model, Plan, Trace
 from .core.metrics import METRICS, StepErrors, summarize
 from .core.nominal import InfeasibleTrajectory, flatness_nominal, tracking_nominal
 from .core.riccati import nominal_gains
@@ -169,7 +168,9 @@ def write_logged(
     scenario_file: tuple[str, bytes] | None = None, force: bool = False, viz: bool = False,
 ) -> RunResult:  # fmt: skip
     """Write the log of one simulated (or replayed) run, row 0 of ``errors`` and ``tr``."""
-    assert errors.nis is not None and errors.ess is not None and tr.prior is not None and tr.prior_covariance is not None
+    assert (
+        errors.nis is not None and errors.ess is not None and tr.prior is not None and tr.prior_covariance is not None
+    )
     metrics = {k: float(v[0]) for k, v in summarize(errors, p.model.dt).items()}
     nom, gains = p.plan.nominal, p.plan.gains
     with open_log(path, __version__, force=force) as w:

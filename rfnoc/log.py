@@ -35,8 +35,13 @@ TOPICS: dict[str, dict[str, Any]] = {
     "/desired": _POSE,
     "/nominal": {**_POSE, "uR": _NUM, "uL": _NUM},
     "/truth": _POSE,
-    "/estimate": {**_POSE, "P": {**_ARR, "minItems": 9, "maxItems": 9}, "nis": _NUM, "nis_dof": {"type": "integer"},
-                  "ess": _NUM},  # fmt: skip
+    "/estimate": {
+        **_POSE,
+        "P": {**_ARR, "minItems": 9, "maxItems": 9},
+        "nis": _NUM,
+        "nis_dof": {"type": "integer"},
+        "ess": _NUM,
+    },  # fmt: skip
     "/prior": {**_POSE, "P": {**_ARR, "minItems": 9, "maxItems": 9}},
     "/sensors": {"t": _NUM, "visible": {"type": "array", "items": {"type": "integer"}}, "z": _ARR},
     "/control": {"t": _NUM, "uR": _NUM, "uL": _NUM},
@@ -226,8 +231,8 @@ def write_run(
         w.message("/nominal", ns, {"t": tk, "x": n[0], "y": n[1], "theta": n[2], "uR": u[0], "uL": u[1]})
         w.message("/truth", ns, {"t": tk, "x": q[0], "y": q[1], "theta": q[2]})
         vis = ids[heard[k]]
-        w.message("/estimate", ns, {"t": tk, "x": e[0], "y": e[1], "theta": e[2], "P": rows["cov"][k],
-                                    "nis": rows["nis"][k], "nis_dof": int(vis.size), "ess": rows["ess"][k]})  # fmt: skip
+        est = {"t": tk, "x": e[0], "y": e[1], "theta": e[2], "P": rows["cov"][k]}
+        w.message("/estimate", ns, {**est, "nis": rows["nis"][k], "nis_dof": int(vis.size), "ess": rows["ess"][k]})
         pr = rows["prior"][k]
         w.message("/prior", ns, {"t": tk, "x": pr[0], "y": pr[1], "theta": pr[2], "P": rows["prior_cov"][k]})
         w.message("/sensors", ns, {"t": tk, "visible": vis.tolist(), "z": _json_rows(readings[k, vis])})

@@ -49,16 +49,23 @@ def sums(errors: StepErrors, rows: NDArray[np.int64]) -> dict[str, Array]:
     return out
 
 
-def write(path: Path, run_ids: list[str], by_point: dict[str, dict[str, Array]]) -> None:
-    """One chunk's sums, by point id, atomically."""
+def write(path: Path, run_ids: list[str], by_point: dict[str, dict[str, Array]]) -> bool:
+    """One chunk's sums, by point id, atomically; False (and nothing left behind) if it cannot be
+    written: these statistics are auxiliary, so a full disk is met where the results rows are
+    appended, and the report says over how many runs its per-step statistics are."""
     arrays = {f"{pid}/{name}": v for pid, s in by_point.items() for name, v in s.items()}
     tmp = path.with_name(path.name + ".tmp")
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with open(tmp, "wb") as f:
-        np.savez(f, run_ids=np.array(run_ids), **arrays)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with open(tmp, "wb") as f:
+            np.savez(f, run_ids=np.array(run_ids), **arrays)  # type: ignore[arg-type]
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except OSError:
+        tmp.unlink(missing_ok=True)
+        return False
+    return True
 
 
 @dataclass(frozen=True)

@@ -349,14 +349,18 @@ def run_chunk(chunk: Chunk) -> str:
     from .engine import simulate
 
     estimator = chunk.prepared[chunk.runs[0][0].point_id].estimator
-    outcome = simulate(model, plan, start, [run_seed(chunk.root_seed, rep) for _, rep in chunk.runs], estimator=estimator)
+    outcome = simulate(
+        model, plan, start, [run_seed(chunk.root_seed, rep) for _, rep in chunk.runs], estimator=estimator
+    )
     metrics = summarize(outcome.errors, model.dt)
     if chunk.steps_dir is not None:
         by_point: dict[str, list[int]] = {}
         for i, (pt, _) in enumerate(chunk.runs):
             by_point.setdefault(pt.point_id, []).append(i)
         sums = {pid: step_stats.sums(outcome.errors, np.array(idx)) for pid, idx in by_point.items()}
-        step_stats.write(Path(chunk.steps_dir) / f"{chunk.key}.npz", [run_id(pt.point_id, r) for pt, r in chunk.runs], sums)
+        step_stats.write(
+            Path(chunk.steps_dir) / f"{chunk.key}.npz", [run_id(pt.point_id, r) for pt, r in chunk.runs], sums
+        )
     rows = [
         make_row(
             pt, rep, chunk.root_seed, outcome.status[i], {k: float(v[i]) for k, v in metrics.items()}, outcome.reason[i]

@@ -374,7 +374,7 @@ def test_a_full_disk_while_appending_keeps_the_table_whole_and_resume_completes(
 
     def fsync(fd):
         calls["n"] += 1
-        if calls["n"] == 3:  # sweep.json, the first chunk's rows, then the disk is full
+        if calls["n"] == 5:  # sweep.json, the first chunk's step sums and rows, the second's step sums, full
             raise OSError(errno.ENOSPC, "No space left on device")
         real_fsync(fd)
 

@@ -103,7 +103,7 @@ def test_run_faults_are_reported_first_nonfinite_then_covariance():
 
 def rows_of(values, statuses=None):
     statuses = statuses or ["ok"] * len(values)
-    names = ("E_desired", "E_nominal", "rmse_position", "visible_mean", "blind_fraction", "nees_mean")
+    names = ("E_desired", "E_nominal", "rmse_position", "visible_mean", "blind_fraction", "nees_mean", "nis_mean")
     return [{"status": s, **dict.fromkeys(names, v)} for v, s in zip(values, statuses, strict=True)]
 
 

@@ -93,9 +93,11 @@ def simulate(
     start: EstimatorStart,
     seeds: Sequence[np.random.SeedSequence],
     record: bool = False,
-    estimator: Estimator = Estimator(),
+    estimator: Estimator | None = None,
 ) -> Outcome:
-    """Run ``len(seeds)`` independent closed loops; run i draws only from ``seeds[i]`` (and its children)."""
+    """Run ``len(seeds)`` independent closed loops; run i draws only from ``seeds[i]`` (and its children).
+    ``estimator``: which filter, default the EKF."""
+    estimator = estimator or Estimator()
     robot, sensing, dt = model.robot, model.sensing, float(model.dt)
     nom, C = plan.nominal, _f64(plan.gains.C)
     R, N, S = len(seeds), nom.u.shape[0], sensing.positions.shape[0]
@@ -163,7 +165,9 @@ def replay(
     return _errors(err, ok, np.zeros((1, N1 - 1), dtype=bool)), tr
 
 
-ROWS = 11  # of the kernel's err: to_desired, to_nominal, est_position_sq, est_heading_sq, nees, heard, nis, ess, J_z (3)
+ROWS = (
+    11  # of the kernel's err: to_desired, to_nominal, est_position_sq, est_heading_sq, nees, heard, nis, ess, J_z (3)
+)
 
 
 def _errors(err: np.ndarray, ok: np.ndarray, saturated: np.ndarray) -> StepErrors:

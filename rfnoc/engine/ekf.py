@@ -14,6 +14,7 @@ from . import sensing
 from .jit import inlined
 from .motion import arc_with_jacobians, wrap_angle
 
+
 @inlined
 def update(
     b: np.ndarray, model: int, sx: np.ndarray, sy: np.ndarray, z: np.ndarray, heard_ids: np.ndarray, count: int,

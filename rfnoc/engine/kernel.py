@@ -27,7 +27,6 @@ from .sensing import Field
 EKF, UKF, PF = 0, 1, 2  # estimator kinds (estimator.kind in the scenario)
 
 
-
 @inlined
 def estimator_init(kind, b, x0, P0, est_st):
     if kind == PF:
@@ -138,7 +137,7 @@ def run(
     x0, P0, t0, err, ok, saturated, record, tr_truth, tr_est, tr_cov, tr_prior, tr_prior_cov, tr_heard, tr_z, tr_u,
 ):  # fmt: skip
     """Simulate run ``i`` drawing from its PCG64 states (module docstring); write its row of
-    ``err [11, R, N+1]`` (rows: see ``rfnoc.engine.ROWS``), ``ok``, ``saturated`` and, if ``record``, of the trace arrays. Each
+    ``err [11, R, N+1]`` (rows: ``rfnoc.engine.ROWS``), ``ok``, ``saturated`` and, if ``record``, the trace. Each
     sample: hear, update, record, then (k < N) the control law, move, predict."""
     st, det_st, est_st = states[0], states[1], states[2]
     S, N = sx.shape[0], u_nom.shape[0]

@@ -14,7 +14,7 @@ import math
 import numpy as np
 
 from . import linalg, sensing
-from .jit import inlined, jit
+from .jit import jit
 from .motion import arc, arc_with_jacobians, wrap_angle
 from .sensing import Field
 
