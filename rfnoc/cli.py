@@ -108,7 +108,7 @@ def compile_engine() -> None:
     from . import engine
 
     if engine.needs_compile():
-        err.print(f"compiling the engine once, ~10 s (cached in {engine.kernel_cache_dir() or 'rfnoc/engine'})",
+        err.print(f"compiling the engine once, ~30 s (cached in {engine.kernel_cache_dir() or 'rfnoc/engine'})",
                   highlight=False)  # fmt: skip
         engine.warm_up()
 
@@ -254,7 +254,9 @@ def sweep_command(
             from . import budget, executors
 
             runs = math.prod(len(a.values) for a in axes) * seeds
-            if budget.serial_is_faster(runs, sc.time.steps, sc.sensors.count(), sc.particles()):
+            pf_swept = any(a.path == "estimator.kind" and "pf" in a.values for a in axes)
+            particles = sc.estimator.particles if pf_swept else sc.particles()
+            if budget.serial_is_faster(runs, sc.time.steps, sc.sensors.count(), particles):
                 workers = 1  # starting worker processes would cost more than they save
             else:
                 executors.start_local_workers()  # its start-up overlaps the planning below

@@ -15,7 +15,7 @@ import numpy as np
 
 from . import __version__
 from .core.closed_loop import Estimator, EstimatorStart, Model, Plan, Trace
-from .core.metrics import METRICS, StepErrors, summarize
+from .core.metrics import METRICS, StepErrors, initial_spread, summarize
 from .core.nominal import InfeasibleTrajectory, flatness_nominal, tracking_nominal
 from .core.riccati import nominal_gains
 from .log import Filtered, LogWriter, open_log, write_run
@@ -261,7 +261,7 @@ def replay(source: Path, changes: dict[str, Any], out_dir: Path | None = None, f
                             readings, log.control)  # fmt: skip
     u_max = np.array([scenario.robot.u_max_right, scenario.robot.u_max_left])
     errors.saturated[0] = np.any(np.isclose(np.abs(log.control), u_max, rtol=0, atol=1e-12), axis=1)
-    status, reason = errors.status(p.model.sensing.range, p.model.dt)[0]
+    status, reason = errors.status(p.model.sensing.range, p.model.dt, initial_spread(p.start.covariance))[0]
     e = scenario.estimator
     name = f"{source.name.removesuffix('.mcap')}-{e.kind}{'-neg' if e.negative_information else ''}.mcap"
     record = {k: v for k, v in meta.items() if k in ("seed", "rep", "seed_entropy")}

@@ -154,12 +154,16 @@ def sweep_report(path: Path, tolerance: float = 2.0) -> SweepReport:
     if not results.exists():
         raise ReportError(f"{path}: the sweep has no results yet")
     rows, torn = read_results(results)
-    groups: dict[tuple[Any, ...], list[dict[str, Any]]] = {}
+    groups: dict[tuple[str, ...], list[dict[str, Any]]] = {}
     for r in rows:
-        groups.setdefault(tuple(_value(r[a]) for a in axes), []).append(r)
+        groups.setdefault(tuple(r[a] for a in axes), []).append(r)  # the cells: a list value is hashable there
+
+    def order(key: tuple[str, ...]) -> list[tuple[str, Any]]:
+        return [(str(type(v)), v if not isinstance(v, list) else str(v)) for v in map(_value, key)]
+
     points = []
-    for key in sorted(groups, key=lambda k: [(str(type(v)), v if not isinstance(v, list) else str(v)) for v in k]):
-        entry = summarize_group(dict(zip(axes, key, strict=True)), groups[key])
+    for key in sorted(groups, key=order):
+        entry = summarize_group(dict(zip(axes, map(_value, key), strict=True)), groups[key])
         entry["point"] = groups[key][0]["point"]
         for m in ("E_nominal", "rmse_position"):
             finite = [float(r[m]) for r in groups[key] if math.isfinite(float(r[m]))]

@@ -8,7 +8,7 @@ import scipy.integrate
 import scipy.stats
 
 from rfnoc.core.ekf import Belief
-from rfnoc.core.metrics import METRICS, StepErrors, nees, summarize
+from rfnoc.core.metrics import METRICS, StepErrors, initial_spread, nees, summarize
 from rfnoc.stats import critical_ranges, summarize_group
 
 
@@ -188,3 +188,17 @@ def test_the_critical_range_counts_from_the_largest_range_and_includes_the_toler
            [(2.0, 0.1, 9.0), (3.0, 0.1, 4.0), (2.0, 0.3, 30.0), (3.0, 0.3, 10.0)]]  # fmt: skip
     got = {c["noise.std"]: c["critical_range"] for c in critical_ranges(two, ["sensing.range", "noise.std"], 2.0)}
     assert got == {0.1: 3.0, 0.3: 3.0}
+
+
+def test_the_divergence_limit_grows_with_a_wide_initial_belief():
+    e = hand_errors()
+    e.est_position_sq = np.zeros((2, 4))
+    e.est_position_sq[:, 1] = 5.0**2  # 5 m off at t = dt
+    P0 = np.array([np.diag([1.0, 1.0, 0.01]), np.diag([4.0, 3.0, 0.01])])
+    spread = initial_spread(P0)
+    np.testing.assert_allclose(spread, [1.0, 2.0], rtol=1e-15)
+    (s0, r0), (s1, r1) = e.status(2.0, dt=0.5, initial_spread=spread)  # limits max(4, 3) = 4 and max(4, 6) = 6
+    assert s0 == "diverged" and "twice the sensing range, 4.00 m" in r0
+    assert s1 == "ok"
+    e.est_position_sq[1, 2] = 6.5**2
+    assert "three initial standard deviations, 6.00 m" in e.status(2.0, dt=0.5, initial_spread=spread)[1][1]

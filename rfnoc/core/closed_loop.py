@@ -19,7 +19,7 @@ from numpy.typing import NDArray
 from . import ekf
 from .ekf import Belief
 from .kinematics import Robot, arc, wrap_angle
-from .metrics import StepErrors
+from .metrics import StepErrors, initial_spread
 from .noise import NoiseModel, NoiseStreams, actuator_noise, measurement_noise
 from .nominal import Nominal
 from .riccati import Gains
@@ -177,5 +177,5 @@ def simulate(
             if record:
                 tr.control[:, k, 0], tr.control[:, k, 1] = uR, uL
 
-    verdicts = err.status(rng[:, 0], dt)
+    verdicts = err.status(rng[:, 0], dt, initial_spread(np.broadcast_to(np.asarray(start.covariance), (R, 3, 3))))
     return Outcome(err, [v[0] for v in verdicts], [v[1] for v in verdicts], tr if record else None)

@@ -104,16 +104,22 @@ class StepErrors:
             None if nis is None else nis[None],
         )  # fmt: skip
 
-    def status(self, sensing_range: float | Array, dt: float) -> list[tuple[str, str]]:
+    def status(self, sensing_range: float | Array, dt: float, initial_spread: float | Array = 0.0
+               ) -> list[tuple[str, str]]:  # fmt: skip
         """``(status, reason)`` of each run: ``("ok", "")`` or its first fault.
 
-        ``nonfinite``: a NaN or infinity appeared; ``covariance``: the EKF covariance
+        ``nonfinite``: a NaN or infinity appeared; ``covariance``: the estimator's covariance
         stopped being positive definite; ``diverged``: the position estimate strayed more
         than twice the sensing range from the truth, so the sensors it hears no longer
-        match where it thinks it is.
+        match where it thinks it is, or, if that is larger, more than three standard
+        deviations of the initial belief (``initial_spread``, see :func:`initial_spread`):
+        an estimate still within what it was told at the start has not lost the robot.
         """
         finite = np.isfinite(self.est_position_sq) & np.isfinite(self.to_nominal)
-        limit = 2.0 * np.broadcast_to(np.asarray(sensing_range, dtype=float), self.to_nominal.shape[:1])
+        runs = self.to_nominal.shape[:1]
+        twice = 2.0 * np.broadcast_to(np.asarray(sensing_range, dtype=float), runs)
+        spread = 3.0 * np.broadcast_to(np.asarray(initial_spread, dtype=float), runs)
+        limit = np.maximum(twice, spread)
         with np.errstate(invalid="ignore"):
             diverged = self.est_position_sq > (limit * limit)[:, None]
         out = []
@@ -123,15 +129,23 @@ class StepErrors:
                 out.append(("nonfinite", f"the state or estimate became NaN or infinite at t = {k * dt:.1f} s"))
             elif not self.covariance_ok[r].all():
                 k = int(np.argmin(self.covariance_ok[r]))
-                out.append(("covariance", f"the EKF covariance stopped being positive definite at t = {k * dt:.1f} s"))
+                out.append(
+                    ("covariance", f"the estimator's covariance stopped being positive definite at t = {k * dt:.1f} s")
+                )
             elif diverged[r].any():
                 k = int(np.argmax(diverged[r]))
                 off = float(np.sqrt(self.est_position_sq[r, k]))
+                why = "twice the sensing range" if twice[r] >= spread[r] else "three initial standard deviations"
                 out.append(("diverged", f"the position estimate was {off:.2f} m off at t = {k * dt:.1f} s "
-                                        f"(limit: twice the sensing range, {limit[r]:.2f} m)"))  # fmt: skip
+                                        f"(limit: {why}, {limit[r]:.2f} m)"))  # fmt: skip
             else:
                 out.append(("ok", ""))
         return out
+
+
+def initial_spread(P0: Array) -> Array:
+    """The initial belief's position standard deviation along its widest axis, per run (P0 ``[..., 3, 3]``)."""
+    return np.sqrt(np.linalg.eigvalsh(np.asarray(P0, dtype=float)[..., :2, :2])[..., -1])
 
 
 def _errors(truth: tuple[Array, Array, Array], b: Belief, desired: Array, nominal: Array) -> dict[str, Any]:

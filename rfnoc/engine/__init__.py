@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 
 from ..core.closed_loop import Estimator, EstimatorStart, Model, Outcome, Plan, Trace
-from ..core.metrics import StepErrors
+from ..core.metrics import StepErrors, initial_spread
 from ..core.noise import DETECTION, ESTIMATOR, INITIAL_TRUTH, NoiseModel, child
 
 ENGINE_DIR = Path(__file__).parent
@@ -128,7 +128,7 @@ def simulate(
     if compiling:
         _mark_compiled()
     errors = _errors(err, ok, saturated)
-    verdicts = errors.status(rng, dt)
+    verdicts = errors.status(rng, dt, initial_spread(P0))
     return Outcome(errors, [v[0] for v in verdicts], [v[1] for v in verdicts], tr if record else None)
 
 

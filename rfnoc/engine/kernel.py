@@ -53,13 +53,14 @@ def estimator_update(kind, negative, threshold, roughening, b, est_st, f, z, hea
     if kind == PF:
         return pf.update(b, est_st, f, z, heard, heard_ids, count, z_mean, z_var, negative, threshold, roughening)
     nis = np.nan
-    if negative:
-        if count > 0:
-            nis = gaussian_update(kind, b.copy(), f, z, heard_ids, count, z_mean, z_var)
-        gaussian.negative_information(b, f, heard)
-        gaussian_update(kind, b, f, z, heard_ids, count, z_mean, z_var)
-    else:
-        nis = gaussian_update(kind, b, f, z, heard_ids, count, z_mean, z_var)
+    passes = 2 if negative and count > 0 else 1
+    for p in range(passes):  # one call site, so the update is compiled into the loop once
+        last = p == passes - 1
+        if last and negative:
+            gaussian.negative_information(b, f, heard)
+        r = gaussian_update(kind, b if last else b.copy(), f, z, heard_ids, count, z_mean, z_var)
+        if p == 0:
+            nis = r
     return nis, np.nan
 
 

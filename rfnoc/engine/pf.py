@@ -7,8 +7,8 @@ likelihood, N(z_j; rho(d_j), var) over the heard sensors, and with negative info
 the heard-set likelihood of every sensor, P_d(d_j) if heard and 1 - P_d(d_j) if not (each
 floored at :data:`detection.FLOOR`). When the effective sample size 1 / sum w^2 falls below
 ``threshold`` x n, systematic resampling, then roughening (Gordon et al. 1993): each component
-jittered by K E n^(-1/3), E its spread over the cloud. Every draw comes from the estimator's
-own stream ``st``, so the truth's noise does not depend on the filter.
+jittered by K E n^(-1/3), E its spread (max - min) over the cloud before resampling. Every draw
+comes from the estimator's own stream ``st``, so the truth's noise does not depend on the filter.
 """
 
 from __future__ import annotations
@@ -146,7 +146,17 @@ def update(
 
 @jit
 def resample(b: np.ndarray, st: np.ndarray, n: int, roughening: float) -> None:
-    """Systematic resampling into the scratch half, copied back with equal weights; then roughening."""
+    """Systematic resampling into the scratch half, copied back with equal weights; then roughening,
+    with the spread E of the cloud before resampling (so a cloud resampled onto one particle is still
+    jittered, and its covariance stays positive definite)."""
+    mt = _heading_mean(b, n, False)
+    lo = np.full(3, np.inf)
+    hi = np.full(3, -np.inf)
+    for m in range(n):
+        v = (b[m], b[n + m], wrap_angle(b[2 * n + m] - mt))
+        for d in range(3):
+            lo[d] = min(lo[d], v[d])
+            hi[d] = max(hi[d], v[d])
     u = random.next_double(st) / n
     i, cum = 0, b[3 * n]
     for m in range(n):
@@ -159,14 +169,6 @@ def resample(b: np.ndarray, st: np.ndarray, n: int, roughening: float) -> None:
         b[m], b[n + m], b[2 * n + m], b[3 * n + m] = b[4 * n + m], b[5 * n + m], b[6 * n + m], 1.0 / n
     if roughening <= 0.0:
         return
-    mt = _heading_mean(b, n, False)
-    lo = np.full(3, np.inf)
-    hi = np.full(3, -np.inf)
-    for m in range(n):
-        v = (b[m], b[n + m], wrap_angle(b[2 * n + m] - mt))
-        for d in range(3):
-            lo[d] = min(lo[d], v[d])
-            hi[d] = max(hi[d], v[d])
     k = roughening * n ** (-1.0 / 3.0)
     for m in range(n):
         b[m] += k * (hi[0] - lo[0]) * random.standard_normal(st)
