@@ -9,9 +9,16 @@ heard state's likelihood (P_d(d) if heard, 1 - P_d(d) if not), with the detectio
 written as a probit, ``P_d(d) = (1 - miss) Phi((range - d) / e)`` (e = 0: the hard rule, a
 truncation; e = 1.702 width: the logistic edge), gives d's posterior mean and variance in closed
 form; the belief is then conditioned on that, exactly as a scalar Kalman update of d would.
-The variance of d may shrink at most to :data:`VARIANCE_FLOOR` of its prior per sensor and step,
-so the covariance cannot collapse on a rim it only crossed in the linearisation. A heard sensor
-whose estimated distance is beyond the range pulls the estimate back inside it this way.
+A sensor is used only where the belief comes within :data:`GATE` standard deviations of the rim
+on the side its state rules out; farther, the factor is flat over the belief (above 0.977).
+Conditioning on the same constraint at every step over-counts it (each moment match truncates the
+tail the last one left), so the variance of d may shrink at most to :data:`VARIANCE_FLOOR` of its
+prior per sensor and step and never, through a detection edge, below :data:`MIN_STD` squared:
+the covariance cannot collapse on a rim. Measured with the EKF on the paper scenario, 100 seeds:
+with the gate at 1, 2, 3 sigma and no absolute floor, 1 %, 0 %, 3 % of the runs diverged at 2 m
+and 1 in 50 collapsed at 3 m; with the floor, none at 2, 3 and 4 m (and using a sensor only when
+the estimate is on the wrong side of its rim, 15 % of 200 diverged at 2 m). A heard sensor whose
+estimated distance is beyond the range pulls the estimate back inside it.
 """
 
 from __future__ import annotations
@@ -27,6 +34,8 @@ from .sensing import Field
 
 STATE_SIZE = 9
 VARIANCE_FLOOR = 0.1
+GATE = 2.0
+MIN_STD = 0.02  # m
 LOGISTIC_AS_PROBIT = 1.702  # logistic(t) ~ Phi(t / 1.702), within 0.01 everywhere
 _SQRT2, _SQRT2PI = math.sqrt(2.0), math.sqrt(2.0 * math.pi)
 
@@ -93,8 +102,8 @@ def negative_information(b: np.ndarray, f: Field, heard: np.ndarray) -> None:
         if not s2 > 0.0:
             continue
         sign = -1.0 if heard[j] else 1.0
-        if sign * (mu - f.range_) > 0.0:
-            continue  # the estimate is on the side the heard state implies: nothing is re-applied
+        if sign * (mu - f.range_) > GATE * math.sqrt(s2 + e * e):
+            continue  # the belief lies well on the side the heard state implies
         m, v = probit_moments(mu, s2, f.range_, e, sign, f.miss)
-        v = max(v, VARIANCE_FLOOR * s2)
+        v = max(v, VARIANCE_FLOOR * s2, min(s2, MIN_STD * MIN_STD))
         condition_on_position(b, ux, uy, m - mu, s2 - v)
