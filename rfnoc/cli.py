@@ -331,7 +331,7 @@ def execute_with_progress(plan: SweepPlan, executor: str, workers: int, schedule
 
 SHORT = {"E_desired": "E_des", "E_nominal": "E_nom", "rmse_position": "RMSE_pos", "visible_mean": "heard",
          "blind_fraction": "blind", "nees_mean": "NEES", "nees_in_band": "NEES in band",
-         "nis_mean": "NIS/dof"}  # fmt: skip
+         "nis_mean": "NIS/dof", "nis_in_band": "NIS in band"}  # fmt: skip
 
 
 def aggregate_table(agg: list[dict[str, Any]], plan: SweepPlan) -> Table:
@@ -394,7 +394,8 @@ def report_command(
             for table in run_tables(runs, compare):
                 out.print(table)
         for sr in sweep_reports:
-            out.print(sweep_table(sr))
+            for table in sweep_tables(sr):
+                out.print(table)
     if plot is not None or animate is not None:
         write_figures(runs, sweep_reports, plot, animate, frame_every, force)
 
@@ -426,21 +427,37 @@ def run_tables(runs: list[Any], compare: bool) -> list[Table]:
     return [t]
 
 
-def sweep_table(sr: Any) -> Table:
-    t = Table(title=f"{sr.path}: mean ± 95 % CI over ok runs ({sr.seeds} seeds per point)")
+def sweep_tables(sr: Any) -> list[Table]:
+    """A sweep report as two tables, tracking and estimation, one row per grid point each."""
     axes = sr.axes
     bound = bool(sr.timelines)
-    extra = ["PCRB", "NEES avg in band"] if bound else []
-    for name in [*(a.split(".")[-1] for a in axes), "runs", "failed", "diverged", "E_nom median", "RMSE median",
-                 *extra, *(SHORT[m] for m in AGGREGATED)]:  # fmt: skip
-        t.add_column(name, justify="right", no_wrap=True)
+    keys = [a.split(".")[-1] for a in axes]
+    ci = lambda p, m: f"{p[m]:.3g}±{p[m + '_ci95']:.1g}"  # noqa: E731
+    track = Table(title=f"{sr.path}: tracking, mean ± 95 % CI over ok runs ({sr.seeds} seeds per point)")
+    est = Table(title=f"{sr.path}: estimation, mean ± 95 % CI over ok runs")
+    for name in [*keys, "runs", "failed", "diverged", "E_nom median", "E_nom", "E_des", "blind"]:
+        track.add_column(name, justify="right", no_wrap=True)
+    for name in [*keys, "RMSE median", "RMSE_pos", *(["PCRB"] if bound else []), "NEES", "NEES in band",
+                 *(["NEES avg in band"] if bound else []), "NIS/dof", "NIS in band"]:  # fmt: skip
+        est.add_column(name, justify="right", no_wrap=True)
     for p in sr.points:
-        cells = [str(p[a]) for a in axes] + [str(p["runs"]), f"{p['failed']:.0%}", f"{p['diverged']:.0%}"]
-        cells += [f"{p['E_nominal_median']:.3g}", f"{p['rmse_position_median']:.3g}"]
-        if bound:
-            cells += [f"{p.get('pcrb_position', float('nan')):.3g}", f"{p.get('nees_avg_in_band', float('nan')):.0%}"]
-        cells += [f"{p[m]:.3g}±{p[m + '_ci95']:.1g}" for m in AGGREGATED]
-        t.add_row(*cells)
+        coords = [str(p[a]) for a in axes]
+        track.add_row(
+            *coords,
+            str(p["runs"]),
+            f"{p['failed']:.0%}",
+            f"{p['diverged']:.0%}",
+            f"{p['E_nominal_median']:.3g}",
+            ci(p, "E_nominal"),
+            ci(p, "E_desired"),
+            ci(p, "blind_fraction"),
+        )
+        cells = [*coords, f"{p['rmse_position_median']:.3g}", ci(p, "rmse_position")]
+        cells += [f"{p.get('pcrb_position', float('nan')):.3g}"] if bound else []
+        cells += [ci(p, "nees_mean"), ci(p, "nees_in_band")]
+        cells += [f"{p.get('nees_avg_in_band', float('nan')):.0%}"] if bound else []
+        cells += [ci(p, "nis_mean"), ci(p, "nis_in_band")]
+        est.add_row(*cells)
     captions = []
     for c in sr.critical:
         where = ", ".join(
@@ -451,11 +468,14 @@ def sweep_table(sr: Any) -> Table:
         best = c["best_median_E_nominal"]
         rule = f"median E_nominal within {sr.tolerance:g}x the best, {best:.3g}"
         captions.append(f"critical range{' (' + where + ')' if where else ''}: {span} ({rule})")
-    if bound:
-        captions.append("PCRB: the posterior Cramér-Rao bound from the readings alone (time RMS, over the runs' "
-                        "truths); an estimator that uses the heard set can beat it")  # fmt: skip
-    t.caption = "\n".join(captions) or None
-    return t
+    track.caption = "\n".join(captions) or None
+    est.caption = (
+        "NEES: e' P^-1 e (3 when consistent); NIS/dof: 1 when consistent; in band: share of samples inside the "
+        "95 % chi-square band" + ("; NEES avg in band: share of samples whose run-averaged NEES is inside its band; "
+        "PCRB: the posterior Cramér-Rao bound from the readings alone (time RMS, over the runs' truths): an "
+        "estimator that uses the heard set can beat it" if bound else "")
+    )  # fmt: skip
+    return [track, est]
 
 
 def report_csv(runs: list[Any], sweeps: list[Any]) -> str:

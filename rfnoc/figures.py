@@ -197,21 +197,31 @@ def bound_figure(report: SweepReport) -> Figure:
 
 
 def consistency_figure(report: SweepReport) -> Figure:
-    """Run-averaged NEES and NIS per dof against time with their 95 % bands, one row per grid point."""
+    """Per grid point (a row): the RMSE over its runs against time with the readings-only PCRB (over
+    the runs' truths, and along the nominal), and the run-averaged NEES and NIS per dof with their
+    95 % bands."""
     tls = report.timelines or {}
     pts = [p for p in report.points if p["point"] in tls]
-    fig = Figure(figsize=(12, 2.2 * max(1, len(pts)) + 0.6), layout="constrained")
-    axes = fig.subplots(max(1, len(pts)), 2, squeeze=False)
+    fig = Figure(figsize=(16, 2.2 * max(1, len(pts)) + 0.6), layout="constrained")
+    axes = fig.subplots(max(1, len(pts)), 3, squeeze=False)
     for row, p in zip(axes, pts, strict=False):
         tl = tls[p["point"]]
         name = ", ".join(f"{a.split('.')[-1]}={p[a]}" for a in report.axes)
-        for ax, (label, (avg, lo, hi)) in zip(row, (("NEES", tl.nees), ("NIS / dof", tl.nis)), strict=True):
+        ax = row[0]
+        ax.plot(tl.t, tl.rmse, color="k", lw=0.8, label="RMSE over the runs")
+        ax.plot(tl.t, tl.pcrb, color="tab:red", lw=1, ls="--", label="PCRB (runs' truths)")
+        ax.plot(tl.t, tl.pcrb_nominal, color="tab:blue", lw=1, ls=":", label="PCRB (nominal)")
+        ax.set_yscale("log")
+        ax.set_ylabel("position (m)")
+        ax.set_title(name, fontsize=8)
+        for ax, (label, (avg, lo, hi)) in zip(row[1:], (("NEES", tl.nees), ("NIS / dof", tl.nis)), strict=True):
             ax.fill_between(tl.t, lo, hi, color="tab:green", alpha=0.25, lw=0, label="95 % band")
             ax.plot(tl.t, avg, color="k", lw=0.8, label=f"run average ({p['runs']} runs)")
             ax.set_yscale("log")
             ax.set_ylabel(label)
             ax.set_title(name, fontsize=8)
     axes[0, 0].legend(fontsize=7)
+    axes[0, 1].legend(fontsize=7)
     for ax in axes[-1]:
         ax.set_xlabel("t (s)")
     return fig

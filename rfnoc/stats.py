@@ -11,8 +11,8 @@ from typing import Any
 import numpy as np
 
 RANGE_PATH = "sensing.range"
-AGGREGATED = ("E_desired", "E_nominal", "rmse_position", "visible_mean", "blind_fraction", "nees_mean",
-              "nis_mean")  # fmt: skip
+AGGREGATED = ("E_desired", "E_nominal", "rmse_position", "visible_mean", "blind_fraction", "nees_mean", "nees_in_band",
+              "nis_mean", "nis_in_band")  # fmt: skip
 
 
 def t_quantile_975(dof: int) -> float:

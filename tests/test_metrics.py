@@ -103,7 +103,17 @@ def test_run_faults_are_reported_first_nonfinite_then_covariance():
 
 def rows_of(values, statuses=None):
     statuses = statuses or ["ok"] * len(values)
-    names = ("E_desired", "E_nominal", "rmse_position", "visible_mean", "blind_fraction", "nees_mean", "nis_mean")
+    names = (
+        "E_desired",
+        "E_nominal",
+        "rmse_position",
+        "visible_mean",
+        "blind_fraction",
+        "nees_mean",
+        "nees_in_band",
+        "nis_mean",
+        "nis_in_band",
+    )
     return [{"status": s, **dict.fromkeys(names, v)} for v, s in zip(values, statuses, strict=True)]
 
 
