@@ -314,3 +314,25 @@ def test_the_estimator_splits_batches_and_the_per_run_fields_do_not(paper):
         keys[c["estimator.kind"], c["estimator.negative_information"]].add(p.batch_key)
     assert all(len(k) == 1 for k in keys.values())  # the two ranges share a batch
     assert len(set().union(*keys.values())) == 4  # each estimator setting has its own
+
+
+@pytest.mark.parametrize("miss", [0.0, 0.25])
+def test_the_particle_weights_carry_the_heard_set_likelihood(miss):
+    """Hard detection: P_d = 1 - miss within range, 0 beyond; weights times P_d (heard) or 1 - P_d
+    (not heard) for every sensor, floored, times the readings' likelihood of the heard ones."""
+    n = 5_000
+    sx, sy = np.array([0.0, 3.0, -2.5, 30.0]), np.array([0.0, 1.0, 2.0, 30.0])
+    f = sensing.Field(sx, sy, 0, 2.0, 4.0, 1 / 16, detection.HARD, 0.0, miss)
+    b = np.empty(pf.state_size(n))
+    st = np.array(K.random.state_of(np.random.SeedSequence(5)), dtype=np.uint64)
+    pf.init(b, np.array([0.5, 0.8, 0.0]), np.diag([2.0, 2.0, 0.01]), st)
+    px, py = b[:n].copy(), b[n : 2 * n].copy()
+    heard = np.array([True, False, False, False])
+    z = np.array([0.3, 0.0, 0.0, 0.0])
+    pf.update(b, st, f, z, heard, np.array([0, 1, 2, 3]), 1, 0.0, 0.04, True, 0.0, 0.0)
+    d2 = (px[:, None] - sx) ** 2 + (py[:, None] - sy) ** 2
+    pd = np.where(d2 <= 4.0, 1.0 - miss, 0.0)
+    factor = np.where(heard, np.maximum(pd, detection.FLOOR), np.maximum(1 - pd, detection.FLOOR)).prod(axis=1)
+    rho = np.where(d2[:, 0] <= 4.0, (d2[:, 0] - 4.0) ** 2 / 16, 0.0)
+    w = factor * np.exp(-0.5 * (0.3 - rho) ** 2 / 0.04)
+    np.testing.assert_allclose(b[3 * n : 4 * n], w / w.sum(), rtol=1e-9, atol=1e-300)

@@ -47,18 +47,28 @@ def init(b: np.ndarray, x0: np.ndarray, P0: np.ndarray, st: np.ndarray) -> None:
 
 
 @inlined
+def _near_wrap(d: float) -> float:
+    """The difference of two angles in [-pi, pi), wrapped into [-pi, pi] with a branch (no modulo)."""
+    if d > math.pi:
+        return d - 2.0 * math.pi
+    if d < -math.pi:
+        return d + 2.0 * math.pi
+    return d
+
+
+@inlined
 def _heading_mean(b: np.ndarray, n: int, weighted: bool) -> float:
-    s = c = 0.0
+    """The (weighted) mean of the headings' residuals about the first particle's, added to it and wrapped:
+    the mean on the circle for any cloud narrower than a half turn, without a sine per particle."""
+    ref, s = b[2 * n], 0.0
     for i in range(n):
-        w = b[3 * n + i] if weighted else 1.0
-        s += w * math.sin(b[2 * n + i])
-        c += w * math.cos(b[2 * n + i])
-    return math.atan2(s, c)
+        s += (b[3 * n + i] if weighted else 1.0 / n) * _near_wrap(b[2 * n + i] - ref)
+    return wrap_angle(ref + s)
 
 
 @jit
 def summary(b: np.ndarray, out: np.ndarray) -> None:
-    """The weighted mean (heading: the circular mean) and covariance (heading residuals wrapped)."""
+    """The weighted mean (heading: see :func:`_heading_mean`) and covariance (heading residuals wrapped)."""
     n = b.shape[0] // 7
     mx = my = 0.0
     for i in range(n):
@@ -68,7 +78,7 @@ def summary(b: np.ndarray, out: np.ndarray) -> None:
     p = np.zeros(6)
     for i in range(n):
         w = b[3 * n + i]
-        d0, d1, d2 = b[i] - mx, b[n + i] - my, wrap_angle(b[2 * n + i] - mt)
+        d0, d1, d2 = b[i] - mx, b[n + i] - my, _near_wrap(b[2 * n + i] - mt)
         p[0] += w * d0 * d0
         p[1] += w * d0 * d1
         p[2] += w * d0 * d2
@@ -96,6 +106,19 @@ def update(
     logw = b[4 * n : 5 * n]  # scratch
     half_w = 0.5 / z_var
     top = -np.inf
+    hard = f.detection == detection.HARD  # P_d is 1 - miss or 0: four log factors, taken once
+    in_heard, out_heard = detection.log_heard(1.0 - f.miss), detection.log_heard(0.0)
+    in_unheard = detection.log_not_heard(1.0 - f.miss)
+    near = np.empty(S, dtype=np.int64)  # the sensors whose factor can differ from 1 for some particle
+    n_near = 0
+    if negative and hard:
+        x0, x1, y0, y1 = b[:n].min(), b[:n].max(), b[n : 2 * n].min(), b[n : 2 * n].max()
+        for j in range(S):
+            gx = max(x0 - f.sx[j], 0.0, f.sx[j] - x1)  # the cloud's bounding box to the sensor
+            gy = max(y0 - f.sy[j], 0.0, f.sy[j] - y1)
+            if heard[j] or gx * gx + gy * gy <= f.range2:
+                near[n_near] = j
+                n_near += 1
     for i in range(n):
         px, py, w = b[i], b[n + i], b[3 * n + i]
         ll = 0.0
@@ -108,7 +131,15 @@ def update(
             zhat[a] += w * h[a]
             for c in range(a + 1):
                 E2[a, c] += w * h[a] * h[c]
-        if negative:
+        if negative and hard:
+            for a in range(n_near):
+                j = near[a]
+                dx, dy = px - f.sx[j], py - f.sy[j]
+                if dx * dx + dy * dy <= f.range2:
+                    ll += in_heard if heard[j] else in_unheard
+                elif heard[j]:
+                    ll += out_heard  # (not heard and out of range: log 1)
+        elif negative:
             for j in range(S):
                 dx, dy = px - f.sx[j], py - f.sy[j]
                 p = sensing.probability(f, dx * dx + dy * dy)
