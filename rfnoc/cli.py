@@ -108,7 +108,7 @@ def compile_engine() -> None:
     from . import engine
 
     if engine.needs_compile():
-        err.print(f"compiling the engine once, ~30 s (cached in {engine.kernel_cache_dir() or 'rfnoc/engine'})",
+        err.print(f"compiling the engine once, ~40 s (cached in {engine.kernel_cache_dir() or 'rfnoc/engine'})",
                   highlight=False)  # fmt: skip
         engine.warm_up()
 

@@ -101,7 +101,8 @@ def test_a_run_is_the_same_alone_and_in_any_batch():
 
 
 def test_the_engine_is_compiled_once_and_cached_by_source():
-    assert not engine.needs_compile()  # the tests above compiled it in this process
+    engine.warm_up()  # compiles (or loads) both kernels and marks the cache
+    assert not engine.needs_compile()
     where = engine.kernel_cache_dir()
     assert where is not None
     if not os.environ.get("NUMBA_CACHE_DIR"):

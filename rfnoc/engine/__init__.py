@@ -64,8 +64,9 @@ _MARK = ".compiled"
 
 
 def needs_compile() -> bool:
-    """Whether the next :func:`simulate` in this process compiles the kernel (about 10 s) first."""
-    if _kernel.cache_info().currsize and _kernel().kernel.run_batch.signatures:
+    """Whether the kernels still need compiling (about 40 s, once): :func:`warm_up` compiles both and
+    leaves a mark in the cache directory."""
+    if _kernel.cache_info().currsize and _kernel().kernel.run_batch.signatures and _kernel().kernel.replay.signatures:
         return False
     where = kernel_cache_dir()
     return where is None or not (where / _MARK).exists()
@@ -115,7 +116,6 @@ def simulate(
         np.zeros((*shape, S if record else 0), dtype=bool), np.empty((*shape, S if record else 0)),
         np.empty((R, N, 2) if record else (0, 0, 2)), np.empty((*shape, 3)), np.empty((*shape, 3, 3)),
     )  # fmt: skip
-    compiling = needs_compile()
     k = _kernel()
     a, zm = model.actuator_noise, model.measurement_noise
     k.kernel.run_batch(
@@ -125,8 +125,6 @@ def simulate(
         _noise_kind(k, zm), _per_run(zm.mean, R), _per_run(zm.scale, R), x0, P0, t0, err, ok, saturated, record,
         tr.truth, tr.estimate, tr.covariance, tr.prior, tr.prior_covariance, tr.heard, tr.readings, tr.control,
     )  # fmt: skip
-    if compiling:
-        _mark_compiled()
     errors = _errors(err, ok, saturated)
     verdicts = errors.status(rng, dt, initial_spread(P0))
     return Outcome(errors, [v[0] for v in verdicts], [v[1] for v in verdicts], tr if record else None)
@@ -219,8 +217,8 @@ def _mark_compiled() -> None:
 
 
 def warm_up() -> None:
-    """Compile the kernel now (or load it from the cache), on a one-step, one-sensor problem:
-    numba specialises on types, not sizes, so this serves every later call."""
+    """Compile the kernels now, the closed loop's and replay's (or load them from the cache), on a
+    one-step, one-sensor problem: numba specialises on types, not sizes, so this serves every later call."""
     from ..core.kinematics import Robot
     from ..core.noise import NoiseModel
     from ..core.nominal import Nominal
@@ -232,4 +230,10 @@ def warm_up() -> None:
                   NoiseModel("gaussian", 0.0, 0.1), 0.1)  # fmt: skip
     plan = Plan(Nominal(z(2), z((2, 3)), z((2, 3)), z((1, 2))), Gains(z((2, 3, 3)), z((1, 2, 3))))
     start = EstimatorStart(z(3), np.eye(3))
+    compiling = needs_compile()
     simulate(model, plan, start, [np.random.SeedSequence(0)], record=True)  # record is a value, not a type
+    one = np.zeros((2, 3))
+    replay(model, start, Estimator(), np.random.SeedSequence(0), one, one, one, np.zeros((2, 1), dtype=bool),
+           np.zeros((2, 1)), np.zeros((1, 2)))  # fmt: skip
+    if compiling:
+        _mark_compiled()
