@@ -86,7 +86,37 @@ def main() -> None:
         s = sweep(tmp / f"cost-{kind}", a.seeds, a.workers, *args)
         runs = 2 * a.seeds
         print(f"{kind}: {runs / s:,.0f} runs/s, {s / runs / 600 * a.workers * 1e6:.2f} us per run-step per worker")
+    print("(the EKF's 400 runs take a fraction of a second: the sweep's start-up dominates its figure)")
+    in_process()
     shutil.rmtree(tmp)
+
+
+def in_process(runs: int = 100) -> None:
+    """Per run-step in this process, the compiled engine alone (best of 3), paper scenario at 2 and 4 m."""
+    import numpy as np
+
+    from rfnoc.core.closed_loop import Estimator
+    from rfnoc.engine import simulate
+    from rfnoc.experiment import prepare
+    from rfnoc.scenario import load_scenario, override
+
+    print(f"\n## in-process cost per run-step (compiled engine, {runs} runs of 600 steps, best of 3, 1 core)")
+    seeds = [np.random.SeedSequence([1, r]) for r in range(runs)]
+    base = {}
+    for rng in (4.0, 2.0):
+        p = prepare(override(load_scenario(PAPER), {"sensing.range": rng}))
+        for kind, neg in (("ekf", False), ("ekf", True), ("ukf", False), ("ukf", True), ("pf", False), ("pf", True)):
+            est = Estimator(kind, neg)
+            simulate(p.model, p.plan, p.start, seeds[:2], estimator=est)
+            best = float("inf")
+            for _ in range(3):
+                t0 = time.perf_counter()
+                simulate(p.model, p.plan, p.start, seeds, estimator=est)
+                best = min(best, time.perf_counter() - t0)
+            us = best / runs / 600 * 1e6
+            base.setdefault(rng, us)
+            print(f"d = {rng:g} m, {kind}{' + negative information' if neg else ''}: {us:.2f} us per run-step, "
+                  f"{us / base[rng]:.0f}x the EKF")  # fmt: skip
 
 
 if __name__ == "__main__":

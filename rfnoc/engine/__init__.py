@@ -119,7 +119,8 @@ def simulate(
     k = _kernel()
     a, zm = model.actuator_noise, model.measurement_noise
     k.kernel.run_batch(
-        _states(seeds), *_settings(k, estimator, model), _f64(sensing.positions[:, 0]), _f64(sensing.positions[:, 1]),
+        _states(seeds, *_draws(model, estimator)), *_settings(k, estimator, model),
+        _f64(sensing.positions[:, 0]), _f64(sensing.positions[:, 1]),
         float(robot.wheel_radius), float(robot.wheel_base), _f64(robot.u_max), dt, _f64(nom.desired), _f64(nom.pose),
         _f64(nom.u), C, rng, _per_run(sensing.peak, R), _noise_kind(k, a), _per_run(a.mean, R), _per_run(a.scale, R),
         _noise_kind(k, zm), _per_run(zm.mean, R), _per_run(zm.scale, R), x0, P0, t0, err, ok, saturated, record,
@@ -153,7 +154,7 @@ def replay(
     k = _kernel()
     a, zm = model.actuator_noise, model.measurement_noise
     k.kernel.replay(
-        _states([seed])[0], *_settings(k, estimator, model), _f64(sensing.positions[:, 0]),
+        _states([seed], *_draws(model, estimator))[0], *_settings(k, estimator, model), _f64(sensing.positions[:, 0]),
         _f64(sensing.positions[:, 1]), float(model.robot.wheel_radius), float(model.robot.wheel_base),
         float(model.dt), _f64(desired), _f64(nominal), float(sensing.range), float(sensing.peak), _noise_kind(k, a),
         float(a.mean), float(a.scale), _noise_kind(k, zm), float(zm.scale), float(zm.mean), x0[0], P0[0],
@@ -185,12 +186,25 @@ def true_start(x0: np.ndarray, P0: np.ndarray, seed: np.random.SeedSequence) -> 
     return q
 
 
-def _states(seeds: Sequence[np.random.SeedSequence]) -> np.ndarray:
-    """The three PCG64 states of each run: the truth's noise, detection, the estimator's."""
+def _states(seeds: Sequence[np.random.SeedSequence], detection: bool, estimator: bool) -> np.ndarray:
+    """The three PCG64 states of each run: the truth's noise, detection, the estimator's; a stream
+    that will not be drawn from is left zero (seeding one costs a few percent of a run)."""
     k = _kernel()
-    words = [[k.random.state_of(s), k.random.state_of(child(s, DETECTION)), k.random.state_of(child(s, ESTIMATOR))]
-             for s in seeds]  # fmt: skip
-    return np.array(words, dtype=np.uint64).reshape(len(seeds), 3, 4)
+    out = np.zeros((len(seeds), 3, 4), dtype=np.uint64)
+    for i, s in enumerate(seeds):
+        out[i, 0] = k.random.state_of(s)
+        if detection:
+            out[i, 1] = k.random.state_of(child(s, DETECTION))
+        if estimator:
+            out[i, 2] = k.random.state_of(child(s, ESTIMATOR))
+    return out
+
+
+def _draws(model: Model, estimator: Estimator) -> tuple[bool, bool]:
+    """Whether a run draws from its detection stream (the kernel's ``detection.is_random``) and from
+    its estimator stream."""
+    d = model.detection
+    return d.kind != "hard" or d.miss > 0, estimator.kind == "pf"
 
 
 def _noise_kind(k: Any, m: NoiseModel) -> int:

@@ -88,9 +88,20 @@ def state_size(kind, particles):
 
 
 @inlined
-def record_errors(i, k, tx, ty, tth, m, desired, nominal, count, nis, ess, f, z_var, err, ok):
-    """Column k of the step errors (metrics.StepErrors) from the truth and the estimate's summary m,
-    and the readings' expected Fisher information at the truth (for the PCRB)."""
+def information_terms(f, d2, dx, dy, p):
+    """A sensor's share of the readings' expected Fisher information at the truth (for the PCRB), times
+    the readings' variance: P_d s^2 (dx^2, dx dy, dy^2), s the slope factor of the mean reading."""
+    s = sensing.slope(f.model, d2, f.range2, f.k)
+    if s == 0.0:  # out of range, mostly: nothing to add
+        return 0.0, 0.0, 0.0
+    w = p * s * s
+    return w * dx * dx, w * dx * dy, w * dy * dy
+
+
+@inlined
+def record_errors(i, k, tx, ty, tth, m, desired, nominal, count, nis, ess, info, err, ok):
+    """Column k of the step errors (metrics.StepErrors) from the truth and the estimate's summary m;
+    ``info``: the readings' expected Fisher information at the truth (xx, xy, yy)."""
     ex, ey, et = tx - m[0], ty - m[1], wrap_angle(tth - m[2])
     a, c_, c = m[3], m[4], m[5]
     d, e, f_ = m[6], m[7], m[8]
@@ -107,17 +118,7 @@ def record_errors(i, k, tx, ty, tth, m, desired, nominal, count, nis, ess, f, z_
     err[5, i, k] = count
     err[6, i, k] = nis
     err[7, i, k] = ess
-    j00 = j01 = j11 = 0.0
-    for j in range(f.sx.shape[0]):
-        dx, dy = tx - f.sx[j], ty - f.sy[j]
-        d2 = dx * dx + dy * dy
-        s = sensing.slope(f.model, d2, f.range2, f.k)
-        if s != 0.0:
-            w = sensing.probability(f, d2) * s * s / z_var
-            j00 += w * dx * dx
-            j01 += w * dx * dy
-            j11 += w * dy * dy
-    err[8, i, k], err[9, i, k], err[10, i, k] = j00, j01, j11
+    err[8, i, k], err[9, i, k], err[10, i, k] = info
     ok[i, k] = pd
 
 
@@ -154,6 +155,7 @@ def run(
     for k in range(N + 1):
         # hear: the sensors the truth hears (within range, or drawn from P_d), their readings with noise
         count = 0
+        j00 = j01 = j11 = 0.0
         for j in range(S):
             dx, dy = tx - sx[j], ty - sy[j]
             d2 = dx * dx + dy * dy
@@ -161,7 +163,11 @@ def run(
                 p = sensing.probability(f, d2)
                 heard[j] = p > 0.0 and (p >= 1.0 or random.next_double(det_st) < p)
             else:
+                p = 1.0  # the hard rule: P_d is 1 wherever the quartic's slope is not 0
                 heard[j] = sensing.heard(model, d2, range2)
+            a, c, e = information_terms(f, d2, dx, dy, p)
+            if a != 0.0 or e != 0.0:
+                j00, j01, j11 = j00 + a, j01 + c, j11 + e
             z[j] = sensing.mean(model, d2, range2, f.k) if heard[j] else 0.0
             if heard[j]:
                 heard_ids[count] = j
@@ -173,7 +179,8 @@ def run(
         nis, ess = estimator_update(kind, negative, threshold, roughening, b, est_st, f, z, heard, heard_ids, count,
                                     z_mean, z_var)  # fmt: skip
         estimator_summary(kind, b, m)
-        record_errors(i, k, tx, ty, tth, m, desired, nominal, count, nis, ess, f, z_var, err, ok)
+        info = (j00 / z_var, j01 / z_var, j11 / z_var)
+        record_errors(i, k, tx, ty, tth, m, desired, nominal, count, nis, ess, info, err, ok)
         if record:
             tr_truth[i, k, 0], tr_truth[i, k, 1], tr_truth[i, k, 2] = tx, ty, tth
             record_pose(tr_est, i, k, m, tr_cov)
@@ -240,7 +247,14 @@ def replay(
         nis, ess = estimator_update(kind, negative, threshold, roughening, b, est_st, f, z_log[k], heard_log[k],
                                     heard_ids, count, z_mean, z_var)  # fmt: skip
         estimator_summary(kind, b, m)
-        record_errors(0, k, truth[k, 0], truth[k, 1], truth[k, 2], m, desired, nominal, count, nis, ess, f, z_var,
+        j00 = j01 = j11 = 0.0
+        for j in range(S):
+            dx, dy = truth[k, 0] - sx[j], truth[k, 1] - sy[j]
+            d2 = dx * dx + dy * dy
+            a, c, e = information_terms(f, d2, dx, dy, sensing.probability(f, d2))
+            j00, j01, j11 = j00 + a, j01 + c, j11 + e
+        info = (j00 / z_var, j01 / z_var, j11 / z_var)
+        record_errors(0, k, truth[k, 0], truth[k, 1], truth[k, 2], m, desired, nominal, count, nis, ess, info,
                       err, ok)  # fmt: skip
         record_pose(tr_est, 0, k, m, tr_cov)
         record_pose(tr_prior, 0, k, mp, tr_prior_cov)
