@@ -232,6 +232,9 @@ def test_chi_square_bands_and_in_band_shares_against_scipy():
     alo, ahi = consistency.averaged_band(3, 50)
     assert alo == pytest.approx(chi2.ppf(0.025, 150) / 50) and ahi == pytest.approx(chi2.ppf(0.975, 150) / 50)
     assert np.isnan(consistency.band(0)[0])
+    many = np.arange(0.0, 700.0)  # the table path, and a summed dof of many runs
+    np.testing.assert_allclose(consistency.band(many)[1][1:], chi2.ppf(0.975, many[1:]), rtol=1e-13)
+    np.testing.assert_allclose(consistency.band(np.full(100, 3e4))[0], chi2.ppf(0.025, 3e4), rtol=1e-13)
     # a chi-square(3) sample lies in its band 95 % of the time
     x = chi2.rvs(3, size=(1, 200_000), random_state=1)
     assert consistency.nees_in_band(x)[0] == pytest.approx(0.95, abs=0.003)
@@ -336,3 +339,31 @@ def test_the_particle_weights_carry_the_heard_set_likelihood(miss):
     rho = np.where(d2[:, 0] <= 4.0, (d2[:, 0] - 4.0) ** 2 / 16, 0.0)
     w = factor * np.exp(-0.5 * (0.3 - rho) ** 2 / 0.04)
     np.testing.assert_allclose(b[3 * n : 4 * n], w / w.sum(), rtol=1e-9, atol=1e-300)
+
+
+@pytest.mark.parametrize(
+    "changes, field, message",
+    [
+        ({"sensing.detection": {"model": "logistic"}}, "sensing.detection", "logistic detection needs 'width'"),
+        ({"sensing.detection": {"model": "hard", "width": 0.3}}, "sensing.detection", "hard detection takes no"),
+        ({"sensing.detection": {"model": "hard", "miss": 1.0}}, "sensing.detection.miss", "less than 1"),
+        ({"estimator.kind": "kalman"}, "estimator.kind", "'ekf', 'ukf' or 'pf'"),
+        ({"estimator.particles": 5}, "estimator.particles", "greater than or equal to 10"),
+        ({"estimator.resample_threshold": 0.0}, "estimator.resample_threshold", "greater than 0"),
+    ],
+)
+def test_bad_estimator_and_detection_settings_name_the_field(paper, changes, field, message):
+    from rfnoc.scenario import ScenarioError
+
+    data = paper.model_dump(mode="json")
+    for path, value in changes.items():
+        node = data
+        *parents, leaf = path.split(".")
+        for key in parents:
+            node = node[key]
+        node[leaf] = value
+    from rfnoc.scenario import validate_data
+
+    with pytest.raises(ScenarioError) as e:
+        validate_data(data, "s.yaml")
+    assert e.value.field == field and message in e.value.message, str(e.value)

@@ -21,14 +21,17 @@ LEVEL = 0.95
 def band(dof: Array | float, level: float = LEVEL) -> tuple[Array, Array]:
     """The two-sided ``level`` interval of chi-square with ``dof`` degrees of freedom (NaN for dof 0).
 
-    Integer dof (numbers of sensors heard, over a whole sweep) are looked up in a table of the
-    distinct values: the quantile function costs microseconds per call."""
+    Many integer dof (numbers of sensors heard, over a whole sweep) are looked up in a table of
+    0 .. max: the quantile function costs microseconds per call."""
     dof = np.asarray(dof, dtype=float)
-    whole = np.isfinite(dof) & (dof == np.round(dof)) & (dof >= 0)
-    if dof.size > 64 and whole.all():
-        values, index = np.unique(dof, return_inverse=True)
-        lo, hi = band(values, level)
-        return lo[index].reshape(dof.shape), hi[index].reshape(dof.shape)
+    if dof.size > 64 and np.all((dof >= 0) & (dof == np.round(dof))) and dof.max() < dof.size:
+        lo, hi = _band(np.arange(int(dof.max()) + 1, dtype=float), level)
+        index = dof.astype(np.int64)
+        return lo[index], hi[index]
+    return _band(dof, level)
+
+
+def _band(dof: Array, level: float) -> tuple[Array, Array]:
     with np.errstate(invalid="ignore"):
         good = dof > 0
         lo = np.where(good, chi2.ppf((1 - level) / 2, np.where(good, dof, 1)), np.nan)
