@@ -4,14 +4,13 @@ chi-square bands.
 For a consistent filter, NEES_k = e' P^-1 e is chi-square with 3 degrees of freedom (the pose),
 NIS_k = nu' S^-1 nu chi-square with as many as sensors heard; averaged over M independent runs,
 M x the average is chi-square with 3 M (or sum of heard) degrees of freedom. The bands are the
-two-sided 95 % intervals of these laws, from scipy.stats.chi2.
+two-sided 95 % intervals of these laws (scipy's chi-square quantiles; tested against scipy.stats.chi2).
 """
 
 from __future__ import annotations
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.stats import chi2
 
 Array = NDArray[np.float64]
 POSE_DOF = 3
@@ -32,10 +31,15 @@ def band(dof: Array | float, level: float = LEVEL) -> tuple[Array, Array]:
 
 
 def _band(dof: Array, level: float) -> tuple[Array, Array]:
+    # scipy.special's inverse survival function (scipy.stats.chi2.ppf's, without importing scipy.stats,
+    # which takes half a second of every command)
+    from scipy.special import chdtri
+
     with np.errstate(invalid="ignore"):
         good = dof > 0
-        lo = np.where(good, chi2.ppf((1 - level) / 2, np.where(good, dof, 1)), np.nan)
-        hi = np.where(good, chi2.ppf((1 + level) / 2, np.where(good, dof, 1)), np.nan)
+        safe = np.where(good, dof, 1)
+        lo = np.where(good, chdtri(safe, (1 + level) / 2), np.nan)
+        hi = np.where(good, chdtri(safe, (1 - level) / 2), np.nan)
     return lo, hi
 
 
