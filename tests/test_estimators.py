@@ -367,3 +367,20 @@ def test_bad_estimator_and_detection_settings_name_the_field(paper, changes, fie
     with pytest.raises(ScenarioError) as e:
         validate_data(data, "s.yaml")
     assert e.value.field == field and message in e.value.message, str(e.value)
+
+
+def test_per_step_statistics_skip_a_chunk_file_superseded_after_a_resume(tmp_path):
+    import os
+
+    from rfnoc import steps
+
+    one = {"runs": np.ones(3), "pos_sq": np.full(3, 4.0)}
+    steps.write(tmp_path / "steps" / "old.npz", ["p-r0", "p-r1"], {"p": {**one, "runs": np.full(3, 2.0)}})
+    os.utime(tmp_path / "steps" / "old.npz", ns=(1, 1))  # older
+    steps.write(tmp_path / "steps" / "new.npz", ["p-r0", "p-r1"], {"p": {"runs": np.full(3, 2.0),
+                                                                         "pos_sq": np.full(3, 8.0)}})  # fmt: skip
+    steps.write(tmp_path / "steps" / "other.npz", ["p-r2"], {"p": one})
+    got = steps.read(tmp_path)["p"]
+    assert got.runs == 3
+    np.testing.assert_allclose(got.rmse(), np.sqrt(12.0 / 3))  # the old file's 8 is left out
+    assert not list((tmp_path / "steps").glob("*.tmp"))
