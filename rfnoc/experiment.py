@@ -245,8 +245,7 @@ def replay(source: Path, changes: dict[str, Any], out_dir: Path | None = None, f
     meta = log.metadata.get("rfnoc.scenario")
     if meta is None or log.t.size == 0:
         raise ReplayError(f"{source}: not an rfnoc run log with samples (no rfnoc.scenario record or no messages)")
-    scenario = override(validate_data(json.loads(meta["json"])), changes) if changes else \
-        validate_data(json.loads(meta["json"]))  # fmt: skip
+    scenario = override(validate_data(json.loads(meta["json"])), changes)
     p = prepare(scenario, cache=True)
     sensors = p.model.sensing.positions.shape[0]
     if sensors != len(log.model["sensors"]) or p.plan.nominal.t.size != log.t.size:
@@ -259,8 +258,7 @@ def replay(source: Path, changes: dict[str, Any], out_dir: Path | None = None, f
         heard[k, ids], readings[k, ids] = True, z
     errors, tr = replay_run(p.model, p.start, p.estimator, seed, log.desired, log.nominal, log.truth, heard,
                             readings, log.control)  # fmt: skip
-    u_max = np.array([scenario.robot.u_max_right, scenario.robot.u_max_left])
-    errors.saturated[0] = np.any(np.isclose(np.abs(log.control), u_max, rtol=0, atol=1e-12), axis=1)
+    errors.saturated[0] = log.saturated()
     status, reason = errors.status(p.model.sensing.range, p.model.dt, initial_spread(p.start.covariance))[0]
     e = scenario.estimator
     name = f"{source.name.removesuffix('.mcap')}-{e.kind}{'-neg' if e.negative_information else ''}.mcap"

@@ -284,6 +284,12 @@ class RunLog:
         """``rfnoc.model`` with every value decoded from its JSON string."""
         return {k: json.loads(v) if k != "noise_model" else v for k, v in self.metadata["rfnoc.model"].items()}
 
+    def saturated(self) -> Array:
+        """Per applied input: whether a wheel was saturated (a logged command exactly at its limit was
+        clipped there)."""
+        u_max = np.array([self.model["u_max_right"], self.model["u_max_left"]])
+        return np.any(np.isclose(np.abs(self.control), u_max, rtol=0, atol=1e-12), axis=1)
+
     @property
     def summary(self) -> dict[str, Any]:
         return dict(json.loads(self.metadata["rfnoc.summary"]["json"]))

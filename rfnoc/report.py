@@ -29,10 +29,8 @@ class ReportError(ValueError):
 def recompute_metrics(log: RunLog) -> dict[str, float]:
     """The metrics of a run from its logged messages alone."""
     model = log.model
-    u_max = np.array([model["u_max_right"], model["u_max_left"]])
     heard = np.array([len(v) for v in log.visible], dtype=float)
-    # A logged command exactly at a wheel limit was clipped there.
-    saturated = np.any(np.isclose(np.abs(log.control), u_max, rtol=0, atol=1e-12), axis=1)
+    saturated = log.saturated()
     errors = StepErrors.from_poses(log.desired, log.nominal, log.truth, log.estimate, log.covariance, heard, saturated,
                                    log.nis)  # fmt: skip
     return {k: float(v[0]) for k, v in summarize(errors, float(model["dt"])).items()}
