@@ -201,14 +201,12 @@ def replay_command(
         changes = dict(single_value(t) for t in set_ or [])
         compile_engine()
         result = replay(log, changes, out_dir, force)
-    except (ScenarioError, SweepError, ReplayError, LogCorrupt) as e:
+    except (ScenarioError, SweepError, ReplayError, LogCorrupt, LogExists) as e:
         fail(str(e))
     except FileNotFoundError:
         fail(f"{log}: no such file")
     except KeyboardInterrupt as e:
         interrupted(e, "no log written")
-    except LogExists as e:
-        fail(str(e))
     except OSError as e:
         fail(f"cannot write the log: {_oserror(e)}", code=1 if disk_full(e) else 2)
     out.print(str(result.path), highlight=False)

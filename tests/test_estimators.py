@@ -384,3 +384,26 @@ def test_per_step_statistics_skip_a_chunk_file_superseded_after_a_resume(tmp_pat
     assert got.runs == 3
     np.testing.assert_allclose(got.rmse(), np.sqrt(12.0 / 3))  # the old file's 8 is left out
     assert not list((tmp_path / "steps").glob("*.tmp"))
+
+
+def test_rfnoc_replay_writes_a_log_and_refuses_what_it_cannot_do(paper_prepared, tmp_path):
+    from typer.testing import CliRunner
+
+    from rfnoc.cli import app
+    from rfnoc.experiment import run
+
+    logged = run(paper_prepared, 2, tmp_path, viz=False)
+    runner = CliRunner()
+    res = runner.invoke(app, ["replay", str(logged.path), "--set", "estimator.kind=ukf", "--out", str(tmp_path / "r")])
+    assert res.exit_code == 0, res.output
+    assert (tmp_path / "r" / "paper-seed2-ukf.mcap").exists() and "nis_mean" in res.stdout
+    again = runner.invoke(
+        app, ["replay", str(logged.path), "--set", "estimator.kind=ukf", "--out", str(tmp_path / "r")]
+    )
+    assert again.exit_code == 2 and "--force" in again.stderr
+    missing = runner.invoke(app, ["replay", str(tmp_path / "none.mcap")])
+    assert missing.exit_code == 2 and "no such file" in missing.stderr
+    grid = runner.invoke(app, ["replay", str(logged.path), "--set", "sensors.grid.count=4"])
+    assert grid.exit_code == 2 and "not what was recorded" in grid.stderr and "Traceback" not in grid.output
+    bad = runner.invoke(app, ["replay", str(logged.path), "--set", "estimator.kind=kf"])
+    assert bad.exit_code == 2 and "estimator.kind" in bad.stderr
