@@ -10,6 +10,7 @@ import signal
 import sys
 import threading
 import time
+from collections.abc import Iterable
 from pathlib import Path
 from typing import Annotated, Any, NoReturn
 
@@ -103,14 +104,16 @@ def single_value(text: str) -> tuple[str, Any]:
     return axis.path, axis.values[0]
 
 
-def compile_engine() -> None:
-    """Compile the engine now, saying so, if it is not in its cache yet (a cached one loads on first use)."""
+def compile_engine(kinds: Iterable[str] = ("ekf",)) -> None:
+    """Compile the engine's kernels for these estimator kinds now, saying so, if they are not in the
+    cache yet (cached ones load on first use)."""
     from . import engine
 
-    if engine.needs_compile():
-        err.print(f"compiling the engine once, ~40 s (cached in {engine.kernel_cache_dir() or 'rfnoc/engine'})",
-                  highlight=False)  # fmt: skip
-        engine.warm_up()
+    for kind in sorted(set(kinds) & set(engine.KINDS), key=engine.KINDS.index):
+        if engine.needs_compile(kind):
+            where = engine.kernel_cache_dir() or "rfnoc/engine"
+            err.print(f"compiling the engine for the {kind.upper()} once, ~40 s (cached in {where})", highlight=False)
+            engine.warm_up(kind)
 
 
 def _oserror(e: OSError) -> str:
@@ -158,7 +161,7 @@ def run_command(
         if not allow_large:
             budget.check(budget.run_estimate(sc.time.steps, sc.sensors.count(), sc.controller.riccati, viz,
                                              sc.particles()))  # fmt: skip
-        compile_engine()
+        compile_engine([sc.estimator.kind])
         try:
             prepared = prepare(sc, cache=True)
         except RiccatiFailure as e:
@@ -195,11 +198,15 @@ def replay_command(
     """Run an estimator over LOG's readings and controls (open loop, scored against its truth) and
     write a log in the usual contract: estimators compared on the very same data."""
     from .experiment import ReplayError, replay
-    from .log import LogCorrupt
+    from .log import LogCorrupt, read_run
 
     try:
         changes = dict(single_value(t) for t in set_ or [])
-        compile_engine()
+        kind = changes.get("estimator.kind")
+        if kind is None:  # the log's own estimator
+            kind = json.loads(read_run(log).metadata.get("rfnoc.scenario", {}).get("json", "{}")).get("estimator", {})
+            kind = kind.get("kind", "ekf") if isinstance(kind, dict) else "ekf"
+        compile_engine([str(kind)])
         result = replay(log, changes, out_dir, force)
     except (ScenarioError, SweepError, ReplayError, LogCorrupt, LogExists) as e:
         fail(str(e))
@@ -274,7 +281,7 @@ def sweep_command(
         interrupted(e, "before any run started")
     try:
         if plan.chunks:
-            compile_engine()  # once, here, rather than in every worker
+            compile_engine({pt.scenario.estimator.kind for pt in plan.points})  # once, here, not in every worker
         execute_with_progress(plan, executor, workers, scheduler)
         rows, agg = finish_sweep(plan)
     except KeyboardInterrupt as e:

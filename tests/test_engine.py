@@ -107,4 +107,4 @@ def test_the_engine_is_compiled_once_and_cached_by_source():
     assert where is not None
     if not os.environ.get("NUMBA_CACHE_DIR"):
         assert where.name == f"engine-{engine.source_digest()}"
-    assert (where / ".compiled").exists() and any(where.rglob("*.nbi"))
+    assert (where / ".compiled-ekf").exists() and any(where.rglob("*.nbi"))

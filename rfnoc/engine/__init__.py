@@ -60,16 +60,20 @@ def _kernel() -> Any:
     return SimpleNamespace(kernel=kernel, noise=noise, random=random, sensing=sensing, detection=detection)
 
 
-_MARK = ".compiled"
+KINDS = ("ekf", "ukf", "pf")  # estimator.kind, in the order of the kernel's EKF, UKF, PF
 
 
-def needs_compile() -> bool:
-    """Whether the kernels still need compiling (about 40 s, once): :func:`warm_up` compiles both and
-    leaves a mark in the cache directory."""
-    if _kernel.cache_info().currsize and _kernel().kernel.run_batch.signatures and _kernel().kernel.replay.signatures:
+def _mark(kind: str) -> str:
+    return f".compiled-{kind}"
+
+
+def needs_compile(kind: str = "ekf") -> bool:
+    """Whether the kernels of estimator ``kind`` still need compiling (about 40 s, once per kind):
+    :func:`warm_up` compiles them and leaves a mark in the cache directory."""
+    if _kernel.cache_info().currsize and all(f.signatures for f in _kernel().kernel.KERNELS[KINDS.index(kind)]):
         return False
     where = kernel_cache_dir()
-    return where is None or not (where / _MARK).exists()
+    return where is None or not (where / _mark(kind)).exists()
 
 
 def numba_version() -> str:
@@ -118,13 +122,15 @@ def simulate(
     )  # fmt: skip
     k = _kernel()
     a, zm = model.actuator_noise, model.measurement_noise
-    k.kernel.run_batch(
-        _states(seeds, *_draws(model, estimator)), *_settings(k, estimator, model),
-        _f64(sensing.positions[:, 0]), _f64(sensing.positions[:, 1]),
-        float(robot.wheel_radius), float(robot.wheel_base), _f64(robot.u_max), dt, _f64(nom.desired), _f64(nom.pose),
-        _f64(nom.u), C, rng, _per_run(sensing.peak, R), _noise_kind(k, a), _per_run(a.mean, R), _per_run(a.scale, R),
-        _noise_kind(k, zm), _per_run(zm.mean, R), _per_run(zm.scale, R), x0, P0, t0, err, ok, saturated, record,
-        tr.truth, tr.estimate, tr.covariance, tr.prior, tr.prior_covariance, tr.heard, tr.readings, tr.control,
+    kind, est = _settings(k, estimator)
+    per_run = (rng, _per_run(sensing.peak, R), _per_run(a.mean, R), _per_run(a.scale, R), _per_run(zm.mean, R),
+               _per_run(zm.scale, R))  # fmt: skip
+    motion = (float(robot.wheel_radius), float(robot.wheel_base), _f64(robot.u_max), dt)
+    k.kernel.KERNELS[kind][0](
+        _states(seeds, *_draws(model, estimator)), est, _sensing(k, model), per_run, motion,
+        (_f64(nom.desired), _f64(nom.pose), _f64(nom.u), C), (_noise_kind(k, a), _noise_kind(k, zm)), x0, P0, t0,
+        (err, ok, saturated), record,
+        (tr.truth, tr.estimate, tr.covariance, tr.prior, tr.prior_covariance, tr.heard, tr.readings, tr.control),
     )  # fmt: skip
     errors = _errors(err, ok, saturated)
     verdicts = errors.status(rng, dt, initial_spread(P0))
@@ -153,13 +159,15 @@ def replay(
                control[None], np.empty((1, N1, 3)), np.empty((1, N1, 3, 3)))  # fmt: skip
     k = _kernel()
     a, zm = model.actuator_noise, model.measurement_noise
-    k.kernel.replay(
-        _states([seed], *_draws(model, estimator))[0], *_settings(k, estimator, model), _f64(sensing.positions[:, 0]),
-        _f64(sensing.positions[:, 1]), float(model.robot.wheel_radius), float(model.robot.wheel_base),
-        float(model.dt), _f64(desired), _f64(nominal), float(sensing.range), float(sensing.peak), _noise_kind(k, a),
-        float(a.mean), float(a.scale), _noise_kind(k, zm), float(zm.scale), float(zm.mean), x0[0], P0[0],
-        _f64(truth), np.array(heard, dtype=bool), _f64(readings), _f64(control), err, ok,
-        tr.estimate, tr.covariance, tr.prior, tr.prior_covariance,
+    kind, est = _settings(k, estimator)
+    scalars = (float(model.robot.wheel_radius), float(model.robot.wheel_base), float(model.dt), float(sensing.range),
+               float(sensing.peak), _noise_kind(k, a), float(a.mean), float(a.scale), _noise_kind(k, zm),
+               float(zm.scale), float(zm.mean))  # fmt: skip
+    k.kernel.KERNELS[kind][1](
+        _states([seed], *_draws(model, estimator))[0], est, _sensing(k, model), scalars,
+        (_f64(desired), _f64(nominal)), x0[0], P0[0],
+        (_f64(truth), np.array(heard, dtype=bool), _f64(readings), _f64(control)), (err, ok),
+        (tr.estimate, tr.covariance, tr.prior, tr.prior_covariance),
     )  # fmt: skip
     return _errors(err, ok, np.zeros((1, N1 - 1), dtype=bool)), tr
 
@@ -211,28 +219,33 @@ def _noise_kind(k: Any, m: NoiseModel) -> int:
     return int(k.noise.BOUNDED if m.kind == "bounded" else k.noise.GAUSSIAN)
 
 
-def _settings(k: Any, e: Estimator, model: Model) -> tuple[Any, ...]:
-    """The kernel's estimator and sensing-model arguments, kind to model."""
+def _settings(k: Any, e: Estimator) -> tuple[int, tuple[bool, int, float, float]]:
+    """The estimator's kind (which kernels) and the kernels' ``est`` tuple."""
     kind = {"ekf": k.kernel.EKF, "ukf": k.kernel.UKF, "pf": k.kernel.PF}[e.kind]
-    d = model.detection
+    return kind, (bool(e.negative_information), int(e.particles), float(e.resample_threshold), float(e.roughening))
+
+
+def _sensing(k: Any, model: Model) -> tuple[Any, ...]:
+    """The kernels' ``sens`` tuple: mean-reading model, detection model, width, miss, sensor x, y."""
+    d, positions = model.detection, model.sensing.positions
     det = k.detection.HARD if d.kind == "hard" else k.detection.LOGISTIC
-    return (kind, bool(e.negative_information), int(e.particles), float(e.resample_threshold), float(e.roughening),
-            k.sensing.QUARTIC, det, float(d.width), float(d.miss))  # fmt: skip
+    return (k.sensing.QUARTIC, det, float(d.width), float(d.miss), _f64(positions[:, 0]), _f64(positions[:, 1]))
 
 
-def _mark_compiled() -> None:
+def _mark_compiled(kind: str) -> None:
     where = kernel_cache_dir()
     if where is not None:
         try:
             where.mkdir(parents=True, exist_ok=True)
-            (where / _MARK).touch()
+            (where / _mark(kind)).touch()
         except OSError:
             pass  # an unwritable cache only costs a compile next time
 
 
-def warm_up() -> None:
-    """Compile the kernels now, the closed loop's and replay's (or load them from the cache), on a
-    one-step, one-sensor problem: numba specialises on types, not sizes, so this serves every later call."""
+def warm_up(kind: str = "ekf") -> None:
+    """Compile the kernels of estimator ``kind`` now, the closed loop's and replay's (or load them from
+    the cache), on a one-step, one-sensor problem: numba specialises on types, not sizes, so this
+    serves every later call."""
     from ..core.kinematics import Robot
     from ..core.noise import NoiseModel
     from ..core.nominal import Nominal
@@ -244,10 +257,11 @@ def warm_up() -> None:
                   NoiseModel("gaussian", 0.0, 0.1), 0.1)  # fmt: skip
     plan = Plan(Nominal(z(2), z((2, 3)), z((2, 3)), z((1, 2))), Gains(z((2, 3, 3)), z((1, 2, 3))))
     start = EstimatorStart(z(3), np.eye(3))
-    compiling = needs_compile()
-    simulate(model, plan, start, [np.random.SeedSequence(0)], record=True)  # record is a value, not a type
+    compiling = needs_compile(kind)
     one = np.zeros((2, 3))
-    replay(model, start, Estimator(), np.random.SeedSequence(0), one, one, one, np.zeros((2, 1), dtype=bool),
+    est = Estimator(kind, particles=10)  # type: ignore[arg-type]
+    simulate(model, plan, start, [np.random.SeedSequence(0)], record=True, estimator=est)  # record: a value
+    replay(model, start, est, np.random.SeedSequence(0), one, one, one, np.zeros((2, 1), dtype=bool),
            np.zeros((2, 1)), np.zeros((1, 2)))  # fmt: skip
     if compiling:
-        _mark_compiled()
+        _mark_compiled(kind)

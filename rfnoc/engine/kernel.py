@@ -132,15 +132,20 @@ def record_pose(out, i, k, m, cov):
     cov[i, k, 1, 2] = cov[i, k, 2, 1] = m[7]
 
 
-@jit
-def run(
-    states, i, kind, negative, particles, threshold, roughening, model, det_kind, width, miss, sx, sy,
-    r, l, u_max, dt, desired, nominal, u_nom, C, range_, peak, a_kind, a_mean, a_scale, z_kind, z_mean, z_scale,
-    x0, P0, t0, err, ok, saturated, record, tr_truth, tr_est, tr_cov, tr_prior, tr_prior_cov, tr_heard, tr_z, tr_u,
-):  # fmt: skip
+@inlined
+def run(states, i, kind, est, sens, range_, peak, motion, plan, a_kind, a_mean, a_scale, z_kind, z_mean, z_scale,
+        x0, P0, t0, out, record, tr):  # fmt: skip
     """Simulate run ``i`` drawing from its PCG64 states (module docstring); write its row of
     ``err [11, R, N+1]`` (rows: ``rfnoc.engine.ROWS``), ``ok``, ``saturated`` and, if ``record``, the trace. Each
-    sample: hear, update, record, then (k < N) the control law, move, predict."""
+    sample: hear, update, record, then (k < N) the control law, move, predict. The parameters come
+    in tuples (est, sens, motion, plan, out, tr: see :func:`run_batch`): a call of more than 30
+    arguments is compiled as a call with ``*args``, which numba cannot inline."""
+    negative, particles, threshold, roughening = est
+    model, det_kind, width, miss, sx, sy = sens
+    r, l, u_max, dt = motion  # noqa: E741
+    desired, nominal, u_nom, C = plan
+    err, ok, saturated = out
+    tr_truth, tr_est, tr_cov, tr_prior, tr_prior_cov, tr_heard, tr_z, tr_u = tr
     st, det_st, est_st = states[0], states[1], states[2]
     S, N = sx.shape[0], u_nom.shape[0]
     range2 = range_ * range_
@@ -204,30 +209,35 @@ def run(
             tr_u[i, k, 0], tr_u[i, k, 1] = uR, uL
 
 
-@jit
-def run_batch(
-    states, kind, negative, particles, threshold, roughening, model, det_kind, width, miss, sx, sy,
-    r, l, u_max, dt, desired, nominal, u_nom, C, range_, peak, a_kind, a_mean, a_scale, z_kind, z_mean, z_scale,
-    x0, P0, t0, err, ok, saturated, record, tr_truth, tr_est, tr_cov, tr_prior, tr_prior_cov, tr_heard, tr_z, tr_u,
-):  # fmt: skip
-    """:func:`run` for every run i of a batch: its own states ``states[i]`` and parameters ``[i]``."""
+@inlined
+def run_batch(states, kind, est, sens, per_run, motion, plan, noise_kinds, x0, P0, t0, out, record, tr):
+    """:func:`run` for every run i of a batch: its own states ``states[i]`` and parameters ``[i]``.
+
+    est = (negative, particles, threshold, roughening); sens = (model, det_kind, width, miss, sx, sy);
+    per_run = (range, peak, a_mean, a_scale, z_mean, z_scale), arrays over the runs; motion = (r, l,
+    u_max, dt); plan = (desired, nominal, u_nom, C); noise_kinds = (a_kind, z_kind); out = (err, ok,
+    saturated); tr = (truth, estimate, covariance, prior, prior_covariance, heard, readings, control)."""
+    range_, peak, a_mean, a_scale, z_mean, z_scale = per_run
+    a_kind, z_kind = noise_kinds
     for i in range(states.shape[0]):
-        run(
-            states[i], i, kind, negative, particles, threshold, roughening, model, det_kind, width, miss, sx, sy,
-            r, l, u_max, dt, desired, nominal, u_nom, C, range_[i], peak[i], a_kind, a_mean[i], a_scale[i],
-            z_kind, z_mean[i], z_scale[i], x0[i], P0[i], t0[i], err, ok, saturated, record,
-            tr_truth, tr_est, tr_cov, tr_prior, tr_prior_cov, tr_heard, tr_z, tr_u,
-        )  # fmt: skip
+        run(states[i], i, kind, est, sens, range_[i], peak[i], motion, plan, a_kind, a_mean[i], a_scale[i], z_kind,
+            z_mean[i], z_scale[i], x0[i], P0[i], t0[i], out, record, tr)  # fmt: skip
 
 
-@jit
-def replay(
-    states, kind, negative, particles, threshold, roughening, model, det_kind, width, miss, sx, sy,
-    r, l, dt, desired, nominal, range_, peak, a_kind, a_mean, a_scale, z_kind, z_scale, z_mean,
-    x0, P0, truth, heard_log, z_log, u_log, err, ok, tr_est, tr_cov, tr_prior, tr_prior_cov,
-):  # fmt: skip
+@inlined
+def replay(states, kind, est, sens, scalars, plan, x0, P0, logged, out, tr):
     """The estimator alone over one logged run (open loop): update with the logged heard set and
-    readings, score against the logged truth, predict with the logged controls."""
+    readings, score against the logged truth, predict with the logged controls. est, sens: as for
+    :func:`run_batch`; scalars = (r, l, dt, range, peak, a_kind, a_mean, a_scale, z_kind, z_scale,
+    z_mean); plan = (desired, nominal); logged = (truth, heard, readings, control); out = (err, ok);
+    tr = (estimate, covariance, prior, prior_covariance)."""
+    negative, particles, threshold, roughening = est
+    model, det_kind, width, miss, sx, sy = sens
+    r, l, dt, range_, peak, a_kind, a_mean, a_scale, z_kind, z_scale, z_mean = scalars  # noqa: E741
+    desired, nominal = plan
+    truth, heard_log, z_log, u_log = logged
+    err, ok = out
+    tr_est, tr_cov, tr_prior, tr_prior_cov = tr
     est_st = states[2]
     S, N = sx.shape[0], u_log.shape[0]
     range2 = range_ * range_
@@ -260,3 +270,41 @@ def replay(
         record_pose(tr_prior, 0, k, mp, tr_prior_cov)
         if k < N:
             estimator_predict(kind, b, est_st, r, l, u_log[k, 0], u_log[k, 1], dt, a_kind, a_mean, a_scale, u_var)
+
+
+# The compiled entry points, one pair per estimator kind: with the kind a constant, numba prunes the
+# other estimators' branches, so each loop holds only its own estimator (with all three in one loop,
+# the EKF's ran 1.35 times slower), and each kind compiles and is cached on its own.
+
+
+@jit
+def run_batch_ekf(states, est, sens, per_run, motion, plan, noise_kinds, x0, P0, t0, out, record, tr):
+    run_batch(states, EKF, est, sens, per_run, motion, plan, noise_kinds, x0, P0, t0, out, record, tr)
+
+
+@jit
+def replay_ekf(states, est, sens, scalars, plan, x0, P0, logged, out, tr):
+    replay(states, EKF, est, sens, scalars, plan, x0, P0, logged, out, tr)
+
+
+@jit
+def run_batch_ukf(states, est, sens, per_run, motion, plan, noise_kinds, x0, P0, t0, out, record, tr):
+    run_batch(states, UKF, est, sens, per_run, motion, plan, noise_kinds, x0, P0, t0, out, record, tr)
+
+
+@jit
+def replay_ukf(states, est, sens, scalars, plan, x0, P0, logged, out, tr):
+    replay(states, UKF, est, sens, scalars, plan, x0, P0, logged, out, tr)
+
+
+@jit
+def run_batch_pf(states, est, sens, per_run, motion, plan, noise_kinds, x0, P0, t0, out, record, tr):
+    run_batch(states, PF, est, sens, per_run, motion, plan, noise_kinds, x0, P0, t0, out, record, tr)
+
+
+@jit
+def replay_pf(states, est, sens, scalars, plan, x0, P0, logged, out, tr):
+    replay(states, PF, est, sens, scalars, plan, x0, P0, logged, out, tr)
+
+
+KERNELS = {EKF: (run_batch_ekf, replay_ekf), UKF: (run_batch_ukf, replay_ukf), PF: (run_batch_pf, replay_pf)}
