@@ -6,7 +6,7 @@ the estimators in ``ekf``, ``ukf``, ``pf`` and ``gaussian``, the noise in ``nois
 in ``motion``), behind the seams of ``sensing`` and of the ``estimator_*`` functions below; the
 loop is written once, and :func:`replay` runs the same estimator steps over logged data.
 Adding an estimator means a file with ``init / update / predict / summary`` on a flat state
-array, and one branch in each ``estimator_*`` function.
+array, one branch in each ``estimator_*`` function, and its pair of entry points in :data:`KERNELS`.
 
 Streams of a run (``states[i]``, three PCG64 states): 0 the truth's noise (layout of
 :mod:`rfnoc.core.noise`), 1 detection (one uniform per sensor whose P_d is not 0 or 1, when
