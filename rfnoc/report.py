@@ -179,15 +179,14 @@ def _timelines(path: Path, definition: dict[str, Any], points: list[dict[str, An
     run-averaged NEES and NIS lie in their bands."""
     from . import steps as step_stats
     from .core import pcrb
+    from .core.consistency import inside
     from .experiment import prepare
-    from .sweep import Axis, SweepDefinition, expand
+    from .sweep import SweepDefinition, expand
 
     stats = step_stats.read(path)
     if not stats:
         return {}
-    axes = tuple(Axis(a["path"], tuple(a["values"])) for a in definition["axes"])
-    defn = SweepDefinition(definition["scenario"], axes, int(definition["seeds"]), int(definition["root_seed"]))
-    scenarios = {pt.point_id: pt.scenario for pt in expand(defn)}
+    scenarios = {pt.point_id: pt.scenario for pt in expand(SweepDefinition.from_json(definition))}
     out = {}
     for entry in points:
         pid = entry["point"]
@@ -203,8 +202,7 @@ def _timelines(path: Path, definition: dict[str, Any], points: list[dict[str, An
         entry.update(rmse_time=rms(tl.rmse), pcrb_position=rms(mc), pcrb_nominal=rms(along))
         for name, (avg, lo, hi) in (("nees", tl.nees), ("nis", tl.nis)):
             judged = np.isfinite(lo)
-            inside = (avg[judged] >= lo[judged]) & (avg[judged] <= hi[judged])
-            entry[f"{name}_avg_in_band"] = float(inside.mean()) if judged.any() else float("nan")
+            entry[f"{name}_avg_in_band"] = float(inside(avg, lo, hi)[judged].mean()) if judged.any() else float("nan")
     return out
 
 

@@ -176,6 +176,12 @@ class SweepDefinition:
             "root_seed": self.root_seed,
         }
 
+    @classmethod
+    def from_json(cls, data: dict[str, Any]) -> SweepDefinition:
+        """The definition as ``sweep.json`` holds it (:meth:`to_json`)."""
+        axes = tuple(Axis(a["path"], tuple(a["values"])) for a in data["axes"])
+        return cls(data["scenario"], axes, int(data["seeds"]), int(data["root_seed"]))
+
     def digest(self) -> str:
         return _digest(self.to_json())
 

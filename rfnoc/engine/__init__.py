@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 
 from ..core.closed_loop import Estimator, EstimatorStart, Model, Outcome, Plan, Trace
+from ..core.kinematics import wrap_angle
 from ..core.metrics import StepErrors, initial_spread
 from ..core.noise import DETECTION, ESTIMATOR, INITIAL_TRUTH, NoiseModel, child
 
@@ -172,9 +173,8 @@ def replay(
     return _errors(err, ok, np.zeros((1, N1 - 1), dtype=bool)), tr
 
 
-ROWS = (
-    11  # of the kernel's err: to_desired, to_nominal, est_position_sq, est_heading_sq, nees, heard, nis, ess, J_z (3)
-)
+# The rows of the kernel's err: to_desired, to_nominal, est_position_sq, est_heading_sq, nees, heard, nis, ess, J_z (3)
+ROWS = 11
 
 
 def _errors(err: np.ndarray, ok: np.ndarray, saturated: np.ndarray) -> StepErrors:
@@ -190,7 +190,7 @@ def true_start(x0: np.ndarray, P0: np.ndarray, seed: np.random.SeedSequence) -> 
     """A draw from N(x0, P0) on the run's initial-truth stream (heading wrapped)."""
     n = np.random.default_rng(child(seed, INITIAL_TRUTH)).standard_normal(3)
     q = x0 + np.linalg.cholesky(P0) @ n
-    q[2] = (q[2] + np.pi) % (2 * np.pi) - np.pi
+    q[2] = wrap_angle(q[2])
     return q
 
 
@@ -221,8 +221,12 @@ def _noise_kind(k: Any, m: NoiseModel) -> int:
 
 def _settings(k: Any, e: Estimator) -> tuple[int, tuple[bool, int, float, float]]:
     """The estimator's kind (which kernels) and the kernels' ``est`` tuple."""
-    kind = {"ekf": k.kernel.EKF, "ukf": k.kernel.UKF, "pf": k.kernel.PF}[e.kind]
-    return kind, (bool(e.negative_information), int(e.particles), float(e.resample_threshold), float(e.roughening))
+    return KINDS.index(e.kind), (
+        bool(e.negative_information),
+        int(e.particles),
+        float(e.resample_threshold),
+        float(e.roughening),
+    )
 
 
 def _sensing(k: Any, model: Model) -> tuple[Any, ...]:
