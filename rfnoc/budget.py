@@ -15,7 +15,7 @@ ENGINE_RUN_STEP_S = 0.2e-6  # s per run-step of the compiled engine, plus ...
 ENGINE_SENSOR_STEP_S = 0.003e-6  # ... s per sensor of a run-step (measured 0.28 us at 25 sensors)
 PARTICLE_STEP_S = 2.5e-9  # s per particle and (sensor + 8) of a run-step of the particle filter (measured 70 us
 # per step at 1,000 particles, 25 sensors, with negative information, 2 m range)
-PLAN_STEP_S = {"continuous": 3e-4, "discrete": 2e-5}  # s per step of the Riccati solve
+PLAN_STEP_S = {"continuous": 3e-4, "discrete": 2e-5, "constant": 6e-4}  # s per step of the gains' solve (ARE: scipy)
 LOG_STEP_S, VIZ_STEP_S = 4e-4, 4e-4  # s per logged sample (JSON, MCAP), and with the Foxglove view
 LOG_STEP_BYTES = 2500  # Python objects held per logged sample while the log is written
 ROW_BYTES = 2000  # one results.csv row read back as a dict of strings

@@ -159,7 +159,7 @@ def run_command(
             sc = override(sc, dict(single_value(t) for t in set_))
         run_seed = sc.seed if seed is None else seed
         if not allow_large:
-            budget.check(budget.run_estimate(sc.time.steps, sc.sensors.count(), sc.controller.riccati, viz,
+            budget.check(budget.run_estimate(sc.time.steps, sc.sensors.count(), sc.controller.solver, viz,
                                              sc.particles()))  # fmt: skip
         compile_engine([sc.estimator.kind])
         try:
@@ -365,6 +365,15 @@ def report_command(
     animate: Annotated[Path | None, typer.Option(help="replay one run into a GIF file")] = None,
     frame_every: Annotated[float, typer.Option(help="simulated seconds between animation frames")] = 1.0,
     tolerance: Annotated[float, typer.Option(help="critical range: median E_nominal within this x the best")] = 2.0,
+    baseline: Annotated[
+        str | None,
+        typer.Option(
+            help="sweeps: compare every other value of this axis with it, run by run: FIELD=VALUE",
+            metavar="FIELD=VALUE",
+            show_default=False,
+        ),
+    ] = None,  # fmt: skip
+    metric: Annotated[str, typer.Option(help="the metric of the --baseline comparisons")] = "E_nominal",
     force: Annotated[bool, typer.Option(help="overwrite existing figure files")] = False,
 ) -> None:
     """Metrics, comparisons and figures from run logs and sweeps (recomputed from what they hold)."""
@@ -374,10 +383,13 @@ def report_command(
         fail(f"--format must be table, json or csv, not {format_!r}")
     if tolerance < 1.0:
         fail("--tolerance must be at least 1 (a multiple of the best median E_nominal)")
+    against = None if baseline is None else baseline_of(baseline)
     try:
         logs, sweeps = rep.classify(paths)
+        if against is not None and not sweeps:
+            fail("--baseline compares the settings of a sweep: give a sweep directory")
         runs = [rep.run_report(p) for p in logs]
-        sweep_reports = [rep.sweep_report(p, tolerance) for p in sweeps]
+        sweep_reports = [rep.sweep_report(p, tolerance, against, metric) for p in sweeps]
     except (rep.ReportError, OSError, ValueError, KeyError) as e:
         fail(str(e) if isinstance(e, rep.ReportError) else f"cannot read the report's input: {e}")
     for sr in sweep_reports:
@@ -401,6 +413,8 @@ def report_command(
         for sr in sweep_reports:
             for table in sweep_tables(sr):
                 out.print(table)
+            if sr.paired is not None:
+                out.print(paired_table(sr))
     if plot is not None or animate is not None:
         write_figures(runs, sweep_reports, plot, animate, frame_every, force)
 
@@ -483,6 +497,46 @@ def sweep_tables(sr: Any) -> list[Table]:
     return [track, est]
 
 
+def baseline_of(text: str) -> tuple[str, Any]:
+    """``--baseline FIELD=VALUE``, the value read as YAML (as in --set)."""
+    from .scenario import yaml_load
+
+    field, sep, value = text.partition("=")
+    if not sep or not field.strip() or not value.strip():
+        fail(f"--baseline {text!r}: write FIELD=VALUE, e.g. controller.feedback=estimate")
+    try:
+        return field.strip(), yaml_load(value.strip())
+    except Exception as e:  # noqa: BLE001 - any YAML error is a bad flag
+        fail(f"--baseline {text!r}: the value is not valid YAML ({e})")
+
+
+def paired_table(sr: Any) -> Table:
+    """The paired comparisons with the baseline, one row per compared setting and point of the other axes."""
+    field, value = sr.baseline
+    others = [a for a in sr.axes if a != field]
+    t = Table(title=f"{sr.path}: {sr.metric}, each {field} against {field}={value}, paired by repetition")
+    for name in [*(a.split(".")[-1] for a in others), field.split(".")[-1], "pairs", "failed", "failed p",
+                 "baseline", "setting", "difference (95 % CI)", "narrower", "median ratio (95 % CI)",
+                 "Wilcoxon p"]:  # fmt: skip
+        t.add_column(name, justify="right", no_wrap=True)
+    for e in sr.paired:
+        c = e["comparison"]
+        left = f" ({c.pairs - c.compared} left out)" if c.compared < c.pairs else ""
+        t.add_row(
+            *(str(e[a]) for a in others), str(e[field]), f"{c.compared}{left}",
+            f"{c.failed_baseline} / {c.failed_setting}", f"{c.failure_p:.2g}", f"{c.baseline_mean:.4g}",
+            f"{c.setting_mean:.4g}", f"{c.difference:+.4g} [{c.ci[0]:+.3g}, {c.ci[1]:+.3g}]", f"{c.narrowing:.3g}x",
+            f"{c.median_ratio:.3g} [{c.median_ratio_ci[0]:.3g}, {c.median_ratio_ci[1]:.3g}]", f"{c.wilcoxon_p:.2g}",
+        )  # fmt: skip
+    t.caption = (
+        f"means over every run with a finite {sr.metric} (a diverged run keeps its error; failed: runs not ok, "
+        "baseline / setting, with McNemar's exact p); difference: setting - baseline, t interval of the paired "
+        "differences; narrower: how many times narrower than the unpaired (Welch) interval; median ratio: "
+        "setting / baseline, paired percentile bootstrap; Wilcoxon: signed-rank test of the differences"
+    )
+    return t
+
+
 def report_csv(runs: list[Any], sweeps: list[Any]) -> str:
     import csv
     import io
@@ -494,6 +548,11 @@ def report_csv(runs: list[Any], sweeps: list[Any]) -> str:
         w.writeheader()
         for r in runs:
             w.writerow({"path": str(r.path), "status": r.status, **r.parameters, **r.metrics})
+    elif sweeps and sweeps[0].paired is not None:  # --baseline: the comparisons
+        rows = [{"sweep": str(s.path), **r} for s in sweeps for r in s.paired_rows()]
+        w = csv.DictWriter(buf, list(rows[0]) if rows else ["sweep"], lineterminator="\n")
+        w.writeheader()
+        w.writerows(rows)
     elif sweeps:
         rows = [{"sweep": str(s.path), **p} for s in sweeps for p in s.points]
         w = csv.DictWriter(buf, list(rows[0]), lineterminator="\n")
@@ -514,6 +573,7 @@ def write_figures(
     targets = [plot / f"{r.path.stem}-{kind}.png" for r in runs for kind in ("fig2", "estimation")] if plot else []
     kinds = ("sweep", "bound", "consistency")
     targets += [plot / f"{s.path.name}-{kind}.png" for s in sweeps for kind in kinds] if plot else []
+    targets += [plot / f"{s.path.name}-paired.png" for s in sweeps if s.paired is not None] if plot else []
     taken = [t for t in [*targets, *([animate] if animate else [])] if t.exists()]
     if taken and not force:
         fail(f"{taken[0]} exists{f' (and {len(taken) - 1} more)' if len(taken) > 1 else ''}; pass --force to overwrite")
@@ -529,6 +589,9 @@ def write_figures(
             if s.timelines:
                 for kind, make in (("bound", figures.bound_figure), ("consistency", figures.consistency_figure)):
                     out.print(str(figures.save(make(s), plot / f"{s.path.name}-{kind}.png")), highlight=False)
+            if s.paired is not None:
+                out.print(str(figures.save(figures.paired_figure(s), plot / f"{s.path.name}-paired.png")),
+                          highlight=False)  # fmt: skip
     if animate is not None:
         if len(runs) != 1:
             fail(f"--animate replays one run log; {len(runs)} were given")
@@ -581,7 +644,7 @@ def validate_command(
     try:
         sc = read_scenario(scenario)[0]
         try:
-            budget.check(budget.run_estimate(sc.time.steps, sc.sensors.count(), sc.controller.riccati, False,
+            budget.check(budget.run_estimate(sc.time.steps, sc.sensors.count(), sc.controller.solver, False,
                                              sc.particles()))  # fmt: skip
         except TooLarge as e:
             too_large = e  # the wheel limits and the Riccati solve would take as long: not tried

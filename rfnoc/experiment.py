@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 
 from . import __version__
-from .core.closed_loop import Estimator, EstimatorStart, Model, Plan, Trace
+from .core.closed_loop import Controller, Estimator, EstimatorStart, Model, Plan, Trace
 from .core.metrics import METRICS, StepErrors, initial_spread, summarize
 from .core.nominal import InfeasibleTrajectory, flatness_nominal, tracking_nominal
 from .core.riccati import nominal_gains
@@ -36,6 +36,10 @@ class Prepared:
     @property
     def estimator(self) -> Estimator:
         return self.scenario.estimator_settings()
+
+    @property
+    def controller(self) -> Controller:
+        return self.scenario.controller_settings()
 
 
 def prepare(scenario: Scenario, cache: bool = False) -> Prepared:
@@ -62,7 +66,8 @@ def prepare(scenario: Scenario, cache: bool = False) -> Prepared:
     except InfeasibleTrajectory as e:
         raise ScenarioError(str(e), field="trajectory") from None
     # A RiccatiFailure is a numerical fault, not a bad file: callers record it as a result.
-    gains = nominal_gains(model.robot, nominal, scenario.weights(), scenario.controller.riccati)
+    c = scenario.controller
+    gains = nominal_gains(model.robot, nominal, scenario.weights(), c.riccati, c.gain)
     return Prepared(scenario, model, Plan(nominal, gains), scenario.estimator_start())
 
 
@@ -87,6 +92,9 @@ def model_metadata(s: Scenario, m: Model) -> dict[str, str]:
         "R": s.controller.R,
         "Pf": s.controller.Pf,
         "riccati": s.controller.riccati,
+        "controller_law": s.controller.law,
+        "controller_feedback": s.controller.feedback,
+        "controller_gain": s.controller.gain,
         "estimator": s.estimator.kind,
         "negative_information": s.estimator.negative_information,
         "detection_model": s.sensing.detection.model,
@@ -156,7 +164,7 @@ def run_logged(
     p = prepared
     from .engine import simulate
 
-    outcome = simulate(p.model, p.plan, p.start, [seed], record=True, estimator=p.estimator)
+    outcome = simulate(p.model, p.plan, p.start, [seed], record=True, estimator=p.estimator, controller=p.controller)
     tr = outcome.trace
     assert tr is not None
     return write_logged(p, outcome.errors, tr, outcome.status[0], outcome.reason[0], seed_record, path,

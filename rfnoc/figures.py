@@ -196,6 +196,57 @@ def bound_figure(report: SweepReport) -> Figure:
     return fig
 
 
+def paired_figure(report: SweepReport) -> Figure:
+    """The ``--baseline`` comparisons against sensing range (or the grid's order, without a range axis):
+    left the mean metric of the baseline (dashed) and of each setting, right each setting's paired
+    difference from the baseline with its 95 % interval. With the baseline ``controller.feedback=truth``
+    this is the split of the metric: the baseline is what the controller costs, the difference of
+    ``estimate`` what the estimate costs."""
+    from .stats import RANGE_PATH
+
+    field, value = report.baseline or ("", None)
+    others = [a for a in report.axes if a != field]
+    rest = [a for a in others if a != RANGE_PATH]
+    x_of = (lambda e: float(e[RANGE_PATH])) if RANGE_PATH in others else None
+    lines: dict[str, list[dict[str, Any]]] = {}
+    for e in report.paired or []:
+        where = ", ".join(f"{a.split('.')[-1]}={e[a]}" for a in rest)
+        lines.setdefault(f"{field.split('.')[-1]}={e[field]}" + (f", {where}" if where else ""), []).append(e)
+    fig = Figure(figsize=(12, 4.6), layout="constrained")
+    left, right = fig.subplots(1, 2)
+    baselines_drawn = set()
+    for label, entries in lines.items():
+        entries = sorted(entries, key=x_of) if x_of else entries
+        x = np.array([x_of(e) for e in entries]) if x_of else np.arange(len(entries), dtype=float)
+        cs = [e["comparison"] for e in entries]
+        (line,) = left.plot(x, [c.setting_mean for c in cs], "o-", ms=4, label=label)
+        where = ", ".join(f"{a.split('.')[-1]}={entries[0][a]}" for a in rest)
+        if where not in baselines_drawn:
+            baselines_drawn.add(where)
+            left.plot(x, [c.baseline_mean for c in cs], "s--", ms=3, color="0.3", lw=1,
+                      label=f"baseline {field.split('.')[-1]}={value}" + (f", {where}" if where else ""))  # fmt: skip
+        d = np.array([c.difference for c in cs])
+        lo, hi = np.array([c.ci[0] for c in cs]), np.array([c.ci[1] for c in cs])
+        right.errorbar(x, d, yerr=np.nan_to_num(np.vstack([d - lo, hi - d])), fmt="o-", ms=4, capsize=3,
+                       color=line.get_color(), label=label)  # fmt: skip
+    right.axhline(0.0, color="k", lw=0.8)
+    means = [v for e in report.paired or [] for v in (e["comparison"].baseline_mean, e["comparison"].setting_mean)]
+    if means and min(means) > 0:
+        left.set_yscale("log")
+    split = field == "controller.feedback" and value == "truth"
+    for ax in (left, right):
+        ax.set_xlabel("sensing range d̄ (m)" if x_of else "grid point")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7)
+    left.set_ylabel(f"mean {report.metric}")
+    right.set_ylabel(f"{report.metric}: setting - baseline")
+    left.set_title("fed the truth (dashed): what the controller costs" if split else "means", fontsize=10)
+    right.set_title(("paired difference: what the estimate costs (feedback=estimate)" if split else
+                     "paired difference, 95 % CI"), fontsize=10)  # fmt: skip
+    fig.suptitle(f"{report.path.name}: {report.metric} against {field}={value}, paired by repetition")
+    return fig
+
+
 def consistency_figure(report: SweepReport) -> Figure:
     """Per grid point (a row): the RMSE over its runs against time with the readings-only PCRB (over
     the runs' truths, and along the nominal), and the run-averaged NEES and NIS per dof with their

@@ -3,7 +3,9 @@
 A run's metrics are recomputed from its logged messages (the log is the source of truth)
 and checked against its ``rfnoc.summary`` record. A sweep is summarised from its
 ``results.csv``; the critical range is the smallest sensing range from which on the
-median E_nominal stays within a tolerance of the best.
+median E_nominal stays within a tolerance of the best. Given a baseline (an axis and one of
+its values), every other value of that axis is compared with it run by run (paired by
+repetition: the sweep gives repetition r the same noise at every grid point).
 """
 
 from __future__ import annotations
@@ -18,7 +20,7 @@ import numpy as np
 
 from .core.metrics import METRICS, StepErrors, summarize
 from .log import RunLog, read_run
-from .stats import critical_ranges, summarize_group
+from .stats import Paired, critical_ranges, paired_comparisons, summarize_group
 from .sweep import read_results
 
 
@@ -124,10 +126,19 @@ class SweepReport:
     tolerance: float
     torn: bool = False  # results.csv ended in a line cut short by a crash (it was left out)
     timelines: dict[str, PointTimeline] | None = None  # by point id, where the sweep kept per-step statistics
+    baseline: tuple[str, Any] | None = None  # (axis, value) the paired comparisons are against
+    metric: str = "E_nominal"  # of the paired comparisons
+    paired: list[dict[str, Any]] | None = None  # stats.paired_comparisons: other axes, the axis' value, comparison
+
+    def paired_rows(self) -> list[dict[str, Any]]:
+        """The paired comparisons as flat rows (the other axes, the compared value, every statistic)."""
+        return [
+            {**{k: v for k, v in e.items() if k != "comparison"}, **_flat(e["comparison"])} for e in self.paired or []
+        ]
 
     def to_json(self) -> dict[str, Any]:
         clean = lambda d: {k: (_finite(v) if isinstance(v, float) else v) for k, v in d.items()}  # noqa: E731
-        return {
+        out = {
             "path": str(self.path),
             "axes": self.axes,
             "seeds": self.seeds,
@@ -135,6 +146,22 @@ class SweepReport:
             "points": [clean(p) for p in self.points],
             "critical_range": [clean(c) for c in self.critical],
         }
+        if self.baseline is not None:
+            field, value = self.baseline
+            out["paired"] = {"baseline": {field: value}, "metric": self.metric,
+                             "comparisons": [clean(r) for r in self.paired_rows()]}  # fmt: skip
+        return out
+
+
+def _flat(c: Paired) -> dict[str, Any]:
+    """A comparison's fields, intervals split into _low and _high."""
+    out: dict[str, Any] = {}
+    for k, v in vars(c).items():
+        if isinstance(v, tuple):
+            out[k + "_low"], out[k + "_high"] = v
+        else:
+            out[k] = v
+    return out
 
 
 def _value(text: str) -> Any:
@@ -145,13 +172,22 @@ def _value(text: str) -> Any:
         return text
 
 
-def sweep_report(path: Path, tolerance: float = 2.0) -> SweepReport:
+def sweep_report(
+    path: Path, tolerance: float = 2.0, baseline: tuple[str, Any] | None = None, metric: str = "E_nominal"
+) -> SweepReport:
+    """A sweep's report; with ``baseline`` = (axis, value), also the paired comparisons of the axis'
+    other values with it on ``metric``, per combination of the other axes."""
     definition = json.loads((path / "sweep.json").read_text())["definition"]
     axes = [a["path"] for a in definition["axes"]]
     results = path / "results.csv"
     if not results.exists():
         raise ReportError(f"{path}: the sweep has no results yet")
+    if metric not in METRICS:
+        raise ReportError(f"no metric {metric!r}: one of {', '.join(METRICS)}")
     rows, torn = read_results(results)
+    paired = None
+    if baseline is not None:
+        paired = _paired(path, rows, axes, baseline, metric)
     groups: dict[tuple[str, ...], list[dict[str, Any]]] = {}
     for r in rows:
         groups.setdefault(tuple(r[a] for a in axes), []).append(r)  # the cells: a list value is hashable there
@@ -170,7 +206,25 @@ def sweep_report(path: Path, tolerance: float = 2.0) -> SweepReport:
         points.append(entry)
     critical = critical_ranges(points, axes, tolerance)
     timelines = _timelines(path, definition, points)
-    return SweepReport(path, axes, int(definition["seeds"]), points, critical, tolerance, torn, timelines)
+    return SweepReport(path, axes, int(definition["seeds"]), points, critical, tolerance, torn, timelines, baseline,
+                       metric, paired)  # fmt: skip
+
+
+def _paired(
+    path: Path, rows: list[dict[str, str]], axes: list[str], baseline: tuple[str, Any], metric: str
+) -> list[dict[str, Any]]:
+    field, value = baseline
+    if field not in axes:
+        raise ReportError(
+            f"{path}: the baseline's field {field} is not an axis of the sweep (its axes: {', '.join(axes)})"
+        )
+    parsed = [{**r, **{a: _value(r[a]) for a in axes}} for r in rows]
+    values = list(dict.fromkeys(json.dumps(r[field]) for r in parsed))
+    if value not in [json.loads(v) for v in values]:
+        raise ReportError(f"{path}: {field} has no value {value!r} in the sweep (its values: {', '.join(values)})")
+    if len(values) < 2:
+        raise ReportError(f"{path}: {field} takes one value only, nothing to compare with the baseline")
+    return paired_comparisons(parsed, axes, field, value, metric)
 
 
 def _timelines(path: Path, definition: dict[str, Any], points: list[dict[str, Any]]) -> dict[str, PointTimeline]:

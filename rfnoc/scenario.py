@@ -17,7 +17,7 @@ import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from .core import trajectories as traj
-from .core.closed_loop import Estimator, EstimatorStart, Model
+from .core.closed_loop import Controller, Estimator, EstimatorStart, Model
 from .core.kinematics import Robot
 from .core.noise import NoiseModel
 from .core.nominal import TrackingGains
@@ -334,6 +334,15 @@ def _spd(value: Matrix, n: int, name: str) -> list[list[float]]:
 
 class ControllerConfig(_Strict):
     riccati: Literal["continuous", "discrete"] = Field("continuous", description="Riccati flavour")
+    feedback: Literal["estimate", "truth", "none"] = Field(
+        "estimate", description="the pose the law is fed: the estimate, the true pose, or none (u = u_o)"
+    )
+    gain: Literal["riccati", "frozen", "constant"] = Field(
+        "riccati", description="neighbouring law's gain: time-varying, C(0) held, or the ARE's at each step"
+    )
+    law: Literal["neighbouring", "kanayama"] = Field(
+        "neighbouring", description="u_o - C (q - q_o), or Kanayama's law (gains: nominal.gains)"
+    )
     Q: Matrix = Field(description="state weight, 3 diagonal entries or 3x3")
     R: Matrix = Field(description="input weight, 2 diagonal entries or 2x2")
     Pf: Matrix = Field(description="terminal weight, 3 diagonal entries or 3x3")
@@ -347,6 +356,11 @@ class ControllerConfig(_Strict):
     @classmethod
     def _two(cls, v: Matrix) -> list[list[float]]:
         return _spd(v, 2, "R")
+
+    @property
+    def solver(self) -> str:
+        """How the plan's gains are solved (what the solve costs): "constant" or the Riccati flavour."""
+        return "constant" if self.gain == "constant" else self.riccati
 
 
 class EstimatorConfig(_Strict):
@@ -420,6 +434,10 @@ class Scenario(_Strict):
     def particles(self) -> int:
         """The particle filter's particles, 0 for a Gaussian filter (what a run-step costs)."""
         return self.estimator.particles if self.estimator.kind == "pf" else 0
+
+    def controller_settings(self) -> Controller:
+        c = self.controller
+        return Controller(c.law, c.feedback, self.tracking_gains())
 
     def estimator_settings(self) -> Estimator:
         e = self.estimator

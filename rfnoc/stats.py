@@ -1,11 +1,13 @@
 """The statistics of a sweep: per grid point the failed share and mean with its 95 % t interval,
-and the critical range. Pure functions of result rows (dicts, as read from ``results.csv``)."""
+the critical range, and paired comparisons of settings (by repetition, scipy.stats' intervals and
+tests). Pure functions of result rows (dicts, as read from ``results.csv``)."""
 
 from __future__ import annotations
 
 import json
 import math
 from collections.abc import Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -63,4 +65,135 @@ def critical_ranges(points: list[dict[str, Any]], axes: list[str], tolerance: fl
         entry = {a: group[0][a] for a in others}
         entry.update({"critical_range": critical, "interval": [lower, critical], "best_median_E_nominal": best})
         out.append(entry)
+    return out
+
+
+# ---------------------------------------------------------------- paired comparisons
+
+PAIRED_CONFIDENCE = 0.95
+BOOTSTRAP_RESAMPLES = 4999
+
+
+@dataclass(frozen=True)
+class Paired:
+    """One setting against the baseline on a metric, run by run: repetition r of both saw the same
+    noise (common random numbers), so the difference of a pair is free of what they share.
+
+    pairs: repetitions present on both sides; compared: those with the metric finite on both sides
+    (the sample of the statistics below: a run that diverged keeps its real error, one that stopped
+    with no metric is left out and counted, pairs - compared); failed_*: runs whose status is not
+    ok, per side, with McNemar's exact p-value for a difference in failure rates (binomial test on
+    the pairs where only one side failed). difference: mean of setting - baseline with its 95 %
+    t interval, and the unpaired (Welch) interval of the same difference of means; narrowing: how
+    many times narrower the paired interval is. median_ratio: median(setting) / median(baseline),
+    95 % percentile bootstrap interval resampling pairs. wilcoxon_p, sign_p: two-sided p-values of
+    the signed-rank and sign tests of a zero median difference (1 when no pair differs)."""
+
+    pairs: int
+    compared: int
+    failed_baseline: int
+    failed_setting: int
+    failure_p: float
+    baseline_mean: float
+    setting_mean: float
+    difference: float
+    ci: tuple[float, float]
+    unpaired_ci: tuple[float, float]
+    narrowing: float
+    median_ratio: float
+    median_ratio_ci: tuple[float, float]
+    wilcoxon_p: float
+    sign_p: float
+
+
+def _finite_or_nan(v: Any) -> float:
+    try:
+        x = float(v)
+    except (TypeError, ValueError):
+        return float("nan")
+    return x if math.isfinite(x) else float("nan")
+
+
+def paired(baseline: Sequence[dict[str, Any]], setting: Sequence[dict[str, Any]], metric: str) -> Paired:
+    """Compare result rows of two settings (keys ``rep``, ``status`` and ``metric``), paired by repetition."""
+    from scipy import stats
+
+    base = {int(r["rep"]): r for r in baseline}
+    other = {int(r["rep"]): r for r in setting}
+    reps = sorted(base.keys() & other.keys())
+    failed_b = np.array([base[r]["status"] != "ok" for r in reps], dtype=bool)
+    failed_s = np.array([other[r]["status"] != "ok" for r in reps], dtype=bool)
+    only_b, only_s = int(np.sum(failed_b & ~failed_s)), int(np.sum(failed_s & ~failed_b))
+    failure_p = float(stats.binomtest(only_s, only_b + only_s).pvalue) if only_b + only_s else 1.0
+    x = np.array([_finite_or_nan(base[r][metric]) for r in reps])
+    y = np.array([_finite_or_nan(other[r][metric]) for r in reps])
+    keep = np.isfinite(x) & np.isfinite(y)
+    x, y = x[keep], y[keep]
+    nan, nan2 = float("nan"), (float("nan"), float("nan"))
+    d = y - x
+    n = d.size
+    ci = unpaired = ratio_ci = nan2
+    narrowing = wilcoxon_p = sign_p = ratio = nan
+    if n >= 2:
+        if np.all(d == 0):  # the same numbers on both sides: nothing to test
+            ci, narrowing, wilcoxon_p, sign_p = (0.0, 0.0), float("inf"), 1.0, 1.0
+        else:
+            ci = _interval(stats.ttest_1samp(d, 0.0).confidence_interval(PAIRED_CONFIDENCE))
+            wilcoxon_p = float(stats.wilcoxon(d).pvalue)
+            sign_p = float(stats.binomtest(int(np.sum(d > 0)), int(np.sum(d != 0))).pvalue)
+        unpaired = _interval(stats.ttest_ind(y, x, equal_var=False).confidence_interval(PAIRED_CONFIDENCE))
+        if ci[1] > ci[0]:
+            narrowing = (unpaired[1] - unpaired[0]) / (ci[1] - ci[0])
+        ratio = float(np.median(y) / np.median(x))
+        ratio_ci = _ratio_interval(x, y) if not np.all(d == 0) else (ratio, ratio)
+    return Paired(
+        len(reps), n, int(failed_b.sum()), int(failed_s.sum()), failure_p,
+        float(x.mean()) if n else nan, float(y.mean()) if n else nan, float(d.mean()) if n else nan,
+        ci, unpaired, narrowing, ratio, ratio_ci, wilcoxon_p, sign_p,
+    )  # fmt: skip
+
+
+def _interval(ci: Any) -> tuple[float, float]:
+    return float(ci.low), float(ci.high)
+
+
+def _ratio_interval(x: np.ndarray, y: np.ndarray) -> tuple[float, float]:
+    """Percentile bootstrap of median(y) / median(x), resampling the pairs (a fixed generator, so a
+    report is the same every time it is made)."""
+    from scipy import stats
+
+    def ratio(a: np.ndarray, b: np.ndarray, axis: int = -1) -> np.ndarray:
+        return np.asarray(np.median(b, axis=axis) / np.median(a, axis=axis))
+
+    with np.errstate(all="ignore"):
+        res = stats.bootstrap(
+            (x, y), ratio, paired=True, vectorized=True, n_resamples=BOOTSTRAP_RESAMPLES,
+            confidence_level=PAIRED_CONFIDENCE, method="percentile", rng=np.random.default_rng(0),
+        )  # fmt: skip
+    return _interval(res.confidence_interval)
+
+
+def paired_comparisons(
+    rows: Sequence[dict[str, Any]], axes: Sequence[str], field: str, baseline: Any, metric: str
+) -> list[dict[str, Any]]:
+    """Per combination of the axes other than ``field``: each other value of ``field`` against
+    ``field = baseline`` (:func:`paired`). Rows as read from ``results.csv``, their axis cells parsed
+    (numbers as numbers). Entries: the other axes' values, ``field``'s value, and :class:`Paired`."""
+    others = [a for a in axes if a != field]
+    groups: dict[str, list[dict[str, Any]]] = {}
+    for r in rows:
+        groups.setdefault(json.dumps([r[a] for a in others]), []).append(r)
+    out = []
+    for key in sorted(groups, key=lambda k: [(str(type(v)), str(v)) for v in json.loads(k)]):
+        group = groups[key]
+        base = [r for r in group if r[field] == baseline]
+        values: list[Any] = []
+        for r in group:
+            if r[field] != baseline and r[field] not in values:
+                values.append(r[field])
+        for v in values:
+            entry = dict(zip(others, json.loads(key), strict=True))
+            entry[field] = v
+            entry["comparison"] = paired(base, [r for r in group if r[field] == v], metric)
+            out.append(entry)
     return out

@@ -354,10 +354,9 @@ def run_chunk(chunk: Chunk) -> str:
     plan = chunk.prepared[chunk.runs[0][0].point_id].plan
     from .engine import simulate
 
-    estimator = chunk.prepared[chunk.runs[0][0].point_id].estimator
-    outcome = simulate(
-        model, plan, start, [run_seed(chunk.root_seed, rep) for _, rep in chunk.runs], estimator=estimator
-    )
+    first = chunk.prepared[chunk.runs[0][0].point_id]
+    seeds = [run_seed(chunk.root_seed, rep) for _, rep in chunk.runs]
+    outcome = simulate(model, plan, start, seeds, estimator=first.estimator, controller=first.controller)
     metrics = summarize(outcome.errors, model.dt)
     if chunk.steps_dir is not None:
         by_point: dict[str, list[int]] = {}
@@ -639,7 +638,7 @@ def plan_sweep(
             estimate = budget.sweep_estimate(n_points, seeds, steps, sensors, workers, size, plans, riccati, particles)
             budget.check(estimate)
 
-    riccati = scenario.controller.riccati
+    riccati = scenario.controller.solver
     estimate(scenario.time.steps, scenario.sensors.count(), scenario.particles())  # before the grid is expanded
     base = scenario.model_dump(mode="json")
     defn = SweepDefinition(base, tuple(axes), seeds, root_seed)

@@ -52,6 +52,13 @@ CASES = {
         "paper", noise__actuator={"model": "bounded", "mean": 0.05, "radius": 0.2}
     ),
     "NaN blow-up": lambda: variant("paper", noise__measurement={"model": "gaussian", "mean": 0.0, "std": 1e-200}),
+    "Kanayama's law fed the estimate, 3 m": lambda: variant("paper", sensing__range=3.0, controller__law="kanayama"),
+    "Kanayama's law fed the truth": lambda: variant("paper", controller__law="kanayama", controller__feedback="truth"),
+    "neighbouring law fed the truth, frozen gain": lambda: variant(
+        "paper", sensing__range=2.0, controller__feedback="truth", controller__gain="frozen"
+    ),
+    "feed-forward only": lambda: variant("paper", controller__feedback="none"),
+    "constant (ARE) gain, discrete": lambda: variant("circle", controller__gain="constant"),
 }
 
 
@@ -59,8 +66,8 @@ CASES = {
 def test_the_engine_equals_the_numpy_oracle_to_the_bit(case):
     p = CASES[case]()
     for record in (False, True):
-        compiled = engine.simulate(p.model, p.plan, p.start, SEEDS, record=record)
-        oracle = closed_loop.simulate(p.model, p.plan, p.start, SEEDS, record=record)
+        compiled = engine.simulate(p.model, p.plan, p.start, SEEDS, record=record, controller=p.controller)
+        oracle = closed_loop.simulate(p.model, p.plan, p.start, SEEDS, record=record, controller=p.controller)
         assert_same(compiled, oracle)
     if case == "2 m range (divergence)":
         assert "diverged" in compiled.status

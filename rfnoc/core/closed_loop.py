@@ -21,7 +21,7 @@ from .ekf import Belief
 from .kinematics import Robot, arc, wrap_angle
 from .metrics import StepErrors, initial_spread
 from .noise import NoiseModel, NoiseStreams, actuator_noise, measurement_noise
-from .nominal import Nominal
+from .nominal import Nominal, TrackingGains
 from .riccati import Gains
 from .sensing import Detection, Sensing, in_range, rho
 
@@ -74,6 +74,16 @@ class Estimator:
 
 
 @dataclass(frozen=True)
+class Controller:
+    """Which control law, fed which pose (the scenario's ``controller.law`` and ``controller.feedback``;
+    the gain ablations are in the plan's gains). ``tracking_gains``: Kanayama's."""
+
+    law: Literal["neighbouring", "kanayama"] = "neighbouring"
+    feedback: Literal["estimate", "truth", "none"] = "estimate"
+    tracking_gains: TrackingGains = TrackingGains()
+
+
+@dataclass(frozen=True)
 class Trace:
     """Every step of every run, for logs. Shapes: R runs, N samples, S sensors.
 
@@ -108,6 +118,7 @@ def simulate(
     start: EstimatorStart,
     seeds: Sequence[np.random.SeedSequence],
     record: bool = False,
+    controller: Controller | None = None,
 ) -> Outcome:
     """Run ``len(seeds)`` independent closed loops; run i draws only from ``seeds[i]``.
 
@@ -116,6 +127,7 @@ def simulate(
     bit alone or in a batch of any size.
     """
     robot, sensing, dt = model.robot, model.sensing, model.dt
+    controller = controller or Controller()
     nom, C = plan.nominal, plan.gains.C
     R, N, S = len(seeds), nom.u.shape[0], sensing.positions.shape[0]
     streams = NoiseStreams(seeds, model.measurement_noise.kind == "bounded", model.actuator_noise.kind == "bounded")
@@ -164,11 +176,7 @@ def simulate(
                 tr.heard[:, k], tr.readings[:, k] = heard, z
             if k == N:
                 break
-            # u = sat(u_o - C (q_hat - q_o)), the 3-term products written out per wheel.
-            e0, e1, e2 = b.x - nominal[0, k], b.y - nominal[1, k], wrap_angle(b.th - nominal[2, k])
-            Ck = C[k]
-            uR_raw = u_nom[k, 0] - (e0 * Ck[0, 0] + e1 * Ck[0, 1] + e2 * Ck[0, 2])
-            uL_raw = u_nom[k, 1] - (e0 * Ck[1, 0] + e1 * Ck[1, 1] + e2 * Ck[1, 2])
+            uR_raw, uL_raw = command(controller, robot, k, (b.x, b.y, b.th), (tx, ty, tth), nominal, u_nom, C)
             uR, uL = np.clip(uR_raw, -uR_max, uR_max), np.clip(uL_raw, -uL_max, uL_max)
             err.saturated[:, k] = (np.abs(uR_raw) > uR_max) | (np.abs(uL_raw) > uL_max)  # NaN: not clipped
             xi = actuator_noise(actuator, *streams.actuator())
@@ -179,3 +187,31 @@ def simulate(
 
     verdicts = err.status(rng[:, 0], dt, initial_spread(np.broadcast_to(np.asarray(start.covariance), (R, 3, 3))))
     return Outcome(err, [v[0] for v in verdicts], [v[1] for v in verdicts], tr if record else None)
+
+
+def command(
+    c: Controller, robot: Robot, k: int, estimate: tuple[Array, Array, Array], truth: tuple[Array, Array, Array],
+    nominal: Array, u_nom: Array, C: Array,
+) -> tuple[Array, Array]:  # fmt: skip
+    """The law's raw wheel speeds ``[R]`` at sample k (``nominal`` ``[3, N+1]``): by default the paper's
+    u = u_o - C (q_hat - q_o), the 3-term products written out per wheel; fed the truth, or nothing
+    (u = u_o); or Kanayama's law, written as a correction to u_o (``rfnoc.engine.kanayama``)."""
+    R = estimate[0].shape[0]
+    if c.feedback == "none":
+        return np.full(R, u_nom[k, 0]), np.full(R, u_nom[k, 1])
+    x, y, th = estimate if c.feedback == "estimate" else truth
+    if c.law == "kanayama":
+        g, r, l = c.tracking_gains, robot.wheel_radius, robot.wheel_base
+        dx, dy = nominal[0, k] - x, nominal[1, k] - y
+        cos, sin = np.cos(th), np.sin(th)
+        ex, ey = cos * dx + sin * dy, -sin * dx + cos * dy
+        eth = wrap_angle(nominal[2, k] - th)
+        v_o = 0.5 * r * (u_nom[k, 0] + u_nom[k, 1])
+        dv = v_o * (np.cos(eth) - 1.0) + g.k_x * ex
+        dw = v_o * (g.k_y * ey + g.k_theta * np.sin(eth))
+        return u_nom[k, 0] + (dv + 0.5 * l * dw) / r, u_nom[k, 1] + (dv - 0.5 * l * dw) / r
+    e0, e1, e2 = x - nominal[0, k], y - nominal[1, k], wrap_angle(th - nominal[2, k])
+    Ck = C[k]
+    uR = u_nom[k, 0] - (e0 * Ck[0, 0] + e1 * Ck[0, 1] + e2 * Ck[0, 2])
+    uL = u_nom[k, 1] - (e0 * Ck[1, 0] + e1 * Ck[1, 1] + e2 * Ck[1, 2])
+    return uR, uL

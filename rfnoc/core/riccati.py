@@ -8,6 +8,10 @@ Two flavours of the same finite-horizon LQR about the nominal:
 - ``discrete``: the Riccati recursion for the sampled linearisation
   ``dq_k+1 = A_k dq_k + B_k du_k`` with weights ``Q dt``, ``R dt``: the exact LQR for
   the zero-order-hold input the controller really applies.
+
+Two ablations of the time-varying gain (``controller.gain``): ``frozen`` holds C(0) for the whole
+run; ``constant`` takes at each sample the infinite-horizon LQ gain of that sample's linearisation,
+from scipy's algebraic Riccati solvers (the "ARE at every step" of many tracking controllers).
 """
 
 from __future__ import annotations
@@ -24,6 +28,7 @@ from .nominal import Nominal
 
 Array = NDArray[np.float64]
 Flavour = Literal["continuous", "discrete"]
+GainKind = Literal["riccati", "frozen", "constant"]
 
 
 class RiccatiFailure(RuntimeError):
@@ -126,12 +131,20 @@ def solve_discrete_riccati(A: Array, B: Array, Q: Array, R: Array, Pf: Array) ->
     return P, K
 
 
-def nominal_gains(robot: Robot, nominal: Nominal, weights: Weights, flavour: Flavour) -> Gains:
+def nominal_gains(
+    robot: Robot, nominal: Nominal, weights: Weights, flavour: Flavour, kind: GainKind = "riccati"
+) -> Gains:
     """Riccati solution and feedback gains about a nominal trajectory.
 
     Between samples the nominal moves on an arc at constant (v_k, omega_k), so F(t) and
-    G(t) are known exactly inside every sample for the continuous flavour.
+    G(t) are known exactly inside every sample for the continuous flavour. ``kind``: the
+    time-varying solution, or one of the ablations of the module docstring.
     """
+    if kind == "constant":
+        return algebraic_gains(robot, nominal, weights, flavour)
+    if kind == "frozen":
+        g = nominal_gains(robot, nominal, weights, flavour)
+        return Gains(np.broadcast_to(g.P[0], g.P.shape).copy(), np.broadcast_to(g.C[0], g.C.shape).copy())
     t, dt = nominal.t, nominal.t[1] - nominal.t[0]
     if flavour == "discrete":
         A, B = motion_jacobians(robot, nominal.pose[:-1], nominal.u, dt)
@@ -156,4 +169,40 @@ def nominal_gains(robot: Robot, nominal: Nominal, weights: Weights, flavour: Fla
         C = np.asarray(np.linalg.solve(weights.R, np.swapaxes(G_k, 1, 2) @ P[:-1]), dtype=float)
     if not np.all(np.linalg.eigvalsh(P) > 0):
         raise RiccatiFailure("the Riccati solution lost positive definiteness")
+    return Gains(P, C)
+
+
+def algebraic_gains(robot: Robot, nominal: Nominal, weights: Weights, flavour: Flavour) -> Gains:
+    """At each sample k the stabilising solution of the algebraic Riccati equation of the
+    linearisation at the nominal's q_o(t_k), u_o(t_k), and its gain: continuous
+    ``F'P + PF - P G R^-1 G'P + Q = 0``, ``C = R^-1 G'P``; discrete (weights ``Q dt``, ``R dt``)
+    ``P = A'PA - A'PB (R + B'PB)^-1 B'PA + Q``, ``C = (R + B'PB)^-1 B'PA``. P at t_N repeats t_N-1's.
+    The nominal never stops (a path whose speed is zero is refused), so every (F, G) is
+    stabilisable."""
+    from scipy.linalg import solve_continuous_are, solve_discrete_are
+
+    t, dt = nominal.t, nominal.t[1] - nominal.t[0]
+    N = nominal.u.shape[0]
+    P = np.empty((N + 1, 3, 3))
+    C = np.empty((N, 2, 3))
+    if flavour == "discrete":
+        A, B = motion_jacobians(robot, nominal.pose[:-1], nominal.u, dt)
+        Qd, Rd = weights.Q * dt, weights.R * dt
+    else:
+        v, _ = body_rates(robot, nominal.u)
+        A, B = continuous_jacobians(robot, nominal.pose[:-1, 2], v)
+    for k in range(N):
+        try:
+            if flavour == "discrete":
+                Pk = solve_discrete_are(A[k], B[k], Qd, Rd)
+                C[k] = np.linalg.solve(Rd + B[k].T @ Pk @ B[k], B[k].T @ Pk @ A[k])
+            else:
+                Pk = solve_continuous_are(A[k], B[k], weights.Q, weights.R)
+                C[k] = np.linalg.solve(weights.R, B[k].T @ Pk)
+        except (ValueError, np.linalg.LinAlgError) as e:
+            raise RiccatiFailure(f"the algebraic Riccati equation at t = {t[k]:.3f} s has no solution: {e}") from None
+        P[k] = 0.5 * (Pk + Pk.T)
+    P[N] = P[N - 1]
+    if not np.all(np.linalg.eigvalsh(P) > 0):
+        raise RiccatiFailure("an algebraic Riccati solution is not positive definite")
     return Gains(P, C)

@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from ..core.closed_loop import Estimator, EstimatorStart, Model, Outcome, Plan, Trace
+from ..core.closed_loop import Controller, Estimator, EstimatorStart, Model, Outcome, Plan, Trace
 from ..core.kinematics import wrap_angle
 from ..core.metrics import StepErrors, initial_spread
 from ..core.noise import DETECTION, ESTIMATOR, INITIAL_TRUTH, NoiseModel, child
@@ -100,10 +100,12 @@ def simulate(
     seeds: Sequence[np.random.SeedSequence],
     record: bool = False,
     estimator: Estimator | None = None,
+    controller: Controller | None = None,
 ) -> Outcome:
     """Run ``len(seeds)`` independent closed loops; run i draws only from ``seeds[i]`` (and its children).
-    ``estimator``: which filter, default the EKF."""
+    ``estimator``: which filter, default the EKF; ``controller``: which law fed what, default the paper's."""
     estimator = estimator or Estimator()
+    controller = controller or Controller()
     robot, sensing, dt = model.robot, model.sensing, float(model.dt)
     nom, C = plan.nominal, _f64(plan.gains.C)
     R, N, S = len(seeds), nom.u.shape[0], sensing.positions.shape[0]
@@ -128,7 +130,7 @@ def simulate(
                _per_run(zm.scale, R))  # fmt: skip
     motion = (float(robot.wheel_radius), float(robot.wheel_base), _f64(robot.u_max), dt)
     k.kernel.KERNELS[kind][0](
-        _states(seeds, *_draws(model, estimator)), est, _sensing(k, model), per_run, motion,
+        _states(seeds, *_draws(model, estimator)), est, _sensing(k, model), _control(k, controller), per_run, motion,
         (_f64(nom.desired), _f64(nom.pose), _f64(nom.u), C), (_noise_kind(k, a), _noise_kind(k, zm)), x0, P0, t0,
         (err, ok, saturated), record,
         (tr.truth, tr.estimate, tr.covariance, tr.prior, tr.prior_covariance, tr.heard, tr.readings, tr.control),
@@ -227,6 +229,14 @@ def _settings(k: Any, e: Estimator) -> tuple[int, tuple[bool, int, float, float]
         float(e.resample_threshold),
         float(e.roughening),
     )
+
+
+def _control(k: Any, c: Controller) -> tuple[int, int, float, float, float]:
+    """The kernels' ``ctrl`` tuple: law, feedback, Kanayama's gains."""
+    law = k.kernel.KANAYAMA if c.law == "kanayama" else k.kernel.NEIGHBOURING
+    feedback = {"estimate": k.kernel.ESTIMATE, "truth": k.kernel.TRUTH, "none": k.kernel.NONE}[c.feedback]
+    g = c.tracking_gains
+    return law, feedback, float(g.k_x), float(g.k_y), float(g.k_theta)
 
 
 def _sensing(k: Any, model: Model) -> tuple[Any, ...]:

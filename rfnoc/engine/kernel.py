@@ -2,8 +2,9 @@
 
 One call simulates one run from its own PCG64 states and writes its row of the outputs. Each
 named step is a function of its own file (the sensing model in ``quartic`` and ``detection``,
-the estimators in ``ekf``, ``ukf``, ``pf`` and ``gaussian``, the noise in ``noise``, the motion
-in ``motion``), behind the seams of ``sensing`` and of the ``estimator_*`` functions below; the
+the estimators in ``ekf``, ``ukf``, ``pf`` and ``gaussian``, the control laws in ``neighbouring``
+and ``kanayama``, the noise in ``noise``, the motion in ``motion``), behind the seams of ``sensing``,
+of the ``estimator_*`` functions and of :func:`controller_command` below; the
 loop is written once, and :func:`replay` runs the same estimator steps over logged data.
 Adding an estimator means a file with ``init / update / predict / summary`` on a flat state
 array, one branch in each ``estimator_*`` function, and its pair of entry points in :data:`KERNELS`.
@@ -19,12 +20,14 @@ import math
 
 import numpy as np
 
-from . import detection, ekf, gaussian, noise, pf, random, sensing, ukf
+from . import detection, ekf, gaussian, kanayama, neighbouring, noise, pf, random, sensing, ukf
 from .jit import inlined, jit
 from .motion import arc, wrap_angle
 from .sensing import Field
 
 EKF, UKF, PF = 0, 1, 2  # estimator kinds (estimator.kind in the scenario)
+NEIGHBOURING, KANAYAMA = 0, 1  # control laws (controller.law)
+ESTIMATE, TRUTH, NONE = 0, 1, 2  # what the law is fed (controller.feedback); NONE: u = u_o
 
 
 @inlined
@@ -83,6 +86,18 @@ def estimator_predict(kind, b, est_st, r, l, uR, uL, dt, a_kind, a_mean, a_scale
 
 
 @inlined
+def controller_command(ctrl, k, m, tx, ty, tth, nominal, u_nom, C, r, l):  # noqa: E741
+    """The law's raw wheel speeds at sample k, fed the estimate's pose m[:3] or the truth (or nothing)."""
+    law, feedback, k_x, k_y, k_theta = ctrl
+    if feedback == NONE:
+        return u_nom[k, 0], u_nom[k, 1]
+    x, y, th = (m[0], m[1], m[2]) if feedback == ESTIMATE else (tx, ty, tth)
+    if law == KANAYAMA:
+        return kanayama.command(x, y, th, k, nominal, u_nom, r, l, k_x, k_y, k_theta)
+    return neighbouring.command(x, y, th, k, nominal, u_nom, C)
+
+
+@inlined
 def state_size(kind, particles):
     return pf.state_size(particles) if kind == PF else gaussian.STATE_SIZE
 
@@ -133,12 +148,12 @@ def record_pose(out, i, k, m, cov):
 
 
 @inlined
-def run(states, i, kind, est, sens, range_, peak, motion, plan, a_kind, a_mean, a_scale, z_kind, z_mean, z_scale,
-        x0, P0, t0, out, record, tr):  # fmt: skip
+def run(states, i, kind, est, sens, ctrl, range_, peak, motion, plan, a_kind, a_mean, a_scale, z_kind, z_mean,
+        z_scale, x0, P0, t0, out, record, tr):  # fmt: skip
     """Simulate run ``i`` drawing from its PCG64 states (module docstring); write its row of
     ``err [11, R, N+1]`` (rows: ``rfnoc.engine.ROWS``), ``ok``, ``saturated`` and, if ``record``, the trace. Each
     sample: hear, update, record, then (k < N) the control law, move, predict. The parameters come
-    in tuples (est, sens, motion, plan, out, tr: see :func:`run_batch`): a call of more than 30
+    in tuples (est, sens, ctrl, motion, plan, out, tr: see :func:`run_batch`): a call of more than 30
     arguments is compiled as a call with ``*args``, which numba cannot inline."""
     negative, particles, threshold, roughening = est
     model, det_kind, width, miss, sx, sy = sens
@@ -194,10 +209,8 @@ def run(states, i, kind, est, sens, range_, peak, motion, plan, a_kind, a_mean, 
                 tr_heard[i, k, j], tr_z[i, k, j] = heard[j], z[j]
         if k == N:
             break
-        # the control law: u = sat(u_o - C (q_hat - q_o))
-        e0, e1, e2 = m[0] - nominal[k, 0], m[1] - nominal[k, 1], wrap_angle(m[2] - nominal[k, 2])
-        uR_raw = u_nom[k, 0] - (e0 * C[k, 0, 0] + e1 * C[k, 0, 1] + e2 * C[k, 0, 2])
-        uL_raw = u_nom[k, 1] - (e0 * C[k, 1, 0] + e1 * C[k, 1, 1] + e2 * C[k, 1, 2])
+        # the control law, saturated: the paper's u = sat(u_o - C (q_hat - q_o)) by default
+        uR_raw, uL_raw = controller_command(ctrl, k, m, tx, ty, tth, nominal, u_nom, C, r, l)
         uR = -u_max[0] if uR_raw < -u_max[0] else (u_max[0] if uR_raw > u_max[0] else uR_raw)
         uL = -u_max[1] if uL_raw < -u_max[1] else (u_max[1] if uL_raw > u_max[1] else uL_raw)
         saturated[i, k] = (abs(uR_raw) > u_max[0]) or (abs(uL_raw) > u_max[1])
@@ -210,18 +223,19 @@ def run(states, i, kind, est, sens, range_, peak, motion, plan, a_kind, a_mean, 
 
 
 @inlined
-def run_batch(states, kind, est, sens, per_run, motion, plan, noise_kinds, x0, P0, t0, out, record, tr):
+def run_batch(states, kind, est, sens, ctrl, per_run, motion, plan, noise_kinds, x0, P0, t0, out, record, tr):
     """:func:`run` for every run i of a batch: its own states ``states[i]`` and parameters ``[i]``.
 
     est = (negative, particles, threshold, roughening); sens = (model, det_kind, width, miss, sx, sy);
+    ctrl = (law, feedback, k_x, k_y, k_theta) (Kanayama's gains);
     per_run = (range, peak, a_mean, a_scale, z_mean, z_scale), arrays over the runs; motion = (r, l,
     u_max, dt); plan = (desired, nominal, u_nom, C); noise_kinds = (a_kind, z_kind); out = (err, ok,
     saturated); tr = (truth, estimate, covariance, prior, prior_covariance, heard, readings, control)."""
     range_, peak, a_mean, a_scale, z_mean, z_scale = per_run
     a_kind, z_kind = noise_kinds
     for i in range(states.shape[0]):
-        run(states[i], i, kind, est, sens, range_[i], peak[i], motion, plan, a_kind, a_mean[i], a_scale[i], z_kind,
-            z_mean[i], z_scale[i], x0[i], P0[i], t0[i], out, record, tr)  # fmt: skip
+        run(states[i], i, kind, est, sens, ctrl, range_[i], peak[i], motion, plan, a_kind, a_mean[i], a_scale[i],
+            z_kind, z_mean[i], z_scale[i], x0[i], P0[i], t0[i], out, record, tr)  # fmt: skip
 
 
 @inlined
@@ -278,8 +292,8 @@ def replay(states, kind, est, sens, scalars, plan, x0, P0, logged, out, tr):
 
 
 @jit
-def run_batch_ekf(states, est, sens, per_run, motion, plan, noise_kinds, x0, P0, t0, out, record, tr):
-    run_batch(states, EKF, est, sens, per_run, motion, plan, noise_kinds, x0, P0, t0, out, record, tr)
+def run_batch_ekf(states, est, sens, ctrl, per_run, motion, plan, noise_kinds, x0, P0, t0, out, record, tr):
+    run_batch(states, EKF, est, sens, ctrl, per_run, motion, plan, noise_kinds, x0, P0, t0, out, record, tr)
 
 
 @jit
@@ -288,8 +302,8 @@ def replay_ekf(states, est, sens, scalars, plan, x0, P0, logged, out, tr):
 
 
 @jit
-def run_batch_ukf(states, est, sens, per_run, motion, plan, noise_kinds, x0, P0, t0, out, record, tr):
-    run_batch(states, UKF, est, sens, per_run, motion, plan, noise_kinds, x0, P0, t0, out, record, tr)
+def run_batch_ukf(states, est, sens, ctrl, per_run, motion, plan, noise_kinds, x0, P0, t0, out, record, tr):
+    run_batch(states, UKF, est, sens, ctrl, per_run, motion, plan, noise_kinds, x0, P0, t0, out, record, tr)
 
 
 @jit
@@ -298,8 +312,8 @@ def replay_ukf(states, est, sens, scalars, plan, x0, P0, logged, out, tr):
 
 
 @jit
-def run_batch_pf(states, est, sens, per_run, motion, plan, noise_kinds, x0, P0, t0, out, record, tr):
-    run_batch(states, PF, est, sens, per_run, motion, plan, noise_kinds, x0, P0, t0, out, record, tr)
+def run_batch_pf(states, est, sens, ctrl, per_run, motion, plan, noise_kinds, x0, P0, t0, out, record, tr):
+    run_batch(states, PF, est, sens, ctrl, per_run, motion, plan, noise_kinds, x0, P0, t0, out, record, tr)
 
 
 @jit
