@@ -416,7 +416,8 @@ def report_command(
             if sr.paired is not None:
                 out.print(paired_table(sr))
     if plot is not None or animate is not None:
-        write_figures(runs, sweep_reports, plot, animate, frame_every, force)
+        # the files written are listed on stderr when stdout carries json or csv
+        write_figures(runs, sweep_reports, plot, animate, frame_every, force, out if format_ == "table" else err)
 
 
 def run_tables(runs: list[Any], compare: bool) -> list[Table]:
@@ -562,7 +563,13 @@ def report_csv(runs: list[Any], sweeps: list[Any]) -> str:
 
 
 def write_figures(
-    runs: list[Any], sweeps: list[Any], plot: Path | None, animate: Path | None, frame_every: float, force: bool
+    runs: list[Any],
+    sweeps: list[Any],
+    plot: Path | None,
+    animate: Path | None,
+    frame_every: float,
+    force: bool,
+    listing: Console,
 ) -> None:
     try:
         from . import figures
@@ -579,19 +586,21 @@ def write_figures(
         fail(f"{taken[0]} exists{f' (and {len(taken) - 1} more)' if len(taken) > 1 else ''}; pass --force to overwrite")
     if plot is not None:
         plot.mkdir(parents=True, exist_ok=True)
+
+        def save(fig: Any, name: str) -> None:
+            listing.print(str(figures.save(fig, plot / name)), highlight=False)
+
         for r in runs:
             log = read_run(r.path)
-            out.print(str(figures.save(figures.run_figure(log), plot / f"{r.path.stem}-fig2.png")), highlight=False)
-            out.print(str(figures.save(figures.estimation_figure(log), plot / f"{r.path.stem}-estimation.png")),
-                      highlight=False)  # fmt: skip
+            save(figures.run_figure(log), f"{r.path.stem}-fig2.png")
+            save(figures.estimation_figure(log), f"{r.path.stem}-estimation.png")
         for s in sweeps:
-            out.print(str(figures.save(figures.sweep_figure(s), plot / f"{s.path.name}-sweep.png")), highlight=False)
+            save(figures.sweep_figure(s), f"{s.path.name}-sweep.png")
             if s.timelines:
-                for kind, make in (("bound", figures.bound_figure), ("consistency", figures.consistency_figure)):
-                    out.print(str(figures.save(make(s), plot / f"{s.path.name}-{kind}.png")), highlight=False)
+                save(figures.bound_figure(s), f"{s.path.name}-bound.png")
+                save(figures.consistency_figure(s), f"{s.path.name}-consistency.png")
             if s.paired is not None:
-                out.print(str(figures.save(figures.paired_figure(s), plot / f"{s.path.name}-paired.png")),
-                          highlight=False)  # fmt: skip
+                save(figures.paired_figure(s), f"{s.path.name}-paired.png")
     if animate is not None:
         if len(runs) != 1:
             fail(f"--animate replays one run log; {len(runs)} were given")
@@ -600,7 +609,7 @@ def write_figures(
         if frame_every <= 0:
             fail("--frame-every must be positive")
         frames = figures.animate(read_run(runs[0].path), animate, seconds_per_frame=frame_every)
-        out.print(f"{animate} ({frames} frames)", highlight=False)
+        listing.print(f"{animate} ({frames} frames)", highlight=False)
 
 
 @app.command("recover")
