@@ -165,11 +165,12 @@ def _flat(c: Paired) -> dict[str, Any]:
 
 
 def _value(text: str) -> Any:
-    """A grid coordinate as written in results.csv: a number where it is one."""
+    """A grid coordinate as written in results.csv: a number, list or boolean where it is one (sweeps
+    of earlier versions wrote booleans as True and False)."""
     try:
         return json.loads(text)
     except json.JSONDecodeError:
-        return text
+        return {"True": True, "False": False}.get(text, text)
 
 
 def sweep_report(

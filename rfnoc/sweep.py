@@ -456,7 +456,7 @@ def rerun_command(point: Point, rep: int, root_seed: int) -> str:
 def _cell(v: Any) -> str:
     if isinstance(v, float):
         return repr(v)
-    if isinstance(v, (list, dict)):
+    if isinstance(v, (list, dict, bool)):  # JSON, so that a reader gets the value back (true, not "True")
         return json.dumps(v)
     return str(v)
 
