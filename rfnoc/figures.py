@@ -214,16 +214,17 @@ def paired_figure(report: SweepReport) -> Figure:
         lines.setdefault(f"{field.split('.')[-1]}={e[field]}" + (f", {where}" if where else ""), []).append(e)
     fig = Figure(figsize=(12, 4.6), layout="constrained")
     left, right = fig.subplots(1, 2)
-    baselines_drawn = set()
+    baselines_drawn: set[tuple[float, ...]] = set()
     for label, entries in lines.items():
         entries = sorted(entries, key=x_of) if x_of else entries
         x = np.array([x_of(e) for e in entries]) if x_of else np.arange(len(entries), dtype=float)
         cs = [e["comparison"] for e in entries]
         (line,) = left.plot(x, [c.setting_mean for c in cs], "o-", ms=4, label=label)
         where = ", ".join(f"{a.split('.')[-1]}={entries[0][a]}" for a in rest)
-        if where not in baselines_drawn:
-            baselines_drawn.add(where)
-            left.plot(x, [c.baseline_mean for c in cs], "s--", ms=3, color="0.3", lw=1,
+        base = tuple(c.baseline_mean for c in cs)
+        if base not in baselines_drawn:  # once per distinct curve (fed the truth, the estimator does not matter)
+            baselines_drawn.add(base)
+            left.plot(x, base, "s--", ms=3, color="0.3", lw=1,
                       label=f"baseline {field.split('.')[-1]}={value}" + (f", {where}" if where else ""))  # fmt: skip
         d = np.array([c.difference for c in cs])
         lo, hi = np.array([c.ci[0] for c in cs]), np.array([c.ci[1] for c in cs])
