@@ -372,7 +372,7 @@ def report_command(
             metavar="FIELD=VALUE",
             show_default=False,
         ),
-    ] = None,  # fmt: skip
+    ] = None,
     metric: Annotated[str, typer.Option(help="the metric of the --baseline comparisons")] = "E_nominal",
     force: Annotated[bool, typer.Option(help="overwrite existing figure files")] = False,
 ) -> None:
@@ -500,6 +500,8 @@ def sweep_tables(sr: Any) -> list[Table]:
 
 def baseline_of(text: str) -> tuple[str, Any]:
     """``--baseline FIELD=VALUE``, the value read as YAML (as in --set)."""
+    import yaml
+
     from .scenario import yaml_load
 
     field, sep, value = text.partition("=")
@@ -507,8 +509,8 @@ def baseline_of(text: str) -> tuple[str, Any]:
         fail(f"--baseline {text!r}: write FIELD=VALUE, e.g. controller.feedback=estimate")
     try:
         return field.strip(), yaml_load(value.strip())
-    except Exception as e:  # noqa: BLE001 - any YAML error is a bad flag
-        fail(f"--baseline {text!r}: the value is not valid YAML ({e})")
+    except yaml.YAMLError as e:
+        fail(f"--baseline {text!r}: the value is not valid YAML ({str(e).splitlines()[0]})")
 
 
 def paired_table(sr: Any) -> Table:

@@ -87,7 +87,7 @@ class Paired:
     t interval, and the unpaired (Welch) interval of the same difference of means; narrowing: how
     many times narrower the paired interval is. median_ratio: median(setting) / median(baseline),
     95 % percentile bootstrap interval resampling pairs. wilcoxon_p, sign_p: two-sided p-values of
-    the signed-rank and sign tests of a zero median difference (1 when no pair differs)."""
+    the signed-rank and sign tests of no difference (1 when no pair differs)."""
 
     pairs: int
     compared: int

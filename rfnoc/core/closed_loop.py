@@ -2,9 +2,9 @@
 
 At every sample t_k: the robot hears the sensors within range of its true position,
 the EKF updates with them, the controller applies ``u = sat(u_o - C (q_hat - q_o))``
-over the sample, the truth moves on the exact arc with noisy wheels, and the EKF
-predicts with the commanded input. Arrays run over the batch, so one call simulates
-one run or thousands.
+(or an ablation of it, :func:`command`) over the sample, the truth moves on the exact
+arc with noisy wheels, and the EKF predicts with the commanded input. Arrays run over
+the batch, so one call simulates one run or thousands.
 """
 
 from __future__ import annotations
