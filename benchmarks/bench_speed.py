@@ -55,7 +55,7 @@ import sys
 import numpy as np
 from rfnoc.experiment import prepare
 from rfnoc.scenario import load_scenario
-from rfnoc.sweep import Point, Chunk, run_chunk
+from rfnoc.sweeps import Point, Chunk, run_chunk
 sc = load_scenario(sys.argv[1])
 p = prepare(sc)
 pt = Point((), sc, "p", "plan", "batch")

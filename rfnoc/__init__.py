@@ -1,3 +1,44 @@
-"""rfnoc: neighbouring optimal control of a differential-drive robot with range-limited RF sensing."""
+"""rfnoc: neighbouring optimal control of a differential-drive robot with range-limited RF sensing.
+
+The Python API (the command line is a thin shell over it)::
+
+    import rfnoc
+    sc = rfnoc.load("configs/paper.yaml", {"sensing.range": 3.0})   # a Scenario, re-validated
+    result = rfnoc.run(sc)                                           # RunResult: arrays and metrics
+    s = rfnoc.sweep(sc, {"sensing.range": [2, 3, 4]}, seeds=20)      # Sweep: results, aggregate()
+    df = s.to_pandas()
+
+``rfnoc.read_log(path)`` reads a run log back as a RunResult, ``rfnoc.open_sweep(directory)`` a
+sweep; ``rfnoc.figures`` draws matplotlib Figures from logs and sweep reports.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
 
 __version__ = "0.1.0"
+
+if TYPE_CHECKING:
+    from .api import Sweep, load, open_sweep, read_log, run, sweep  # noqa: F401
+    from .experiment import RunResult  # noqa: F401
+    from .scenario import Scenario, ScenarioError  # noqa: F401
+    from .sweeps import SweepError  # noqa: F401
+
+# Loaded on first use, so that `import rfnoc` stays cheap and has no side effects.
+_EXPORTS = {
+    "load": "api", "run": "api", "read_log": "api", "sweep": "api", "open_sweep": "api", "Sweep": "api",
+    "RunResult": "experiment", "Scenario": "scenario", "ScenarioError": "scenario", "SweepError": "sweeps",
+}  # fmt: skip
+__all__ = ["__version__", *_EXPORTS]
+
+
+def __getattr__(name: str) -> Any:
+    if name in _EXPORTS:
+        import importlib
+
+        return getattr(importlib.import_module(f".{_EXPORTS[name]}", __name__), name)
+    raise AttributeError(f"module 'rfnoc' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *_EXPORTS})

@@ -1,11 +1,11 @@
-"""The command line: thin shells over :mod:`rfnoc.experiment`; errors become messages and exit codes."""
+"""The command line: thin shells over :mod:`rfnoc.api`; flags are parsed here, and errors become
+messages (worded with the flags) and exit codes."""
 
 from __future__ import annotations
 
 import importlib
 import json
 import math
-import os
 import signal
 import sys
 import threading
@@ -15,40 +15,35 @@ from pathlib import Path
 from typing import Annotated, Any, NoReturn
 
 import typer
+import yaml
 from rich.console import Console
 from rich.table import Table
 
 from .budget import TooLarge
-from .core.metrics import METRICS
+from .core.metrics import METRICS, UNITS
 from .core.riccati import RiccatiFailure
-from .experiment import RunResult, prepare, run, write_failed_run
+from .experiment import RunResult, prepare, write_failed_run
 from .log import LogExists
-from .scenario import ScenarioError, read_scenario
-from .stats import AGGREGATED
-from .sweep import Axis, DiskFull, SweepError, SweepPlan, disk_full, finish_sweep, parse_range, parse_set, plan_sweep
+from .scenario import ScenarioError, read_scenario, yaml_load
+from .stats import AGGREGATED, RANGE_PATH
+from .sweeps import Axis, DiskFull, SweepError, disk_full
+from .sweeps.grid import MAX_AXIS_VALUES
 
-app = typer.Typer(add_completion=False, no_args_is_help=True, help=__doc__, pretty_exceptions_enable=False)
+USER_HELP = """A differential-drive robot tracks a planned trajectory while it estimates its pose from the
+signal strength of RF sensors it hears only within a limited range: run that closed loop, sweep it
+over grids of parameters and seeds, and report how tracking degrades.
+
+\b
+  rfnoc run configs/paper.yaml                      one run: an MCAP log and its metrics
+  rfnoc sweep configs/paper.yaml --range 2:6:0.5    a grid x 100 seeds, in parallel
+  rfnoc report runs/paper-sweep-XXXXXXXX --plot figures/
+
+From Python: import rfnoc (rfnoc.load, rfnoc.run, rfnoc.sweep). See rfnoc COMMAND --help."""
+
+app = typer.Typer(add_completion=True, no_args_is_help=True, help=USER_HELP, pretty_exceptions_enable=False)
 # Piped output (files, CI logs) is not cut to 80 columns: tables stay one line per row.
 out = Console(width=None if sys.stdout.isatty() else 160)
 err = Console(stderr=True)
-
-UNITS = {
-    "E_desired": "m s",
-    "E_nominal": "m s",
-    "error_nominal_mean": "m",
-    "error_nominal_max": "m",
-    "error_desired_mean": "m",
-    "error_desired_max": "m",
-    "rmse_position": "m",
-    "rmse_heading": "rad",
-    "nees_mean": "",
-    "nees_in_band": "",
-    "nis_mean": "per dof",
-    "nis_in_band": "",
-    "visible_mean": "sensors",
-    "blind_fraction": "",
-    "saturated_fraction": "",
-}
 
 
 DEBUG = False
@@ -58,10 +53,22 @@ ALLOW_LARGE_HELP = "run even if the estimated memory or time is beyond the limit
 @app.callback()
 def _root(
     debug: Annotated[bool, typer.Option("--debug", help="show the traceback of an unexpected error")] = False,
+    version: Annotated[
+        bool,
+        typer.Option("--version", help="print rfnoc's version and exit", callback=lambda v: _version(v), is_eager=True),
+    ] = False,
 ) -> None:
-    """rfnoc: the paper's closed loop as an experiment runner. See `rfnoc COMMAND --help`."""
     global DEBUG
     DEBUG = debug
+
+
+def _version(asked: bool) -> None:
+    if asked:
+        from .provenance import provenance
+        from .report import made_by
+
+        print(made_by(provenance([])))
+        raise typer.Exit()
 
 
 def fail(message: str, code: int = 2) -> NoReturn:
@@ -96,6 +103,65 @@ def interrupted(e: KeyboardInterrupt, what: str = "") -> NoReturn:
     raise typer.Exit(143 if terminated else 130)
 
 
+def _number(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise SweepError(f"--range: {text!r} is not a number") from None
+    if not math.isfinite(value):
+        raise SweepError(f"--range: {text!r} is not finite")
+    return value
+
+
+def parse_range(text: str) -> Axis:
+    """``start:stop:step`` (stop included) or a comma list, for the sensing range."""
+    if not text.strip():
+        raise SweepError("--range is empty: give start:stop:step (e.g. 1:8:0.5) or a list (e.g. 2,3,4)")
+    if ":" in text:
+        parts = text.split(":")
+        if len(parts) != 3:
+            raise SweepError(f"--range {text!r}: write start:stop:step, e.g. 1:8:0.5")
+        start, stop, step = (_number(p) for p in parts)
+        if step <= 0 or stop < start:
+            raise SweepError(f"--range {text!r}: need step > 0 and stop >= start")
+        if not (stop - start) / step < MAX_AXIS_VALUES:
+            raise SweepError(f"--range {text!r}: {(stop - start) / step + 1:.3g} values; an axis has at most 1e6")
+        n = int(math.floor((stop - start) / step + 1e-9)) + 1
+        values = [float(f"{start + i * step:.12g}") for i in range(n)]
+    else:
+        values = [_number(v) for v in split_values(text)]
+    return Axis(RANGE_PATH, tuple(values))
+
+
+def split_values(text: str) -> list[str]:
+    """Split on commas outside brackets, so ``[1,2],[3,4]`` gives two values."""
+    out, depth, cur = [], 0, ""
+    for ch in text:
+        depth += ch in "[{"
+        depth -= ch in "]}"
+        if ch == "," and depth == 0:
+            out.append(cur)
+            cur = ""
+        else:
+            cur += ch
+    out.append(cur)
+    if any(not v.strip() for v in out):
+        raise SweepError(f"empty value in {text!r}")
+    return [v.strip() for v in out]
+
+
+def parse_set(text: str) -> Axis:
+    """``dotted.path=v1,v2,...``; each value is read as YAML (numbers, lists, strings)."""
+    path, sep, values = text.partition("=")
+    if not sep or not path.strip():
+        raise SweepError(f"--set {text!r}: write FIELD=V1,V2,... e.g. noise.measurement.std=0.1,0.2")
+    try:
+        parsed = tuple(yaml_load(v) for v in split_values(values))
+    except yaml.YAMLError as e:
+        raise SweepError(f"--set {text!r}: a value is not valid YAML ({e})") from None
+    return Axis(path.strip(), parsed)
+
+
 def single_value(text: str) -> tuple[str, Any]:
     """``--set path=value`` of run: the sweep's syntax, one value."""
     axis = parse_set(text)
@@ -121,7 +187,8 @@ def _oserror(e: OSError) -> str:
 
 
 def summary_table(result: RunResult) -> Table:
-    title = f"{result.path.name}  (status: {result.status}{': ' + result.reason if result.reason else ''})"
+    name = result.path.name if result.path else result.scenario.name
+    title = f"{name}  (status: {result.status}{': ' + result.reason if result.reason else ''})"
     table = Table(title=title)
     table.add_column("metric")
     table.add_column("value", justify="right")
@@ -150,24 +217,23 @@ def run_command(
     ] = None,
 ) -> None:
     """Run the closed loop of SCENARIO once, write its MCAP log and print its metrics."""
-    from . import budget
-    from .scenario import override
+    from . import api, budget
 
     try:
-        sc, text = read_scenario(scenario)
-        if set_:
-            sc = override(sc, dict(single_value(t) for t in set_))
+        base, text = read_scenario(scenario)
+        changes = dict(single_value(t) for t in set_ or [])
+        sc = base.override(changes) if changes else base
         run_seed = sc.seed if seed is None else seed
         if not allow_large:
             budget.check(budget.run_estimate(sc.time.steps, sc.sensors.count(), sc.controller.solver, viz,
                                              sc.particles()))  # fmt: skip
         compile_engine([sc.estimator.kind])
         try:
-            prepared = prepare(sc, cache=True)
+            result = api.run(base, run_seed, rep, out_dir, overrides=changes or None, force=force, viz=viz,
+                             scenario_file=(scenario.name, text))  # fmt: skip
         except RiccatiFailure as e:
             failed = write_failed_run(sc, run_seed, out_dir, "riccati", str(e), (scenario.name, text), force)
             fail(f"{scenario}: {e}; the log {failed.path} records it", code=1)
-        result = run(prepared, run_seed, out_dir, (scenario.name, text), force, viz, rep)
     except ScenarioError as e:
         if e.source is None:
             e = ScenarioError(e.message, str(scenario), e.field, e.line)
@@ -179,7 +245,7 @@ def run_command(
     except KeyboardInterrupt as e:
         interrupted(e, "no log written")
     except LogExists as e:
-        fail(str(e))
+        fail(f"{e}; pass --force to overwrite it")
     except OSError as e:
         fail(f"cannot write the log: {_oserror(e)}", code=1 if disk_full(e) else 2)
     out.print(str(result.path), highlight=False)
@@ -208,8 +274,10 @@ def replay_command(
             kind = kind.get("kind", "ekf") if isinstance(kind, dict) else "ekf"
         compile_engine([str(kind)])
         result = replay(log, changes, out_dir, force)
-    except (ScenarioError, SweepError, ReplayError, LogCorrupt, LogExists) as e:
+    except (ScenarioError, SweepError, ReplayError, LogCorrupt) as e:
         fail(str(e))
+    except LogExists as e:
+        fail(f"{e}; pass --force to overwrite it")
     except FileNotFoundError:
         fail(f"{log}: no such file")
     except KeyboardInterrupt as e:
@@ -248,90 +316,91 @@ def sweep_command(
     allow_large: Annotated[bool, typer.Option(help=ALLOW_LARGE_HELP)] = False,
 ) -> None:
     """Run SCENARIO over a grid of sensing ranges (and other fields) x SEEDS repetitions, in parallel."""
-    workers = workers or os.cpu_count() or 1
+    from . import api
+    from .sweeps import LOG_POLICIES, SweepExists, check_axes
+
+    if seeds < 1:
+        fail("--seeds must be at least 1")
+    if chunk is not None and chunk < 1:
+        fail("--chunk must be at least 1")
+    if logs not in LOG_POLICIES:
+        fail(f"--logs must be one of {', '.join(LOG_POLICIES)}, not {logs!r}")
     if executor not in ("local", "dask"):
         fail(f"--executor must be local or dask, not {executor!r}")
     signal.signal(signal.SIGTERM, _on_sigterm)  # a clean stop, like Ctrl-C
+    progress = SweepProgress()
     try:
         sc, text = read_scenario(scenario)
         axes: list[Axis] = ([parse_range(range_)] if range_ is not None else []) + [parse_set(t) for t in set_ or []]
-        if executor == "local" and workers > 1:
-            from . import budget, executors
-
-            runs = math.prod(len(a.values) for a in axes) * seeds
-            pf_swept = any(a.path == "estimator.kind" and "pf" in a.values for a in axes)
-            particles = sc.estimator.particles if pf_swept else sc.particles()
-            if budget.serial_is_faster(runs, sc.time.steps, sc.sensors.count(), particles):
-                workers = 1  # starting worker processes would cost more than they save
-            else:
-                executors.start_local_workers()  # its start-up overlaps the planning below
-        plan = plan_sweep(
-            sc, text, axes, seeds, sc.seed if seed is None else seed,
-            out_dir, logs, resume, workers, chunk, viz, allow_large,
+        check_axes(axes)  # here too: a field given twice would be lost in the mapping below
+        kinds = {sc.estimator.kind, *(v for a in axes if a.path == "estimator.kind" for v in a.values)}
+        compile_engine(str(k) for k in kinds)  # once, here, saying so, not in every worker
+        result = api.sweep(
+            sc, {a.path: a.values for a in axes}, seeds, workers, out_dir, seed=sc.seed if seed is None else seed,
+            logs=logs, resume=resume, executor=executor, scheduler=scheduler, chunk=chunk, viz=viz,
+            allow_large=allow_large, progress=progress, scenario_text=text,
         )  # fmt: skip
+    except SweepExists as e:
+        fail(f"{e}: pass --resume to continue it, or another --out")
     except (ScenarioError, SweepError) as e:
         fail(str(e))
     except TooLarge as e:
         fail(f"this sweep is too large: {e}; {ALLOW_LARGE}")
     except DiskFull as e:
-        fail(str(e), code=1)
+        where = (
+            f"; every run finished before is kept in {progress.directory / 'results.csv'}; free space, then --resume"
+        )
+        fail(f"{e}{where if progress.started else ''}", code=1)
     except OSError as e:
         fail(f"cannot write the sweep directory: {_oserror(e)}")
     except KeyboardInterrupt as e:
-        interrupted(e, "before any run started")
-    try:
-        if plan.chunks:
-            compile_engine({pt.scenario.estimator.kind for pt in plan.points})  # once, here, not in every worker
-        execute_with_progress(plan, executor, workers, scheduler)
-        rows, agg = finish_sweep(plan)
-    except KeyboardInterrupt as e:
-        rows, _ = finish_sweep(plan)
-        interrupted(e, f"{len(rows)} finished runs kept in {plan.out_dir}; continue with --resume")
-    except DiskFull as e:
-        fail(f"{e}; every run finished before is kept in {plan.table.path}; free space, then --resume", code=1)
+        progress.stop()
+        if not progress.started:
+            interrupted(e, "before any run started")
+        interrupted(e, f"{progress.finished} finished runs kept in {progress.directory}; continue with --resume")
     except RuntimeError as e:
         fail(str(e), code=1)
     finally:
-        plan.lock.release()
-    out.print(str(plan.out_dir / "results.csv"), highlight=False)
-    out.print(aggregate_table(agg, plan))
+        progress.stop()
+    out.print(str(result.directory / "results.csv"), highlight=False)
+    out.print(aggregate_table(result))
+    rows = result.results
     errors = [r for r in rows if r["status"] == "error"]
     if errors:
         fail(f"{len(errors)} of {len(rows)} runs failed with an error (a fault of rfnoc or of this machine, not of the "
              f"scenario); the first: {errors[0]['reason']}; --resume runs them again", code=1)  # fmt: skip
 
 
-def execute_with_progress(plan: SweepPlan, executor: str, workers: int, scheduler: str | None) -> None:
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
+class SweepProgress:
+    """The sweep's progress bar on stderr (``api.sweep``'s progress callback)."""
 
-    from . import executors
+    def __init__(self) -> None:
+        self.started, self.finished, self.directory = False, 0, Path(".")
+        self._bar: Any = None
 
-    # The statistics at the end need scipy.special (0.2 s to import): load it while the workers run.
-    threading.Thread(target=importlib.import_module, args=("scipy.special",), daemon=True).start()
-    todo = plan.total - plan.done
-    columns = (
-        TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
-        TextColumn("{task.fields[rate]} runs/s"), TimeRemainingColumn(),
-    )  # fmt: skip
-    with Progress(*columns, console=err, transient=False) as progress:
-        task = progress.add_task("sweep", total=plan.total, completed=plan.done, rate="-")
-        start, finished = time.perf_counter(), 0
+    def __call__(self, done: int, total: int, directory: Path) -> None:
+        from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
 
-        def on_done(chunk: Any, lines: str) -> None:
-            nonlocal finished
-            plan.table.append(lines)
-            finished += len(chunk.runs)
-            rate = finished / max(time.perf_counter() - start, 1e-9)
-            progress.update(task, advance=len(chunk.runs), rate=f"{rate:,.0f}")
-
-        if todo == 0:
+        if self._bar is None:
+            self.started, self.directory, self._first = True, directory, done
+            # The statistics at the end need scipy.special (0.2 s to import): load it while the workers run.
+            threading.Thread(target=importlib.import_module, args=("scipy.special",), daemon=True).start()
+            columns = (
+                TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
+                TextColumn("{task.fields[rate]} runs/s"), TimeRemainingColumn(),
+            )  # fmt: skip
+            self._bar = Progress(*columns, console=err, transient=False)
+            self._bar.start()
+            self._task = self._bar.add_task("sweep", total=total, completed=done, rate="-")
+            self._start = time.perf_counter()
             return
-        if executor == "dask":
-            executors.run_dask(plan.chunks, on_done, workers, scheduler)
-        elif workers == 1:
-            executors.run_serial(plan.chunks, on_done)
-        else:
-            executors.run_local(plan.chunks, on_done, workers)
+        self.finished = done - self._first
+        rate = self.finished / max(time.perf_counter() - self._start, 1e-9)
+        self._bar.update(self._task, completed=done, rate=f"{rate:,.0f}")
+
+    def stop(self) -> None:
+        if self._bar is not None:
+            self._bar.stop()
 
 
 SHORT = {"E_desired": "E_des", "E_nominal": "E_nom", "rmse_position": "RMSE_pos", "visible_mean": "heard",
@@ -339,12 +408,12 @@ SHORT = {"E_desired": "E_des", "E_nominal": "E_nom", "rmse_position": "RMSE_pos"
          "nis_mean": "NIS/dof", "nis_in_band": "NIS in band"}  # fmt: skip
 
 
-def aggregate_table(agg: list[dict[str, Any]], plan: SweepPlan) -> Table:
+def aggregate_table(result: Any) -> Table:
     from rich import box
 
-    axes = [a.path for a in plan.definition.axes]
+    axes, agg = result.axes, result.aggregate()
     table = Table(
-        title=f"per grid point: mean ± 95 % CI over ok runs ({plan.definition.seeds} seeds)",
+        title=f"per grid point: mean ± 95 % CI over ok runs ({result.definition.seeds} seeds)",
         box=box.SIMPLE_HEAD, pad_edge=False, caption=", ".join(f"{v}: {k}" for k, v in SHORT.items()),
     )  # fmt: skip
     for name in [*(a.split(".")[-1] for a in axes), "runs", "failed", *(SHORT[m] for m in AGGREGATED)]:
@@ -396,6 +465,13 @@ def report_command(
         if sr.torn:
             err.print(f"[yellow]warning:[/] {sr.path / 'results.csv'}: its last line was cut short (a sweep killed "
                       "mid-write?) and is left out; --resume runs it again", highlight=False)  # fmt: skip
+    from .provenance import differences
+
+    differ = differences([r.provenance for r in runs] + [s.provenance for s in sweep_reports])
+    if differ:
+        what = "; ".join(f"{k}: {' vs '.join(v)}" for k, v in differ.items())
+        err.print(f"[yellow]warning:[/] the compared results were made by different software ({what}): numbers may "
+                  "differ for that reason alone", highlight=False)  # fmt: skip
     for r in runs:
         for k, (recorded, again) in r.disagreements.items():
             err.print(f"[yellow]warning:[/] {r.path}: {k} is {recorded} in the summary record, "
@@ -631,8 +707,10 @@ def recover_command(
     target = out_path or part.with_name(f"{part_stem(part)}.recovered.mcap")
     try:
         kept, last, stopped = recover(part, target, __version__, force)
-    except (ValueError, LogExists) as e:
+    except ValueError as e:
         fail(str(e))
+    except LogExists as e:
+        fail(f"{e}; pass --force to overwrite it")
     except OSError as e:
         fail(f"cannot recover {part} into {target}: {e.strerror or e}")
     upto = f" (up to t = {last:.10g} s)" if kept else ""
@@ -645,15 +723,19 @@ def recover_command(
 @app.command("validate")
 def validate_command(
     scenario: Annotated[Path, typer.Argument(help="scenario YAML file")],
+    set_: Annotated[
+        list[str] | None, typer.Option("--set", help="change a field: dotted.path=value (repeatable)")
+    ] = None,
 ) -> None:
     """Check SCENARIO (schema, wheel limits, Riccati) and print it resolved, every default filled in."""
-    import yaml
-
     from . import budget
 
     too_large = None
     try:
         sc = read_scenario(scenario)[0]
+        changes = dict(single_value(t) for t in set_ or [])
+        if changes:
+            sc = sc.override(changes)
         try:
             budget.check(budget.run_estimate(sc.time.steps, sc.sensors.count(), sc.controller.solver, False,
                                              sc.particles()))  # fmt: skip
@@ -663,9 +745,11 @@ def validate_command(
             prepare(sc)
     except ScenarioError as e:
         fail(str(e) if e.source else f"{scenario}: {e}")
+    except SweepError as e:
+        fail(str(e))
     except RiccatiFailure as e:
         fail(f"{scenario}: valid, but the Riccati solve fails: {e}", code=1)
-    print(yaml.safe_dump(sc.model_dump(mode="json"), sort_keys=False), end="")
+    print(sc.to_yaml(), end="")
     if too_large is not None:
         err.print(f"[yellow]warning:[/] {scenario}: the schema holds, but {too_large}: the wheel limits and the "
                   f"Riccati solve were not checked, and rfnoc run refuses it unless given --allow-large",

@@ -24,7 +24,7 @@ from typing import Any
 
 import rfnoc
 
-from .sweep import Chunk, error_rows, raise_if_disk_full, run_chunk
+from .sweeps import Chunk, error_rows, raise_if_disk_full, run_chunk
 
 OnDone = Callable[[Chunk, str], None]  # a chunk and its results.csv lines
 ATTEMPTS = 3  # a chunk whose worker dies this many times is reported as failed
@@ -80,7 +80,7 @@ def _die_with(pid: int) -> None:
 
 # Run in a worker before any chunk: says where it imports rfnoc from, or raises the real reason it cannot.
 _PROBE = (
-    "import os, rfnoc.sweep, rfnoc.executors\n"
+    "import os, rfnoc.sweeps, rfnoc.executors\n"
     "if os.path.realpath(rfnoc.__file__) != {expected!r}:\n"
     "    raise ImportError(f'workers import rfnoc from {{rfnoc.__file__}}, not {expected}')"
 )
@@ -132,7 +132,7 @@ def _context() -> Any:
     if not sys.platform.startswith("linux"):
         return mp.get_context("spawn")
     ctx = mp.get_context("forkserver")
-    ctx.set_forkserver_preload(["rfnoc.sweep", "rfnoc.engine.preload"])  # workers fork from a process ready to run
+    ctx.set_forkserver_preload(["rfnoc.sweeps", "rfnoc.engine.preload"])  # workers fork from a process ready to run
     return ctx
 
 

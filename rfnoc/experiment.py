@@ -7,7 +7,7 @@ and the log's metadata. Nothing here prints.
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -17,7 +17,7 @@ from . import __version__
 from .core.closed_loop import Controller, Estimator, EstimatorStart, Model, Plan, Trace
 from .core.metrics import METRICS, StepErrors, initial_spread, summarize
 from .core.nominal import InfeasibleTrajectory, flatness_nominal, tracking_nominal
-from .core.riccati import nominal_gains
+from .core.riccati import Gains, nominal_gains
 from .log import Filtered, LogWriter, open_log, write_run
 from .scenario import Scenario, ScenarioError
 from .viz import SCHEMAS, Painter, RunView
@@ -110,12 +110,48 @@ def model_metadata(s: Scenario, m: Model) -> dict[str, str]:
     return out
 
 
-@dataclass(frozen=True)
+def _empty() -> np.ndarray:
+    return np.empty(0)
+
+
+@dataclass(frozen=True, eq=False)
 class RunResult:
-    path: Path
+    """One run: its trace on the sample grid t_k = k dt, k = 0..N, its metrics and verdict.
+
+    t ``[N+1]``; truth, estimate ``[N+1, 3]`` (x, y, theta); covariance ``[N+1, 3, 3]``; heard
+    ``[N+1, S]`` (bool); readings ``[N+1, S]`` (0 where not heard); control ``[N, 2]`` (the applied
+    wheel speeds, after saturation); gains: the Riccati solution P ``[N, 3, 3]`` and the gain C
+    ``[N, 2, 3]`` applied at t_0..t_N-1 (as on ``/gain``); metrics: every metric of
+    ``rfnoc.core.metrics.METRICS``; status ``ok`` or what went wrong (``diverged``, ``covariance``,
+    ``nonfinite``, ``riccati``), reason: when and why; scenario: the resolved scenario; path: its
+    log, or None when none was written. A run that never started (its Riccati solve failed) has
+    empty arrays."""
+
+    scenario: Scenario
     metrics: dict[str, float]
     status: str
     reason: str = ""
+    path: Path | None = None
+    t: np.ndarray = field(default_factory=_empty)
+    truth: np.ndarray = field(default_factory=_empty)
+    estimate: np.ndarray = field(default_factory=_empty)
+    covariance: np.ndarray = field(default_factory=_empty)
+    heard: np.ndarray = field(default_factory=_empty)
+    readings: np.ndarray = field(default_factory=_empty)
+    control: np.ndarray = field(default_factory=_empty)
+    gains: Gains | None = None
+
+    def __repr__(self) -> str:
+        where = f", path={str(self.path)!r}" if self.path else ""
+        e = self.metrics["E_nominal"]
+        return f"RunResult({self.scenario.name!r}, status={self.status!r}, E_nominal={e:.4g}{where})"
+
+
+def _result(p: Prepared, errors: StepErrors, tr: Trace, status: str, reason: str, path: Path | None) -> RunResult:
+    metrics = {k: float(v[0]) for k, v in summarize(errors, p.model.dt).items()}
+    g = p.plan.gains
+    return RunResult(p.scenario, metrics, status, reason, path, p.plan.nominal.t, tr.truth[0], tr.estimate[0],
+                     tr.covariance[0], tr.heard[0], tr.readings[0], tr.control[0], Gains(g.P[:-1], g.C))  # fmt: skip
 
 
 def log_name(scenario: Scenario, seed: int, rep: int | None = None) -> str:
@@ -156,24 +192,35 @@ def run_logged(
     scenario_file: tuple[str, bytes] | None = None,
     force: bool = False,
     viz: bool = False,
+    provenance_record: dict[str, str] | None = None,
 ) -> RunResult:
     """Simulate one run from ``seed`` and write its log to ``path`` (with the Foxglove channels if ``viz``).
 
-    ``seed_record`` says in the ``rfnoc.scenario`` record how to draw the same stream again.
+    ``seed_record`` says in the ``rfnoc.scenario`` record how to draw the same stream again;
+    ``provenance_record`` (default: this process's) goes into ``rfnoc.provenance``.
     """
-    p = prepared
+    errors, tr, status, reason = _simulate(prepared, seed)
+    return write_logged(prepared, errors, tr, status, reason, seed_record, path, scenario_file, force, viz,
+                        provenance_record)  # fmt: skip
+
+
+def _simulate(p: Prepared, seed: np.random.SeedSequence) -> tuple[StepErrors, Trace, str, str]:
     from .engine import simulate
 
     outcome = simulate(p.model, p.plan, p.start, [seed], record=True, estimator=p.estimator, controller=p.controller)
-    tr = outcome.trace
-    assert tr is not None
-    return write_logged(p, outcome.errors, tr, outcome.status[0], outcome.reason[0], seed_record, path,
-                        scenario_file, force, viz)  # fmt: skip
+    assert outcome.trace is not None
+    return outcome.errors, outcome.trace, outcome.status[0], outcome.reason[0]
+
+
+def simulate_run(p: Prepared, seed: np.random.SeedSequence) -> RunResult:
+    """One run from ``seed`` with its full trace, no log written."""
+    return _result(p, *_simulate(p, seed), None)
 
 
 def write_logged(
     p: Prepared, errors: StepErrors, tr: Trace, status: str, reason: str, seed_record: dict[str, str], path: Path,
     scenario_file: tuple[str, bytes] | None = None, force: bool = False, viz: bool = False,
+    provenance_record: dict[str, str] | None = None,
 ) -> RunResult:  # fmt: skip
     """Write the log of one simulated (or replayed) run, row 0 of ``errors`` and ``tr``."""
     assert (
@@ -183,7 +230,7 @@ def write_logged(
     nom, gains = p.plan.nominal, p.plan.gains
     with open_log(path, __version__, force=force) as w:
         # What the run is comes first, so a log cut short still says it (see rfnoc recover).
-        _describe_run(w, p.scenario, p.model, seed_record, scenario_file)
+        _describe_run(w, p.scenario, p.model, seed_record, scenario_file, provenance_record)
         topics, extra = None, None
         if viz:
             view = RunView(
@@ -198,13 +245,17 @@ def write_logged(
             Filtered(errors.nis[0], errors.ess[0], tr.prior[0], tr.prior_covariance[0]), topics, extra,
         )  # fmt: skip
         w.metadata("rfnoc.summary", summary_record(metrics, status, reason))
-    return RunResult(path, metrics, status, reason)
+    return _result(p, errors, tr, status, reason, path)
 
 
 def _describe_run(
-    w: LogWriter, scenario: Scenario, model: Model, seed_record: dict[str, str], scenario_file: tuple[str, bytes] | None
-) -> None:
+    w: LogWriter, scenario: Scenario, model: Model, seed_record: dict[str, str],
+    scenario_file: tuple[str, bytes] | None, provenance_record: dict[str, str] | None = None,
+) -> None:  # fmt: skip
+    from .provenance import provenance
+
     w.metadata("rfnoc.model", model_metadata(scenario, model))
+    w.metadata("rfnoc.provenance", provenance_record or provenance())
     scenario_json = json.dumps(scenario.model_dump(mode="json"))
     from .core.noise import STREAM_VERSION
 
@@ -228,7 +279,32 @@ def write_failed_run(
     with open_log(path, __version__, force=force) as w:
         _describe_run(w, scenario, scenario.model(), {"seed": str(seed)}, scenario_file)
         w.metadata("rfnoc.summary", summary_record(metrics, status, reason))
-    return RunResult(path, metrics, status, reason)
+    return RunResult(scenario, metrics, status, reason, path)
+
+
+def result_of_log(path: Path) -> RunResult:
+    """A run log read back as the :class:`RunResult` its run returned (the same arrays, to the bit)."""
+    from .log import read_run
+    from .scenario import validate_data
+
+    log = read_run(path)
+    meta = log.metadata.get("rfnoc.scenario")
+    if meta is None:
+        raise ValueError(f"{path}: an MCAP file, but not an rfnoc run log (no rfnoc.scenario record)")
+    scenario = validate_data(json.loads(meta["json"]), source=str(path))
+    summary = log.metadata.get("rfnoc.summary", {})
+    recorded = json.loads(summary["json"]) if "json" in summary else {}
+    metrics = {k: float("nan") if recorded.get(k) is None else float(recorded[k]) for k in METRICS}
+    status, reason = summary.get("status", "incomplete"), summary.get("reason", "")
+    if log.t.size == 0:
+        return RunResult(scenario, metrics, status, reason, path)
+    S = len(log.model["sensors"])
+    heard = np.zeros((log.t.size, S), dtype=bool)
+    readings = np.zeros((log.t.size, S))
+    for k, (ids, z) in enumerate(zip(log.visible, log.readings, strict=True)):
+        heard[k, ids], readings[k, ids] = True, z
+    return RunResult(scenario, metrics, status, reason, path, log.t, log.truth, log.estimate, log.covariance, heard,
+                     readings, log.control, Gains(log.gain_P, log.gain_C))  # fmt: skip
 
 
 def _finite(metrics: dict[str, float]) -> dict[str, float | None]:

@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 
 from .core.kinematics import wrap_angle
+from .core.metrics import label as metric_label
 from .log import RunLog
 from .report import SweepReport
 
@@ -26,6 +27,33 @@ except ImportError as e:  # pragma: no cover - exercised only without the extra
 
 COLORS = {"desired": "0.55", "nominal": "tab:blue", "truth": "tab:red", "estimate": "tab:green"}
 DPI = 150
+
+
+RunLike = Any  # a RunLog, a RunResult with a log, or the path of a run log
+SweepLike = Any  # a SweepReport, a Sweep, or the path of a sweep directory
+
+
+def as_log(x: RunLike) -> RunLog:
+    """A run log from what the API hands out: a log's path, a RunResult written to a log, a RunLog."""
+    from .log import read_run
+
+    if isinstance(x, RunLog):
+        return x
+    if isinstance(x, (str, Path)):
+        return read_run(x)
+    path: str | Path | None = getattr(x, "path", None)
+    if path is None:
+        raise ValueError("this run wrote no log: run it with out=... to draw it (the figures read the log)")
+    return read_run(path)
+
+
+def as_report(x: SweepLike) -> SweepReport:
+    """A sweep report from a SweepReport, a Sweep or a sweep directory's path."""
+    from .report import sweep_report
+
+    if isinstance(x, SweepReport):
+        return x
+    return sweep_report(Path(x.directory if hasattr(x, "directory") else x))
 
 
 def _sensor_field(ax: Any, log: RunLog) -> np.ndarray:
@@ -67,8 +95,9 @@ def _field_limits(ax: Any, sensors: np.ndarray, log: RunLog) -> None:
     ax.set_ylim(lo[1], hi[1])
 
 
-def run_figure(log: RunLog, snapshot_times: Sequence[float] | None = None) -> Figure:
+def run_figure(log: RunLike, snapshot_times: Sequence[float] | None = None) -> Figure:
     """The paper's Fig. 2: (a) paths, (c) pose error to the nominal, (e) wheel speeds; (b, d, f) snapshots."""
+    log = as_log(log)
     horizon = float(log.t[-1])
     times = snapshot_times or (min(0.2, horizon), horizon / 2, max(horizon - 1.0, 0.0))
     fig = Figure(figsize=(12, 14), layout="constrained")
@@ -113,8 +142,9 @@ def run_figure(log: RunLog, snapshot_times: Sequence[float] | None = None) -> Fi
     return fig
 
 
-def estimation_figure(log: RunLog) -> Figure:
+def estimation_figure(log: RunLike) -> Figure:
     """Sensors heard against time, and the estimate's error with its 2-sigma band."""
+    log = as_log(log)
     fig = Figure(figsize=(10, 11), layout="constrained")
     axes = fig.subplots(4, 1, sharex=True)
     heard = np.array([len(v) for v in log.visible])
@@ -134,9 +164,10 @@ def estimation_figure(log: RunLog) -> Figure:
     return fig
 
 
-def sweep_figure(report: SweepReport) -> Figure:
+def sweep_figure(report: SweepLike) -> Figure:
     """E_nominal, estimate RMSE and blind fraction against sensing range, mean with 95 % CI,
     one line per combination of the other swept fields."""
+    report = as_report(report)
     from .stats import RANGE_PATH
 
     others = [a for a in report.axes if a != RANGE_PATH]
@@ -144,8 +175,7 @@ def sweep_figure(report: SweepReport) -> Figure:
     for p in report.points:
         label = ", ".join(f"{a.split('.')[-1]}={p[a]}" for a in others) or "all"
         groups.setdefault(label, []).append(p)
-    panels = (("E_nominal", "E_nominal (m·s)"), ("rmse_position", "estimate RMSE (m)"),
-              ("blind_fraction", "fraction of time blind"))  # fmt: skip
+    panels = [(m, metric_label(m)) for m in ("E_nominal", "rmse_position", "blind_fraction")]
     fig = Figure(figsize=(15, 4.6), layout="constrained")
     axes = fig.subplots(1, 3)
     for ax, (metric, ylabel) in zip(axes, panels, strict=True):
@@ -175,9 +205,10 @@ def _by_others(report: SweepReport) -> dict[str, list[dict[str, Any]]]:
     return groups
 
 
-def bound_figure(report: SweepReport) -> Figure:
+def bound_figure(report: SweepLike) -> Figure:
     """Median run RMSE (position) and the readings-only PCRB against sensing range, one colour per
     combination of the other swept fields (e.g. the estimator): the bound dashed."""
+    report = as_report(report)
     from .stats import RANGE_PATH
 
     fig = Figure(figsize=(7.5, 4.8), layout="constrained")
@@ -196,12 +227,13 @@ def bound_figure(report: SweepReport) -> Figure:
     return fig
 
 
-def paired_figure(report: SweepReport) -> Figure:
+def paired_figure(report: SweepLike) -> Figure:
     """The ``--baseline`` comparisons against sensing range (or the grid's order, without a range axis):
     left the mean metric of the baseline (dashed) and of each setting, right each setting's paired
     difference from the baseline with its 95 % interval. With the baseline ``controller.feedback=truth``
     this is the split of the metric: the baseline is what the controller costs, the difference of
     ``estimate`` what the estimate costs."""
+    report = as_report(report)
     from .stats import RANGE_PATH
 
     field, value = report.baseline or ("", None)
@@ -239,8 +271,8 @@ def paired_figure(report: SweepReport) -> Figure:
         ax.set_xlabel("sensing range d̄ (m)" if x_of else "grid point")
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7)
-    left.set_ylabel(f"mean {report.metric}")
-    right.set_ylabel(f"{report.metric}: setting - baseline")
+    left.set_ylabel(f"mean {metric_label(report.metric)}")
+    right.set_ylabel(f"{metric_label(report.metric)}: setting - baseline")
     left.set_title("fed the truth (dashed): what the controller costs" if split else "means", fontsize=10)
     right.set_title(("paired difference: what the estimate costs (feedback=estimate)" if split else
                      "paired difference, 95 % CI"), fontsize=10)  # fmt: skip
@@ -248,10 +280,11 @@ def paired_figure(report: SweepReport) -> Figure:
     return fig
 
 
-def consistency_figure(report: SweepReport) -> Figure:
+def consistency_figure(report: SweepLike) -> Figure:
     """Per grid point (a row): the RMSE over its runs against time with the readings-only PCRB (over
     the runs' truths, and along the nominal), and the run-averaged NEES and NIS per dof with their
     95 % bands."""
+    report = as_report(report)
     tls = report.timelines or {}
     pts = [p for p in report.points if p["point"] in tls]
     fig = Figure(figsize=(16, 2.2 * max(1, len(pts)) + 0.6), layout="constrained")
@@ -288,11 +321,12 @@ def _ellipse(P: np.ndarray, center: np.ndarray) -> Ellipse:
     return Ellipse(xy, 4 * np.sqrt(vals[1]), 4 * np.sqrt(vals[0]), angle=angle, fill=False, color="tab:green")
 
 
-def animate(log: RunLog, path: Path, seconds_per_frame: float = 1.0, fps: int = 10) -> int:
+def animate(log: RunLike, path: Path, seconds_per_frame: float = 1.0, fps: int = 10) -> int:
     """Replay the run into a GIF: robot, estimate with its 2σ ellipse, heard sensors lit, trails.
 
     Returns the number of frames.
     """
+    log = as_log(log)
     from matplotlib.animation import FuncAnimation, PillowWriter
 
     fig = Figure(figsize=(7, 7))  # no constrained layout: it would be re-solved every frame

@@ -130,7 +130,7 @@ def _publish(part: Path, path: Path, force: bool) -> None:
         raise LogExists(f"{path} was written by another process while this run wrote it; it was not replaced") from None
     except OSError:  # a file system without hard links: check, then rename
         if path.exists():
-            raise LogExists(f"{path} exists; pass --force to overwrite it") from None
+            raise LogExists(f"{path} exists") from None
         os.replace(part, path)
         return
     part.unlink()
@@ -141,7 +141,7 @@ def open_log(path: Path, version: str, force: bool = False) -> Iterator[LogWrite
     """Write to a part file of this writer's own; on success fsync and publish it as ``path``,
     on error (or when ``path`` was taken meanwhile) remove the part."""
     if path.exists() and not force:
-        raise LogExists(f"{path} exists; pass --force to overwrite it")
+        raise LogExists(f"{path} exists")
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, part = _create_part(path)
     try:

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import json
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -21,7 +21,7 @@ import numpy as np
 from .core.metrics import METRICS, StepErrors, summarize
 from .log import RunLog, read_run
 from .stats import Paired, critical_ranges, paired_comparisons, summarize_group
-from .sweep import read_results
+from .sweeps import read_results
 
 
 class ReportError(ValueError):
@@ -45,6 +45,7 @@ class RunReport:
     metrics: dict[str, float]
     status: str
     disagreements: dict[str, tuple[float | None, float]]  # metric -> (summary record, recomputed)
+    provenance: dict[str, str] = field(default_factory=dict)  # rfnoc.provenance (empty in older logs)
 
     def to_json(self) -> dict[str, Any]:
         return {
@@ -53,6 +54,7 @@ class RunReport:
             "status": self.status,
             "metrics": {k: _finite(v) for k, v in self.metrics.items()},
             "disagreements": {k: {"summary": a, "recomputed": _finite(b)} for k, (a, b) in self.disagreements.items()},
+            "provenance": self.provenance,
         }
 
 
@@ -97,10 +99,22 @@ def run_report(path: Path) -> RunReport:
         "dt": model["dt"],
         "horizon": model["horizon"],
     }
+    prov = dict(log.metadata.get("rfnoc.provenance", {}))
+    if prov:
+        parameters["made by"] = made_by(prov)
     status = summary_meta.get("status", "incomplete")
     if summary_meta.get("reason"):
         status += f": {summary_meta['reason']}"
-    return RunReport(path, parameters, metrics, status, disagreements)
+    return RunReport(path, parameters, metrics, status, disagreements, prov)
+
+
+def made_by(p: dict[str, str]) -> str:
+    """A provenance record in one line: rfnoc's version and commit, the libraries the numbers depend on."""
+    commit = (
+        f" git {p['git_commit'][:10]}{' (dirty)' if p.get('git_dirty') == 'true' else ''}" if "git_commit" in p else ""
+    )
+    return (f"rfnoc {p.get('rfnoc')}{commit}, Python {p.get('python')}, numpy {p.get('numpy')}, "
+            f"scipy {p.get('scipy')}, numba {p.get('numba')}, streams v{p.get('stream_version')}")  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -129,6 +143,7 @@ class SweepReport:
     baseline: tuple[str, Any] | None = None  # (axis, value) the paired comparisons are against
     metric: str = "E_nominal"  # of the paired comparisons
     paired: list[dict[str, Any]] | None = None  # stats.paired_comparisons: other axes, the axis' value, comparison
+    provenance: dict[str, str] = field(default_factory=dict)  # sweep.json's (empty in older sweeps)
 
     def paired_rows(self) -> list[dict[str, Any]]:
         """The paired comparisons as flat rows (the other axes, the compared value, every statistic)."""
@@ -145,6 +160,7 @@ class SweepReport:
             "tolerance": self.tolerance,
             "points": [clean(p) for p in self.points],
             "critical_range": [clean(c) for c in self.critical],
+            "provenance": self.provenance,
         }
         if self.baseline is not None:
             field, value = self.baseline
@@ -178,7 +194,8 @@ def sweep_report(
 ) -> SweepReport:
     """A sweep's report; with ``baseline`` = (axis, value), also the paired comparisons of the axis'
     other values with it on ``metric``, per combination of the other axes."""
-    definition = json.loads((path / "sweep.json").read_text())["definition"]
+    stored = json.loads((path / "sweep.json").read_text())
+    definition = stored["definition"]
     axes = [a["path"] for a in definition["axes"]]
     results = path / "results.csv"
     if not results.exists():
@@ -208,7 +225,7 @@ def sweep_report(
     critical = critical_ranges(points, axes, tolerance)
     timelines = _timelines(path, definition, points)
     return SweepReport(path, axes, int(definition["seeds"]), points, critical, tolerance, torn, timelines, baseline,
-                       metric, paired)  # fmt: skip
+                       metric, paired, stored.get("provenance", {}))  # fmt: skip
 
 
 def _paired(
@@ -236,7 +253,7 @@ def _timelines(path: Path, definition: dict[str, Any], points: list[dict[str, An
     from .core import pcrb
     from .core.consistency import inside
     from .experiment import prepare
-    from .sweep import SweepDefinition, expand
+    from .sweeps import SweepDefinition, expand
 
     stats = step_stats.read(path)
     if not stats:

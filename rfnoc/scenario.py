@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import difflib
 import re
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Annotated, Any, Literal, get_args
 
@@ -445,6 +446,26 @@ class Scenario(_Strict):
 
     def times(self) -> np.ndarray:
         return np.arange(self.time.steps + 1) * self.time.dt
+
+    # -- variants and text --
+    def override(self, changes: Mapping[str, Any]) -> Scenario:
+        """A re-validated variant with dotted-path fields changed (``{"sensing.range": 3.0}``); a path
+        that names no field, or a value that does not validate, is a :class:`ScenarioError` naming it."""
+        return override(self, dict(changes))
+
+    def model_copy(self, *, update: Mapping[str, Any] | None = None, deep: bool = False) -> Scenario:
+        """pydantic's copy, re-validated: ``update`` replaces whole top-level sections (a partial
+        section gets its defaults for the rest); :meth:`override` changes single fields."""
+        if not update:
+            return super().model_copy(deep=deep)
+        data = self.model_dump(mode="json")
+        for key, value in update.items():
+            data[key] = value.model_dump(mode="json") if isinstance(value, BaseModel) else value
+        return validate_data(data)
+
+    def to_yaml(self) -> str:
+        """The resolved scenario (every default filled in) as YAML that :func:`load_scenario` reads back."""
+        return yaml.safe_dump(self.model_dump(mode="json"), sort_keys=False, allow_unicode=True)
 
 
 # ---------------------------------------------------------------- loading and errors

@@ -8,9 +8,12 @@ import json
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from .sweeps.grid import Point
 
 RANGE_PATH = "sensing.range"
 AGGREGATED = ("E_desired", "E_nominal", "rmse_position", "visible_mean", "blind_fraction", "nees_mean", "nees_in_band",
@@ -197,3 +200,11 @@ def paired_comparisons(
             entry["comparison"] = paired(base, [r for r in group if r[field] == v], metric)
             out.append(entry)
     return out
+
+
+def aggregate(rows: Sequence[dict[str, Any]], points: Sequence[Point]) -> list[dict[str, Any]]:
+    """:func:`summarize_group` for every grid point, in grid order."""
+    by_point: dict[str, list[dict[str, Any]]] = {}
+    for r in rows:
+        by_point.setdefault(r["point"], []).append(r)
+    return [summarize_group(dict(pt.coords), by_point.get(pt.point_id, [])) for pt in points]

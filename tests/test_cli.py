@@ -100,9 +100,10 @@ def test_bad_input_gives_one_clear_line_and_exit_2(case, text, expected, tmp_pat
 
 
 def test_two_processes_write_identical_logs(tmp_path):
-    for d in ("a", "b"):
-        cmd = [sys.executable, "-m", "rfnoc", "run", str(CONFIGS / "circle.yaml"), "--out", str(tmp_path / d)]
-        subprocess.run(cmd, check=True, capture_output=True)
+    for d in ("a", "b"):  # the same command (the log records it), in two directories
+        (tmp_path / d).mkdir()
+        cmd = [sys.executable, "-m", "rfnoc", "run", str(CONFIGS / "circle.yaml"), "--out", "."]
+        subprocess.run(cmd, check=True, capture_output=True, cwd=tmp_path / d)
     assert (tmp_path / "a" / "circle-seed1.mcap").read_bytes() == (tmp_path / "b" / "circle-seed1.mcap").read_bytes()
 
 

@@ -9,7 +9,7 @@ from rfnoc import engine
 from rfnoc.core import closed_loop
 from rfnoc.experiment import prepare
 from rfnoc.scenario import validate_data
-from rfnoc.sweep import Point, batch_inputs
+from rfnoc.sweeps import Point, batch_inputs
 
 from .conftest import scenario_dict
 

@@ -305,7 +305,7 @@ def test_replaying_a_run_with_its_own_estimator_gives_its_logged_estimate(paper_
 
 
 def test_the_estimator_splits_batches_and_the_per_run_fields_do_not(paper):
-    from rfnoc.sweep import Axis, SweepDefinition, expand
+    from rfnoc.sweeps import Axis, SweepDefinition, expand
 
     axes = (Axis("estimator.kind", ("ekf", "pf")), Axis("sensing.range", (2.0, 3.0)),
             Axis("estimator.negative_information", (False, True)))  # fmt: skip

@@ -325,7 +325,7 @@ def test_a_second_sweep_on_a_directory_in_use_is_refused_and_a_killed_sweep_leav
     resume = ["sweep", PAPER, "--out", str(out), "--range", "2:6:1", "--seeds", "2000", "--logs", "none", "--resume"]
     res = runner.invoke(app, resume)  # the lock died with the killed sweep
     assert res.exit_code == 0, res.output
-    from rfnoc.sweep import read_results
+    from rfnoc.sweeps import read_results
 
     rows, torn = read_results(out / "results.csv")
     assert len(rows) == 10000 and len({r["run_id"] for r in rows}) == 10000 and not torn
@@ -342,7 +342,7 @@ def test_workers_import_the_parents_rfnoc_whatever_the_working_directory_holds(t
            "--chunk", "2"]  # fmt: skip
     proc = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr
-    from rfnoc.sweep import read_results
+    from rfnoc.sweeps import read_results
 
     rows, _ = read_results(tmp_path / "s" / "results.csv")
     assert len(rows) == 8 and all(r["status"] == "ok" for r in rows)
@@ -364,7 +364,7 @@ def test_a_sweep_whose_runs_error_exits_1_with_the_first_cause(tmp_path, monkeyp
 def test_a_full_disk_while_appending_keeps_the_table_whole_and_resume_completes(tmp_path, monkeypatch):
     import errno
 
-    from rfnoc import sweep as sweep_mod
+    from rfnoc.sweeps import store as sweep_mod
 
     args = ["--range", "3,4", "--seeds", "3", "--workers", "1", "--logs", "none", "--chunk", "2"]
     ref = runner.invoke(app, ["sweep", PAPER, "--out", str(tmp_path / "ref"), *args])
@@ -455,7 +455,7 @@ def test_a_run_too_long_to_finish_is_refused_with_its_estimate(tmp_path):
 
 def test_batches_shrink_so_long_runs_fit_in_memory():
     from rfnoc import budget
-    from rfnoc.sweep import chunk_size
+    from rfnoc.sweeps import chunk_size
 
     assert chunk_size(10_000, 2) == 1000  # the paper: the engine's best batch
     long = chunk_size(10_000, 2, steps=1_000_000, sensors=25)

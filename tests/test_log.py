@@ -109,7 +109,7 @@ def test_same_seed_gives_a_byte_identical_log(paper_prepared, logged, tmp_path):
 def test_existing_log_is_not_overwritten_silently(paper_prepared, logged):
     result, out = logged
     before = result.path.read_bytes()
-    with pytest.raises(LogExists, match="--force"):
+    with pytest.raises(LogExists, match="exists"):
         run(paper_prepared, 5, out)
     assert result.path.read_bytes() == before
 

@@ -12,13 +12,14 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from rfnoc import sweep as sweep_mod
-from rfnoc.cli import app
+from rfnoc import sweeps as sweep_mod
+from rfnoc.cli import app, parse_range, parse_set
 from rfnoc.core.closed_loop import simulate
 from rfnoc.core.metrics import METRICS, summarize
 from rfnoc.experiment import prepare
 from rfnoc.log import read_run
-from rfnoc.scenario import load_scenario
+from rfnoc.scenario import load_scenario, validate_data
+from rfnoc.sweeps import batching
 
 from .conftest import CONFIGS
 
@@ -64,7 +65,7 @@ def test_rows_are_the_documented_runs(reference):
     for row in (reference[0], reference[-1]):
         data = sc.model_dump(mode="json")
         data["sensing"]["range"] = float(row["sensing.range"])
-        p = prepare(sweep_mod.validate_data(data))
+        p = prepare(validate_data(data))
         out = simulate(p.model, p.plan, p.start, [np.random.SeedSequence([1, int(row["rep"])])])
         m = summarize(out.errors, 0.1)
         for name in METRICS:
@@ -132,7 +133,7 @@ def interrupt_and_resume(tmp_path: Path, sig: int, reference) -> None:
                  "--chunk", "5")  # fmt: skip
     assert metric_table(rows) == metric_table(reference)
     for log in out.glob("logs/*.mcap"):
-        row = next(r for r in rows if r["run_id"] == log.stem)
+        row = next(r for r in rows if f"range{r['sensing.range']}-rep{int(r['rep']):04d}" == log.stem)
         assert repr(read_run(log).summary["E_nominal"]) == row["E_nominal"]
     assert len(list(out.glob("logs/*.mcap"))) == 18 and not list(out.glob("logs/*.part"))
 
@@ -151,22 +152,23 @@ def test_sigkill_then_resume_ends_with_every_run_once(reference, tmp_path):
 
 def test_logs_first_writes_repetition_zero_of_each_point(tmp_path):
     rows = sweep(tmp_path / "s", "--range", "3,4", "--seeds", "2", "--workers", "1")
+    assert len(rows) == 4
     logs = sorted(p.stem for p in (tmp_path / "s" / "logs").iterdir())
-    assert logs == sorted(r["run_id"] for r in rows if r["rep"] == "0")
+    assert logs == ["range3.0-rep0000", "range4.0-rep0000"]  # named by the point's coordinates
     log = read_run(tmp_path / "s" / "logs" / f"{logs[0]}.mcap")
     assert log.metadata["rfnoc.scenario"]["seed_entropy"] == "[1, 0]"
 
 
 def test_the_plan_is_solved_once_per_distinct_plan(monkeypatch):
     calls = []
-    real = sweep_mod.prepare
-    monkeypatch.setattr(sweep_mod, "prepare", lambda sc, **kw: calls.append(sc) or real(sc, **kw))
+    real = batching.prepare
+    monkeypatch.setattr(batching, "prepare", lambda sc, **kw: calls.append(sc) or real(sc, **kw))
     sc = load_scenario(PAPER)
-    axes = [sweep_mod.parse_range("2:5:1"), sweep_mod.parse_set("noise.measurement.std=0.1,0.2")]
+    axes = [parse_range("2:5:1"), parse_set("noise.measurement.std=0.1,0.2")]
     defn = sweep_mod.SweepDefinition(sc.model_dump(mode="json"), tuple(axes), 2, 1)
     sweep_mod.prepare_points(sweep_mod.expand(defn))
     assert len(calls) == 1  # 8 points, one nominal and Riccati solve
-    axes.append(sweep_mod.parse_set("controller.riccati=continuous,discrete"))
+    axes.append(parse_set("controller.riccati=continuous,discrete"))
     defn = sweep_mod.SweepDefinition(sc.model_dump(mode="json"), tuple(axes), 2, 1)
     calls.clear()
     sweep_mod.prepare_points(sweep_mod.expand(defn))
@@ -174,11 +176,11 @@ def test_the_plan_is_solved_once_per_distinct_plan(monkeypatch):
 
 
 def test_range_syntax():
-    assert sweep_mod.parse_range("1:8:0.5").values == tuple(np.arange(1, 8.25, 0.5))
-    assert sweep_mod.parse_range("2:6:1").values == (2.0, 3.0, 4.0, 5.0, 6.0)
-    assert sweep_mod.parse_range("0.1:0.3:0.1").values == (0.1, 0.2, 0.3)
-    assert sweep_mod.parse_range("3, 1.5").values == (3.0, 1.5)
-    assert sweep_mod.parse_set("controller.R=[0.1,0.1],[1,1]").values == ([0.1, 0.1], [1, 1])
+    assert parse_range("1:8:0.5").values == tuple(np.arange(1, 8.25, 0.5))
+    assert parse_range("2:6:1").values == (2.0, 3.0, 4.0, 5.0, 6.0)
+    assert parse_range("0.1:0.3:0.1").values == (0.1, 0.2, 0.3)
+    assert parse_range("3, 1.5").values == (3.0, 1.5)
+    assert parse_set("controller.R=[0.1,0.1],[1,1]").values == ([0.1, 0.1], [1, 1])
 
 
 @pytest.mark.parametrize(
@@ -208,7 +210,7 @@ def test_a_failing_chunk_becomes_error_rows_and_the_sweep_goes_on(reference):
     from rfnoc.executors import run_serial
 
     sc = load_scenario(PAPER)
-    defn = sweep_mod.SweepDefinition(sc.model_dump(mode="json"), (sweep_mod.parse_range("3,4"),), 2, 1)
+    defn = sweep_mod.SweepDefinition(sc.model_dump(mode="json"), (parse_range("3,4"),), 2, 1)
     points = sweep_mod.expand(defn)
     prepared, _ = sweep_mod.prepare_points(points)
     good = sweep_mod.Chunk(((points[1], 0), (points[1], 1)), prepared, 1, (), None)

@@ -17,23 +17,42 @@ from .kinematics import wrap_angle
 
 Array = NDArray[np.float64]
 
-METRICS = (
-    "E_desired",
-    "E_nominal",
-    "error_nominal_mean",
-    "error_nominal_max",
-    "error_desired_mean",
-    "error_desired_max",
-    "rmse_position",
-    "rmse_heading",
-    "nees_mean",
-    "nees_in_band",
-    "nis_mean",
-    "nis_in_band",
-    "visible_mean",
-    "blind_fraction",
-    "saturated_fraction",
+
+@dataclass(frozen=True)
+class Metric:
+    """A run metric: its name (a column of results.csv), unit and definition."""
+
+    name: str
+    unit: str
+    formula: str
+
+
+# Every metric of a run, in the order of tables and results.csv: the one place that names them.
+REGISTRY = (
+    Metric("E_desired", "m s", "integral of |p_d - p| dt (trapezoid): tracking error to the desired path"),
+    Metric("E_nominal", "m s", "integral of |p_o - p| dt (trapezoid): tracking error to the nominal"),
+    Metric("error_nominal_mean", "m", "mean over the samples of |p_o - p|"),
+    Metric("error_nominal_max", "m", "largest |p_o - p|"),
+    Metric("error_desired_mean", "m", "mean over the samples of |p_d - p|"),
+    Metric("error_desired_max", "m", "largest |p_d - p|"),
+    Metric("rmse_position", "m", "sqrt(mean |p_hat - p|^2): the estimate's position error"),
+    Metric("rmse_heading", "rad", "sqrt(mean (theta_hat - theta)^2), wrapped"),
+    Metric("nees_mean", "", "mean of e' P^-1 e over the samples (3 when consistent)"),
+    Metric("nees_in_band", "", "share of samples with the NEES inside its 95 % chi2(3) band"),
+    Metric("nis_mean", "per dof", "NIS summed over the samples with a reading, per summed dof (1 when consistent)"),
+    Metric("nis_in_band", "", "share of those samples with the NIS inside its 95 % chi2(dof) band"),
+    Metric("visible_mean", "sensors", "mean number of sensors heard"),
+    Metric("blind_fraction", "", "share of samples with no sensor heard"),
+    Metric("saturated_fraction", "", "share of samples with a wheel command clipped at its limit"),
 )
+METRICS = tuple(m.name for m in REGISTRY)
+UNITS = {m.name: m.unit for m in REGISTRY}
+
+
+def label(name: str) -> str:
+    """A metric with its unit, for tables and figure axes: ``E_nominal (m s)``."""
+    unit = UNITS.get(name, "")
+    return f"{name} ({unit})" if unit else name
 
 
 def nees(ex: Array, ey: Array, et: Array, b: Belief) -> tuple[Array, NDArray[np.bool_]]:

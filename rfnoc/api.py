@@ -1,0 +1,261 @@
+"""rfnoc from Python: load a scenario, run it, read a log, sweep a grid, open a sweep.
+
+Everything the command line does goes through these functions (the CLI only parses flags and
+prints). Nothing here prints; errors are :class:`~rfnoc.scenario.ScenarioError` (a bad scenario or
+override, naming the field), :class:`~rfnoc.sweeps.SweepError` (a bad grid or sweep directory),
+:class:`~rfnoc.budget.TooLarge` and :class:`~rfnoc.log.LogExists`.
+
+    import rfnoc
+    sc = rfnoc.load("configs/paper.yaml", {"sensing.range": 3.0})
+    result = rfnoc.run(sc)                       # arrays of one closed loop, no file written
+    s = rfnoc.sweep(sc, {"sensing.range": [2, 3, 4]}, seeds=20, out="runs/ranges")
+    df = s.to_pandas()                           # one row per run, swept values typed
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from collections.abc import Callable, Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .experiment import RunResult, prepare, repetition_stream, run_logged, simulate_run
+from .provenance import provenance
+from .scenario import Scenario, load_scenario
+from .sweeps import Axis, Point, SweepDefinition, SweepError, aggregate, expand, plan_sweep, read_results
+
+Progress = Callable[[int, int, Path], None]  # (runs done, runs in the sweep, its directory)
+
+
+def load(path: str | Path, overrides: Mapping[str, Any] | None = None) -> Scenario:
+    """A scenario file, with dotted-path ``overrides`` (``{"sensing.range": 3.0}``) re-validated."""
+    scenario = load_scenario(path)
+    return scenario.override(overrides) if overrides else scenario
+
+
+def run(
+    scenario: Scenario, seed: int | None = None, rep: int | None = None, out: str | Path | None = None, *,
+    overrides: Mapping[str, Any] | None = None, force: bool = False, viz: bool = False,
+    scenario_file: tuple[str, bytes] | None = None,
+) -> RunResult:  # fmt: skip
+    """One closed loop: from ``SeedSequence(seed)`` (default: the scenario's seed), or with ``rep`` from
+    repetition ``rep``'s stream ``SeedSequence([seed, rep])`` (a sweep row's). Writes its MCAP log
+    only when ``out`` is given: a directory (the log is named ``NAME-seedS[-repR].mcap``) or a
+    ``.mcap`` path; ``force`` replaces an existing one, ``viz`` adds the Foxglove channels,
+    ``scenario_file`` (name, bytes) is attached. ``overrides`` (dotted paths) are applied to the
+    scenario and listed in the log's ``rfnoc.scenario`` record. The first run of an estimator kind
+    compiles its engine (about 40 s, once per machine). Raises ``RiccatiFailure`` when the plan
+    cannot be solved."""
+    from .experiment import log_name
+
+    if overrides:
+        scenario = scenario.override(overrides)
+    seed = scenario.seed if seed is None else seed
+    if seed < 0:
+        raise ValueError(f"the seed must be a non-negative integer (got {seed})")
+    p = prepare(scenario, cache=True)
+    if rep is None:
+        stream, record = np.random.SeedSequence(seed), {"seed": str(seed)}
+    else:
+        stream, record = repetition_stream(seed, rep)
+    if overrides:
+        record["overrides"] = json.dumps(dict(overrides))
+    if out is None:
+        return simulate_run(p, stream)
+    path = Path(out)
+    if path.suffix != ".mcap":
+        path.mkdir(parents=True, exist_ok=True)
+        path = path / log_name(scenario, seed, rep)
+    return run_logged(p, stream, record, path, scenario_file, force, viz, provenance())
+
+
+def read_log(path: str | Path) -> RunResult:
+    """A run log read back as the :class:`RunResult` of :func:`run` (the same arrays, to the bit)."""
+    from .experiment import result_of_log
+
+    return result_of_log(Path(path))
+
+
+class Sweep:
+    """A sweep directory: its definition, its results table, statistics and reruns.
+
+    ``results``: one dict per run (the axes' values, ``rep``, ``status``, ``reason``, every metric),
+    swept values typed as they were given (numbers as numbers, lists as lists)."""
+
+    def __init__(self, directory: str | Path):
+        self.directory = Path(directory)
+        try:
+            meta = json.loads((self.directory / "sweep.json").read_text())
+        except (OSError, ValueError) as e:
+            raise SweepError(f"{self.directory}: not a sweep directory ({e})") from None
+        self.definition = SweepDefinition.from_json(meta["definition"])
+        self.provenance: dict[str, str] = meta.get("provenance", {})
+        self.axes = [a.path for a in self.definition.axes]
+
+    def __repr__(self) -> str:
+        return f"Sweep({str(self.directory)!r}, axes={self.axes}, seeds={self.definition.seeds})"
+
+    @property
+    def points(self) -> list[Point]:
+        return expand(self.definition)
+
+    @property
+    def results(self) -> list[dict[str, Any]]:
+        path = self.directory / "results.csv"
+        if not path.exists():
+            return []
+        return [_typed(r, self.axes) for r in read_results(path)[0]]
+
+    def aggregate(self) -> list[dict[str, Any]]:
+        """Per grid point: runs, failed share, and mean and 95 % t half-width of each aggregated metric
+        over the ok runs (``rfnoc.stats.summarize_group``)."""
+        return aggregate(self.results, self.points)
+
+    def to_pandas(self) -> Any:
+        """``results`` as a pandas DataFrame (pandas is an extra: ``pip install 'rfnoc[pandas]'``)."""
+        try:
+            import pandas as pd
+        except ImportError as e:
+            raise ImportError("Sweep.to_pandas needs pandas: pip install 'rfnoc[pandas]'") from e
+        return pd.DataFrame(self.results)
+
+    def point(self, point: str | int | Mapping[str, Any]) -> Point:
+        """A grid point by its id, its index in grid order, or its coordinates ``{"sensing.range": 3}``."""
+        points = self.points
+        if isinstance(point, int):
+            if not 0 <= point < len(points):
+                raise SweepError(f"no point {point}: the sweep has {len(points)}")
+            return points[point]
+        if isinstance(point, str):
+            for p in points:
+                if p.point_id == point:
+                    return p
+            raise SweepError(f"no point with id {point!r} in {self.directory}")
+        wanted = dict(point)
+        if set(wanted) != set(self.axes):
+            raise SweepError(f"give a value for each axis ({', '.join(self.axes)}), not {', '.join(wanted) or 'none'}")
+        for p in points:
+            if all(_same(dict(p.coords)[a], wanted[a]) for a in self.axes):
+                return p
+        raise SweepError(f"no point {wanted} in {self.directory}")
+
+    def run(self, point: str | int | Mapping[str, Any], rep: int, out: str | Path | None = None) -> RunResult:
+        """Rerun one row with its full trace: the same numbers as its row in ``results``."""
+        if not 0 <= rep < self.definition.seeds:
+            n = self.definition.seeds
+            raise SweepError(f"no repetition {rep}: the sweep has {n}, 0 to {n - 1}")
+        return run(self.point(point).scenario, seed=self.definition.root_seed, rep=rep, out=out)
+
+
+def _same(a: Any, b: Any) -> bool:
+    return bool(a == b) or json.dumps(a) == json.dumps(b)
+
+
+def _typed(row: dict[str, str], axes: Sequence[str]) -> dict[str, Any]:
+    """A results.csv row with its values typed: axes as JSON values, metrics as floats, rep and seed as ints."""
+    from .core.metrics import METRICS
+    from .report import _value
+
+    out: dict[str, Any] = dict(row)
+    for a in axes:
+        out[a] = _value(row[a])
+    for k in ("rep", "seed"):
+        out[k] = int(row[k])
+    for m in METRICS:
+        out[m] = float(row[m]) if row[m] != "" else float("nan")
+    return out
+
+
+def open_sweep(directory: str | Path) -> Sweep:
+    """A sweep directory written by :func:`sweep` or ``rfnoc sweep`` (finished or not)."""
+    return Sweep(directory)
+
+
+def sweep(
+    scenario: Scenario,
+    axes: Mapping[str, Sequence[Any]],
+    seeds: int = 100,
+    workers: int | None = None,
+    out: str | Path | None = None,
+    *,
+    seed: int | None = None,
+    logs: str = "first",
+    resume: bool = True,
+    executor: str = "local",
+    scheduler: str | None = None,
+    chunk: int | None = None,
+    viz: bool = False,
+    allow_large: bool = False,
+    progress: Progress | None = None,
+    scenario_text: bytes | None = None,
+) -> Sweep:
+    """Run ``scenario`` at every point of the grid ``axes`` (dotted path -> values) x ``seeds``
+    repetitions, on ``workers`` processes (default: the number of cores; ``executor="dask"`` for a
+    Dask cluster at ``scheduler``), into ``out`` (default ``runs/NAME-sweep-HASH``). A directory that
+    already holds this sweep is completed (``resume``), not run again; one holding another sweep is
+    refused. ``logs``: MCAP logs to keep, ``none``, ``first`` (repetition 0 of each point) or
+    ``all``. ``progress(done, total, directory)`` is called once the sweep is planned and as chunks
+    finish. On Ctrl-C the finished runs are kept (the results table is complete up to them) and
+    KeyboardInterrupt propagates."""
+    from . import budget, executors
+    from .engine import needs_compile, warm_up
+    from .sweeps import finish_sweep
+
+    workers = workers or os.cpu_count() or 1
+    if executor not in ("local", "dask"):
+        raise SweepError(f"the executor must be local or dask, not {executor!r}")
+    grid = [Axis(path, tuple(values)) for path, values in axes.items()]
+    if executor == "local" and workers > 1:
+        runs = int(np.prod([len(a.values) for a in grid])) * seeds
+        pf_swept = any(a.path == "estimator.kind" and "pf" in a.values for a in grid)
+        particles = scenario.estimator.particles if pf_swept else scenario.particles()
+        if budget.serial_is_faster(runs, scenario.time.steps, scenario.sensors.count(), particles):
+            workers = 1  # starting worker processes would cost more than they save
+        else:
+            executors.start_local_workers()  # its start-up overlaps the planning below
+    directory = Path(out) if out is not None else None
+    if resume and directory is not None and not (directory / "sweep.json").exists():
+        resume = False  # nothing to resume: a new sweep
+    if resume and directory is None:
+        resume = _default_exists(scenario, grid, seeds, scenario.seed if seed is None else seed)
+    plan = plan_sweep(scenario, scenario_text, grid, seeds, scenario.seed if seed is None else seed, directory, logs,
+                      resume, workers, chunk, viz, allow_large)  # fmt: skip
+    try:
+        if plan.chunks:
+            for kind in sorted({pt.scenario.estimator.kind for pt in plan.points}):
+                if needs_compile(kind):
+                    warm_up(kind)  # once, here, not in every worker
+        done = plan.done
+        if progress:
+            progress(done, plan.total, plan.out_dir)
+
+        def on_done(chunk_: Any, lines: str) -> None:
+            nonlocal done
+            plan.table.append(lines)
+            done += len(chunk_.runs)
+            if progress:
+                progress(done, plan.total, plan.out_dir)
+
+        if plan.chunks:
+            if executor == "dask":
+                executors.run_dask(plan.chunks, on_done, workers, scheduler)
+            elif workers == 1:
+                executors.run_serial(plan.chunks, on_done)
+            else:
+                executors.run_local(plan.chunks, on_done, workers)
+        finish_sweep(plan)
+    except KeyboardInterrupt:
+        finish_sweep(plan)
+        raise
+    finally:
+        plan.lock.release()
+    return Sweep(plan.out_dir)
+
+
+def _default_exists(scenario: Scenario, grid: list[Axis], seeds: int, root_seed: int) -> bool:
+    from .sweeps import default_directory
+
+    return (default_directory(scenario, grid, seeds, root_seed) / "sweep.json").exists()

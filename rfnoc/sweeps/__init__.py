@@ -1,0 +1,222 @@
+"""Sweeps: one scenario over a grid of parameters x Monte Carlo repetitions, resumable.
+
+- The grid is the Cartesian product of the axes (``sensing.range`` first, then every
+  ``--set``); each point's scenario is re-validated from the dict, and every invalid
+  point is reported before anything runs.
+- Nominal and Riccati depend only on robot, time, trajectory, nominal and controller,
+  so they are solved once per distinct *plan*, not per point or run.
+- Run (point, rep) draws from ``SeedSequence([root_seed, rep])``: the same stream for
+  rep r at every grid point (common random numbers, so differences between points are
+  paired), and the same whatever the worker count, order or resume.
+- Work goes out in chunks of one point's runs, simulated as one batch. Rows come back
+  to the parent, which alone appends them to ``results.csv`` (one write per chunk,
+  flushed to disk); the finished table is rewritten sorted. Logs are named by run
+  identity and written atomically, so a run executed twice writes the same file twice.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from .. import __version__, budget
+from ..core.metrics import METRICS
+from ..experiment import Prepared
+from ..plan_cache import PLAN_FIELDS
+from ..provenance import provenance
+from ..scenario import Scenario
+from ..stats import aggregate
+from .batching import (
+    Chunk,
+    batch_inputs,
+    chunk_size,
+    error_rows,
+    make_chunks,
+    make_row,
+    prepare_points,
+    run_chunk,
+    run_id,
+    run_seed,
+)  # fmt: skip
+from .grid import (
+    PER_RUN_FIELDS,
+    Axis,
+    Point,
+    SweepDefinition,
+    SweepError,
+    SweepExists,
+    _without_description,
+    check_axes,
+    expand,
+)
+from .store import (
+    LOCK_NAME,
+    DirectoryLock,
+    DiskFull,
+    ResultsTable,
+    _cell,
+    columns,
+    csv_lines,
+    disk_full,
+    raise_if_disk_full,
+    read_results,
+    write_atomic,
+)  # fmt: skip
+
+__all__ = [
+    "PER_RUN_FIELDS", "Axis", "Chunk", "DirectoryLock", "DiskFull", "Point", "ResultsTable", "SweepDefinition",
+    "SweepError", "SweepExists", "SweepPlan", "batch_inputs", "check_axes", "chunk_size", "columns", "csv_lines",
+    "default_directory", "disk_full", "error_rows", "expand", "finish_sweep", "make_chunks", "make_row", "plan_sweep",
+    "prepare_points", "raise_if_disk_full", "read_results", "run_chunk", "run_id", "run_seed", "write_atomic",
+]  # fmt: skip
+
+LOG_POLICIES = ("none", "first", "all")
+
+
+@dataclass(frozen=True)
+class SweepPlan:
+    """A sweep ready to execute: its directory (locked while the plan lives), points and the chunks still to run."""
+
+    out_dir: Path
+    definition: SweepDefinition
+    points: list[Point]
+    chunks: list[Chunk]
+    done: int
+    total: int
+    table: ResultsTable
+    lock: DirectoryLock
+
+
+def plan_sweep(
+    scenario: Scenario,
+    scenario_text: bytes | None,
+    axes: Sequence[Axis],
+    seeds: int,
+    root_seed: int,
+    out_dir: Path | None,
+    logs: str,
+    resume: bool,
+    workers: int,
+    chunk_runs: int | None = None,
+    viz: bool = False,
+    allow_large: bool = False,
+) -> SweepPlan:
+    """Validate the grid, prepare each plan once, lock and set up (or reopen) the sweep directory.
+
+    Raises :class:`budget.TooLarge` (unless ``allow_large``) before anything is allocated when
+    the sweep's estimated memory or time is beyond the limits of :func:`budget.check`.
+    """
+    if seeds < 1:
+        raise SweepError(f"the number of seeds must be at least 1 (got {seeds})")
+    if root_seed < 0:
+        raise SweepError(f"the root seed must be a non-negative integer (got {root_seed})")
+    if chunk_runs is not None and chunk_runs < 1:
+        raise SweepError(f"the runs per chunk must be at least 1 (got {chunk_runs})")
+    if logs not in LOG_POLICIES:
+        raise SweepError(f"the logs to keep must be one of {', '.join(LOG_POLICIES)} (got {logs!r})")
+    check_axes(axes)
+    n_points = math.prod(len(a.values) for a in axes)
+
+    def estimate(steps: int, sensors: int, particles: int) -> None:
+        size = chunk_runs or chunk_size(n_points * seeds, workers, steps, sensors)
+        if not allow_large:
+            plans = n_points if any(a.path.split(".")[0] in PLAN_FIELDS for a in axes) else 1
+            estimate = budget.sweep_estimate(n_points, seeds, steps, sensors, workers, size, plans, riccati, particles)
+            budget.check(estimate)
+
+    riccati = scenario.controller.solver
+    estimate(scenario.time.steps, scenario.sensors.count(), scenario.particles())  # before the grid is expanded
+    base = scenario.model_dump(mode="json")
+    defn = SweepDefinition(base, tuple(axes), seeds, root_seed)
+    points = expand(defn)
+    steps = max(pt.scenario.time.steps for pt in points)
+    sensors = max(pt.scenario.sensors.count() for pt in points)
+    estimate(steps, sensors, max(pt.scenario.particles() for pt in points))  # an axis may change them
+    prepared, failed = prepare_points(points)
+    out = out_dir or default_directory(scenario, axes, seeds, root_seed)
+    out.mkdir(parents=True, exist_ok=True)
+    lock = DirectoryLock(out)
+    try:
+        plan = _open_directory(out, defn, points, prepared, failed, scenario_text, resume, workers, chunk_runs,
+                               logs, viz, steps, sensors, lock)  # fmt: skip
+    except BaseException:
+        lock.release()
+        raise
+    return plan
+
+
+def default_directory(scenario: Scenario, axes: Sequence[Axis], seeds: int, root_seed: int) -> Path:
+    """``runs/NAME-sweep-HASH``, HASH from the sweep's definition."""
+    defn = SweepDefinition(scenario.model_dump(mode="json"), tuple(axes), seeds, root_seed)
+    return Path("runs") / f"{scenario.name}-sweep-{defn.digest()[:8]}"
+
+
+def _open_directory(
+    out: Path, defn: SweepDefinition, points: list[Point], prepared: dict[str, Prepared], failed: dict[str, str],
+    scenario_text: bytes | None, resume: bool, workers: int, chunk_runs: int | None, logs: str, viz: bool,
+    steps: int, sensors: int, lock: DirectoryLock,
+) -> SweepPlan:  # fmt: skip
+    """Under the directory's lock: check what it holds, write the definition, find what is left to run."""
+    stored = out / "sweep.json"
+    if stored.exists():
+        if _without_description(json.loads(stored.read_text()).get("definition", {})) != defn.identity():
+            raise SweepError(f"{out} holds a different sweep (scenario, axes or seeds differ): use another directory")
+        if not resume:
+            raise SweepExists(f"{out} holds this sweep already")
+    elif any(p.name != LOCK_NAME for p in out.iterdir()):
+        raise SweepError(f"{out} exists and is not a sweep directory: choose another directory")
+    if not stored.exists():
+        if scenario_text is not None:
+            (out / "scenario.yaml").write_bytes(scenario_text)
+        from ..core.noise import STREAM_VERSION
+
+        record = {"definition": defn.to_json(), "version": __version__, "stream_version": STREAM_VERSION,
+                  "provenance": provenance()}  # fmt: skip
+        write_atomic(stored, json.dumps(record, indent=1))
+    for stale in out.glob("logs/*.part"):  # left by a sweep that was killed; we hold the lock, so none is live
+        stale.unlink()
+    table = ResultsTable(out / "results.csv", columns(defn))
+    if table.path.exists() and table.path.open(encoding="utf-8").readline().rstrip("\n") != ",".join(table.header):
+        raise SweepError(
+            f"{table.path} has other columns than this rfnoc writes (an older version?): use another directory"
+        )
+    table.cut_torn_tail()
+    have = {rid for rid, r in table.read().items() if r["status"] != "error"}
+    seeds, root_seed = defn.seeds, defn.root_seed
+    todo = {pt.point_id: [r for r in range(seeds) if run_id(pt.point_id, r) not in have] for pt in points}
+    nan = {k: float("nan") for k in METRICS}
+    for pt in points:  # a failed Riccati solve fails every run of its points: rows now, no work
+        if pt.point_id in failed and todo[pt.point_id]:
+            table.append(
+                csv_lines([make_row(pt, r, root_seed, "riccati", nan, failed[pt.point_id]) for r in todo[pt.point_id]])
+            )
+            todo[pt.point_id] = []
+    remaining = sum(len(v) for v in todo.values())
+    size = chunk_runs or chunk_size(remaining, workers, steps, sensors)
+    chunks = make_chunks(points, prepared, todo, root_seed, size, logs, out / "logs", viz, out / "steps")
+    if any(c.logs for c in chunks):
+        (out / "logs").mkdir(exist_ok=True)
+    return SweepPlan(out, defn, points, chunks, len(points) * seeds - remaining, len(points) * seeds, table, lock)
+
+
+def finish_sweep(plan: SweepPlan) -> tuple[list[dict[str, str]], list[dict[str, Any]]]:
+    """Rewrite the results sorted and write ``aggregate.csv``; return both tables and release the lock."""
+    try:
+        order = {pt.point_id: i for i, pt in enumerate(plan.points)}
+        rows = plan.table.rewrite_sorted(order) if plan.table.path.exists() else []
+        agg = aggregate(rows, plan.points)
+        if agg:
+            buf = io.StringIO()
+            w = csv.DictWriter(buf, list(agg[0]), lineterminator="\n")
+            w.writeheader()
+            w.writerows({k: _cell(v) for k, v in a.items()} for a in agg)
+            write_atomic(plan.out_dir / "aggregate.csv", buf.getvalue())
+    finally:
+        plan.lock.release()
+    return rows, agg

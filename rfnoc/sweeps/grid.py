@@ -1,0 +1,167 @@
+"""The grid of a sweep: axes (a dotted path and its values), the definition that decides the results
+(``sweep.json``), and the points, each with its re-validated scenario and stable ids."""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+import itertools
+import json
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+from ..plan_cache import plan_key
+from ..scenario import Scenario, ScenarioError, set_path, validate_data
+
+NOT_SWEPT = {
+    "seed": "repetitions draw their seeds from the root seed and the repetition number",
+    "name": "it names the sweep and its files, and changes no result",
+    "description": "it changes no result",
+}
+
+
+MAX_AXIS_VALUES = 1_000_000
+
+
+class SweepError(ValueError):
+    """A sweep that cannot run as asked (bad axis, invalid points, a directory in use)."""
+
+
+class SweepExists(SweepError):
+    """A sweep directory that holds this sweep already (resume it, or choose another directory)."""
+
+
+@dataclass(frozen=True)
+class Axis:
+    """One swept field: its dotted path and values."""
+
+    path: str
+    values: tuple[Any, ...]
+
+
+def check_axes(axes: Sequence[Axis]) -> None:
+    """Refuse axes that cannot mean anything: a field swept twice, a value given twice, an unsweepable field."""
+    paths = [a.path for a in axes]
+    if len(set(paths)) != len(paths):
+        raise SweepError(f"a field is swept twice: {', '.join(sorted({p for p in paths if paths.count(p) > 1}))}")
+    for a in axes:
+        if a.path in NOT_SWEPT:
+            raise SweepError(f"'{a.path}' cannot be swept: {NOT_SWEPT[a.path]}")
+        seen: dict[str, int] = {}
+        for v in a.values:
+            key = json.dumps(v, sort_keys=True)
+            seen[key] = seen.get(key, 0) + 1
+        repeated = [k for k, n in seen.items() if n > 1]
+        if repeated:
+            raise SweepError(f"{a.path}: {repeated[0]} is given {seen[repeated[0]]} times; give each value once")
+
+
+@dataclass(frozen=True)
+class SweepDefinition:
+    """Everything that decides a sweep's results; stored as ``sweep.json``."""
+
+    scenario: dict[str, Any]  # the resolved base scenario
+    axes: tuple[Axis, ...]
+    seeds: int
+    root_seed: int
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "scenario": self.scenario,
+            "axes": [{"path": a.path, "values": list(a.values)} for a in self.axes],
+            "seeds": self.seeds,
+            "root_seed": self.root_seed,
+        }
+
+    @classmethod
+    def from_json(cls, data: dict[str, Any]) -> SweepDefinition:
+        """The definition as ``sweep.json`` holds it (:meth:`to_json`)."""
+        axes = tuple(Axis(a["path"], tuple(a["values"])) for a in data["axes"])
+        return cls(data["scenario"], axes, int(data["seeds"]), int(data["root_seed"]))
+
+    def digest(self) -> str:
+        return _digest(self.to_json())
+
+    def identity(self) -> dict[str, Any]:
+        """What decides results: the definition without the free-text description."""
+        return _without_description(self.to_json())
+
+
+def _without_description(defn: dict[str, Any]) -> dict[str, Any]:
+    out = json.loads(json.dumps(defn))
+    out.get("scenario", {}).pop("description", None)
+    return out
+
+
+def _digest(obj: Any) -> str:
+    return hashlib.sha256(json.dumps(obj, sort_keys=True, separators=(",", ":")).encode()).hexdigest()
+
+
+@dataclass(frozen=True)
+class Point:
+    """One grid point: its coordinates, its validated scenario and stable ids."""
+
+    coords: tuple[tuple[str, Any], ...]
+    scenario: Scenario
+    point_id: str
+    plan_key: str
+    batch_key: str  # points with the same key can run in one batch (per-run parameters differ)
+
+    @functools.cached_property
+    def set_options(self) -> str:
+        """`` --set path=value`` for each coordinate: this point from the sweep's base scenario."""
+        import shlex
+
+        return "".join(f" --set {shlex.quote(f'{p}={json.dumps(v)}')}" for p, v in self.coords)
+
+
+def expand(defn: SweepDefinition) -> list[Point]:
+    """All grid points, each re-validated; raise SweepError listing every invalid one."""
+    for axis in defn.axes:
+        set_path(json.loads(json.dumps(defn.scenario)), axis.path, None)  # the path exists
+    points, bad = [], []
+    for combo in itertools.product(*(a.values for a in defn.axes)):
+        coords = tuple(zip((a.path for a in defn.axes), combo, strict=True))
+        data = json.loads(json.dumps(defn.scenario))
+        for path, value in coords:
+            set_path(data, path, value)
+        try:
+            sc = validate_data(data)
+        except ScenarioError as e:
+            bad.append(f"  {_coords_text(coords)}: {e.field}: {e.message}" if e.field else f"  {e.message}")
+            continue
+        resolved = sc.model_dump(mode="json")
+        resolved.pop("seed")
+        resolved.pop("description")  # free text: changes no result, so no run's identity
+        points.append(Point(coords, sc, _digest(resolved)[:12], plan_key(sc), _digest(_shared_part(resolved))[:16]))
+    if bad:
+        raise SweepError(f"{len(bad)} grid point{'s are' if len(bad) > 1 else ' is'} invalid:\n" + "\n".join(bad))
+    return points
+
+
+# The scenario fields that may differ between the runs of one batch (the engine takes them per run);
+# every other field, the estimator's kind and settings among them, splits batches.
+
+
+def _coords_text(coords: Iterable[tuple[str, Any]]) -> str:
+    return ", ".join(f"{p}={v}" for p, v in coords)
+
+
+PER_RUN_FIELDS = (
+    "name", "sensing.range", "sensing.peak", "noise.actuator.mean", "noise.actuator.std", "noise.actuator.radius",
+    "noise.measurement.mean", "noise.measurement.std", "noise.measurement.radius", "estimator.initial_estimate",
+    "estimator.initial_covariance",
+)  # fmt: skip
+
+
+def _shared_part(resolved: dict[str, Any]) -> dict[str, Any]:
+    """What runs of one batch must share: all but :data:`PER_RUN_FIELDS`."""
+    shared = json.loads(json.dumps(resolved))
+    for path in PER_RUN_FIELDS:
+        *parents, leaf = path.split(".")
+        node = shared
+        for key in parents:
+            node = node[key]
+        node[leaf] = None
+    return shared

@@ -1,0 +1,164 @@
+"""The sweep directory on disk: ``results.csv`` (appended a chunk at a time, read back tolerating a
+torn last line), atomic writes, a full disk, and the directory's lock."""
+
+from __future__ import annotations
+
+import csv
+import errno
+import io
+import json
+import os
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from ..core.metrics import METRICS
+from .grid import SweepDefinition, SweepError
+
+LOCK_NAME = ".lock"
+
+
+class DiskFull(Exception):
+    """The disk filled while the sweep wrote; what was written before is kept consistent."""
+
+
+def disk_full(e: OSError) -> bool:
+    return e.errno in (errno.ENOSPC, errno.EDQUOT)
+
+
+def raise_if_disk_full(e: OSError, what: str) -> None:
+    if disk_full(e):
+        raise DiskFull(f"no space left on the device holding {what}") from None
+
+
+def columns(defn: SweepDefinition) -> list[str]:
+    return ["run_id", "point", *(a.path for a in defn.axes), "rep", "seed", "status", "reason", *METRICS, "rerun"]
+
+
+def csv_lines(rows: Sequence[dict[str, Any]]) -> str:
+    """Rows made by :func:`make_row` (their keys in the order of :func:`columns`) as CSV lines."""
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    for r in rows:
+        w.writerow([_cell(v) for v in r.values()])
+    return buf.getvalue()
+
+
+def _cell(v: Any) -> str:
+    if isinstance(v, float):
+        return repr(v)
+    if isinstance(v, (list, dict, bool)):  # JSON, so that a reader gets the value back (true, not "True")
+        return json.dumps(v)
+    return str(v)
+
+
+def read_results(path: Path) -> tuple[list[dict[str, str]], bool]:
+    """The rows of a ``results.csv`` and whether its last line was torn (cut by a crash: dropped)."""
+    header, rows, torn = _read_lines(path)
+    return [dict(zip(header, r, strict=True)) for r in rows], torn
+
+
+def _read_lines(path: Path) -> tuple[list[str], list[list[str]], bool]:
+    """Header, the complete rows (as many cells as the header) and whether a torn last line was dropped."""
+    text = path.read_text(encoding="utf-8")
+    torn = bool(text) and not text.endswith("\n")
+    if torn:
+        text = text[: text.rfind("\n") + 1]
+    lines = csv.reader(io.StringIO(text))
+    header = next(lines, [])
+    return header, [r for r in lines if len(r) == len(header)], torn
+
+
+class ResultsTable:
+    """``results.csv``: appended one chunk at a time, read back tolerating a torn last line."""
+
+    def __init__(self, path: Path, header: list[str]):
+        self.path, self.header = path, header
+
+    def read(self) -> dict[str, dict[str, str]]:
+        """Rows by run id; a row cut short by a crash is dropped (it will run again)."""
+        if not self.path.exists():
+            return {}
+        return {r["run_id"]: r for r in read_results(self.path)[0]}
+
+    def cut_torn_tail(self) -> None:
+        """Drop a last line left incomplete by a crash, so appends start on a fresh line."""
+        if self.path.exists():
+            data = self.path.read_bytes()
+            if data and not data.endswith(b"\n"):
+                with open(self.path, "r+b") as f:
+                    f.truncate(data.rfind(b"\n") + 1)
+
+    def append(self, lines: str) -> None:
+        """Append whole CSV lines (:func:`csv_lines`), flushed to disk; a failed write (a full disk) is
+        undone, so the table never holds a torn line, and raises :class:`DiskFull` or the OSError."""
+        header = "" if self.path.exists() else ",".join(self.header) + "\n"
+        with open(self.path, "ab") as f:
+            size = f.tell()
+            try:
+                f.write((header + lines).encode("utf-8"))
+                f.flush()
+                os.fsync(f.fileno())
+            except OSError as e:
+                _truncate(f, size)
+                raise_if_disk_full(e, str(self.path))
+                raise
+
+    def rewrite_sorted(self, order: dict[str, int]) -> list[dict[str, str]]:
+        """Rewrite atomically, one row per run (the latest), in grid then repetition order."""
+        header, lines, _ = _read_lines(self.path)
+        rid, pt, rep = header.index("run_id"), header.index("point"), header.index("rep")
+        latest = {r[rid]: r for r in lines}
+        rows = sorted(latest.values(), key=lambda r: (order[r[pt]], int(r[rep])))
+        buf = io.StringIO()
+        w = csv.writer(buf, lineterminator="\n")
+        w.writerow(header)
+        w.writerows(rows)
+        write_atomic(self.path, buf.getvalue())
+        return [dict(zip(header, r, strict=True)) for r in rows]
+
+
+def _truncate(f: Any, size: int) -> None:
+    try:
+        f.truncate(size)
+    except OSError:
+        pass  # the torn tail then goes at the next open (cut_torn_tail)
+
+
+def write_atomic(path: Path, text: str) -> None:
+    """Replace ``path`` with ``text`` all at once; on a full disk the old file stays as it was."""
+    tmp = path.with_name(path.name + ".tmp")
+    try:
+        with open(tmp, "w", encoding="utf-8") as f:
+            f.write(text)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except OSError as e:
+        tmp.unlink(missing_ok=True)
+        raise_if_disk_full(e, str(path))
+        raise
+
+
+class DirectoryLock:
+    """An exclusive ``flock`` on ``DIR/.lock``: one sweep per directory at a time. The OS releases
+    it when the process dies, so a killed sweep never blocks its own ``--resume``."""
+
+    def __init__(self, directory: Path):
+        import fcntl
+
+        self._file = open(directory / LOCK_NAME, "a+")  # noqa: SIM115 - held for the sweep's life
+        try:
+            fcntl.flock(self._file.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            self._file.seek(0)
+            holder = self._file.read().strip() or "another process"
+            self._file.close()
+            raise SweepError(f"{directory} is in use by another rfnoc sweep ({holder}); wait for it to end") from None
+        self._file.truncate(0)
+        self._file.write(f"pid {os.getpid()}\n")
+        self._file.flush()
+
+    def release(self) -> None:
+        """Release the lock (again: a no-op)."""
+        self._file.close()  # closing the file releases the lock
