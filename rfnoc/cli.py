@@ -564,6 +564,10 @@ def sweep_tables(sr: Any) -> list[Table]:
         best = c["best_median_E_nominal"]
         rule = f"median E_nominal within {sr.tolerance:g}x the best, {best:.3g}"
         captions.append(f"critical range{' (' + where + ')' if where else ''}: {span} ({rule})")
+    if sr.provenance:
+        from .report import made_by
+
+        captions.append(f"made by {made_by(sr.provenance)}")
     track.caption = "\n".join(captions) or None
     est.caption = (
         "NEES: e' P^-1 e (3 when consistent); NIS/dof: 1 when consistent; in band: share of samples inside the "

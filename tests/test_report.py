@@ -177,3 +177,24 @@ def test_importing_the_figures_leaves_the_users_matplotlib_backend_alone():
     env = {**os.environ, "MPLBACKEND": "svg"}  # not Agg, which is what the figures render with
     res = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
     assert res.returncode == 0, res.stderr
+
+
+def test_provenance_is_in_every_log_and_report_warns_when_compared_runs_differ(paper_prepared, tmp_path):
+    import sys
+
+    import numpy
+
+    from rfnoc.experiment import run_logged
+    from rfnoc.provenance import provenance
+
+    same = run(paper_prepared, 1, tmp_path)
+    record = read_run(same.path).metadata["rfnoc.provenance"]
+    assert record["numpy"] == numpy.__version__ and record["python"] == ".".join(map(str, sys.version_info[:3]))
+    assert record["stream_version"] == "2" and record["rfnoc"] and "command" in record
+    other = run_logged(paper_prepared, np.random.SeedSequence(2), {"seed": "2"}, tmp_path / "other.mcap",
+                       provenance_record={**provenance(), "numpy": "1.0.0"})  # fmt: skip
+    res = runner.invoke(app, ["report", str(same.path), str(other.path), "--compare"])
+    assert res.exit_code == 0 and "made by different software (numpy: 1.0.0 vs" in res.stderr, res.output
+    assert "made by" in res.stdout
+    quiet = runner.invoke(app, ["report", str(same.path), str(run(paper_prepared, 3, tmp_path).path)])
+    assert "different software" not in quiet.stderr
