@@ -157,11 +157,11 @@ def _same(a: Any, b: Any) -> bool:
 def _typed(row: dict[str, str], axes: Sequence[str]) -> dict[str, Any]:
     """A results.csv row with its values typed: axes as JSON values, metrics as floats, rep and seed as ints."""
     from .core.metrics import METRICS
-    from .report import _value
+    from .sweeps import parse_cell
 
     out: dict[str, Any] = dict(row)
     for a in axes:
-        out[a] = _value(row[a])
+        out[a] = parse_cell(row[a])
     for k in ("rep", "seed"):
         out[k] = int(row[k])
     for m in METRICS:
@@ -217,10 +217,6 @@ def sweep(
         else:
             executors.start_local_workers()  # its start-up overlaps the planning below
     directory = Path(out) if out is not None else None
-    if resume and directory is not None and not (directory / "sweep.json").exists():
-        resume = False  # nothing to resume: a new sweep
-    if resume and directory is None:
-        resume = _default_exists(scenario, grid, seeds, scenario.seed if seed is None else seed)
     plan = plan_sweep(scenario, scenario_text, grid, seeds, scenario.seed if seed is None else seed, directory, logs,
                       resume, workers, chunk, viz, allow_large)  # fmt: skip
     try:
@@ -253,9 +249,3 @@ def sweep(
     finally:
         plan.lock.release()
     return Sweep(plan.out_dir)
-
-
-def _default_exists(scenario: Scenario, grid: list[Axis], seeds: int, root_seed: int) -> bool:
-    from .sweeps import default_directory
-
-    return (default_directory(scenario, grid, seeds, root_seed) / "sweep.json").exists()

@@ -21,7 +21,7 @@ import numpy as np
 from .core.metrics import METRICS, StepErrors, summarize
 from .log import RunLog, read_run
 from .stats import Paired, critical_ranges, paired_comparisons, summarize_group
-from .sweeps import read_results
+from .sweeps import parse_cell, read_results
 
 
 class ReportError(ValueError):
@@ -180,15 +180,6 @@ def _flat(c: Paired) -> dict[str, Any]:
     return out
 
 
-def _value(text: str) -> Any:
-    """A grid coordinate as written in results.csv: a number, list or boolean where it is one (sweeps
-    of earlier versions wrote booleans as True and False)."""
-    try:
-        return json.loads(text)
-    except json.JSONDecodeError:
-        return {"True": True, "False": False}.get(text, text)
-
-
 def sweep_report(
     path: Path, tolerance: float = 2.0, baseline: tuple[str, Any] | None = None, metric: str = "E_nominal"
 ) -> SweepReport:
@@ -211,11 +202,11 @@ def sweep_report(
         groups.setdefault(tuple(r[a] for a in axes), []).append(r)  # the cells: a list value is hashable there
 
     def order(key: tuple[str, ...]) -> list[tuple[str, Any]]:
-        return [(str(type(v)), v if not isinstance(v, list) else str(v)) for v in map(_value, key)]
+        return [(str(type(v)), v if not isinstance(v, list) else str(v)) for v in map(parse_cell, key)]
 
     points = []
     for key in sorted(groups, key=order):
-        entry = summarize_group(dict(zip(axes, map(_value, key), strict=True)), groups[key])
+        entry = summarize_group(dict(zip(axes, map(parse_cell, key), strict=True)), groups[key])
         entry["point"] = groups[key][0]["point"]
         for m in ("E_nominal", "rmse_position"):
             finite = [float(r[m]) for r in groups[key] if math.isfinite(float(r[m]))]
@@ -236,7 +227,7 @@ def _paired(
         raise ReportError(
             f"{path}: the baseline's field {field} is not an axis of the sweep (its axes: {', '.join(axes)})"
         )
-    parsed = [{**r, **{a: _value(r[a]) for a in axes}} for r in rows]
+    parsed = [{**r, **{a: parse_cell(r[a]) for a in axes}} for r in rows]
     values = list(dict.fromkeys(json.dumps(r[field]) for r in parsed))
     if value not in [json.loads(v) for v in values]:
         raise ReportError(f"{path}: {field} has no value {value!r} in the sweep (its values: {', '.join(values)})")

@@ -10,8 +10,13 @@
   paired), and the same whatever the worker count, order or resume.
 - Work goes out in chunks of one point's runs, simulated as one batch. Rows come back
   to the parent, which alone appends them to ``results.csv`` (one write per chunk,
-  flushed to disk); the finished table is rewritten sorted. Logs are named by run
-  identity and written atomically, so a run executed twice writes the same file twice.
+  flushed to disk); the finished table is rewritten sorted. Logs are named by the point's
+  coordinates and the repetition and written atomically, so a run executed twice writes
+  the same file twice.
+
+The parts: :mod:`.grid` (axes, definition, points), :mod:`.batching` (batch keys, chunks and
+what a worker does with one), :mod:`.store` (the directory: results table, atomic writes, lock);
+here, planning a sweep and finishing it. The statistics are in :mod:`rfnoc.stats`.
 """
 
 from __future__ import annotations
@@ -43,7 +48,7 @@ from .batching import (
     run_chunk,
     run_id,
     run_seed,
-)  # fmt: skip
+)
 from .grid import (
     PER_RUN_FIELDS,
     Axis,
@@ -64,16 +69,18 @@ from .store import (
     columns,
     csv_lines,
     disk_full,
+    parse_cell,
     raise_if_disk_full,
     read_results,
     write_atomic,
-)  # fmt: skip
+)
 
 __all__ = [
     "PER_RUN_FIELDS", "Axis", "Chunk", "DirectoryLock", "DiskFull", "Point", "ResultsTable", "SweepDefinition",
     "SweepError", "SweepExists", "SweepPlan", "batch_inputs", "check_axes", "chunk_size", "columns", "csv_lines",
-    "default_directory", "disk_full", "error_rows", "expand", "finish_sweep", "make_chunks", "make_row", "plan_sweep",
-    "prepare_points", "raise_if_disk_full", "read_results", "run_chunk", "run_id", "run_seed", "write_atomic",
+    "default_directory", "disk_full", "error_rows", "expand", "finish_sweep", "make_chunks", "make_row", "parse_cell",
+    "plan_sweep", "prepare_points", "raise_if_disk_full", "read_results", "run_chunk", "run_id", "run_seed",
+    "write_atomic",
 ]  # fmt: skip
 
 LOG_POLICIES = ("none", "first", "all")

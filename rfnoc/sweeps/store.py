@@ -52,6 +52,15 @@ def _cell(v: Any) -> str:
     return str(v)
 
 
+def parse_cell(text: str) -> Any:
+    """A results.csv cell read back (the inverse of :func:`_cell`): a number, list or boolean where it is one (sweeps
+    of earlier versions wrote booleans as True and False)."""
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError:
+        return {"True": True, "False": False}.get(text, text)
+
+
 def read_results(path: Path) -> tuple[list[dict[str, str]], bool]:
     """The rows of a ``results.csv`` and whether its last line was torn (cut by a crash: dropped)."""
     header, rows, torn = _read_lines(path)
