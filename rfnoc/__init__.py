@@ -9,7 +9,8 @@ The Python API (the command line is a thin shell over it)::
     df = s.to_pandas()
 
 ``rfnoc.read_log(path)`` reads a run log back as a RunResult, ``rfnoc.open_sweep(directory)`` a
-sweep; ``rfnoc.figures`` draws matplotlib Figures from logs and sweep reports.
+sweep, ``rfnoc.replay(log, {"estimator.kind": "pf"})`` runs another estimator over a logged run;
+``rfnoc.figures`` draws matplotlib Figures from logs and sweep reports.
 """
 
 from __future__ import annotations
@@ -19,14 +20,15 @@ from typing import TYPE_CHECKING, Any
 __version__ = "0.1.0"
 
 if TYPE_CHECKING:
-    from .api import Sweep, load, open_sweep, read_log, run, sweep  # noqa: F401
+    from .api import Sweep, load, open_sweep, read_log, replay, run, sweep  # noqa: F401
     from .experiment import RunResult  # noqa: F401
     from .scenario import Scenario, ScenarioError  # noqa: F401
     from .sweeps import SweepError  # noqa: F401
 
 # Loaded on first use, so that `import rfnoc` stays cheap and has no side effects.
 _EXPORTS = {
-    "load": "api", "run": "api", "read_log": "api", "sweep": "api", "open_sweep": "api", "Sweep": "api",
+    "load": "api", "run": "api", "read_log": "api", "replay": "api", "sweep": "api", "open_sweep": "api",
+    "Sweep": "api",
     "RunResult": "experiment", "Scenario": "scenario", "ScenarioError": "scenario", "SweepError": "sweeps",
 }  # fmt: skip
 __all__ = ["__version__", *_EXPORTS]

@@ -79,6 +79,19 @@ def read_log(path: str | Path) -> RunResult:
     return result_of_log(Path(path))
 
 
+def replay(
+    log: str | Path, overrides: Mapping[str, Any] | None = None, out: str | Path | None = None, force: bool = False
+) -> RunResult:
+    """Run an estimator over a logged run (its heard sets, readings and applied controls, open loop,
+    scored against its truth): the log's own, or another through ``overrides`` such as
+    ``{"estimator.kind": "pf"}``. Writes ``<log>-<kind>[-neg].mcap`` into ``out`` (default: beside
+    the log) and returns its RunResult. Raises ``ReplayError`` for changes that alter what was
+    recorded (sensors, time grid)."""
+    from .experiment import replay as replay_log
+
+    return replay_log(Path(log), dict(overrides or {}), None if out is None else Path(out), force)
+
+
 class Sweep:
     """A sweep directory: its definition, its results table, statistics and reruns.
 

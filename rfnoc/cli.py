@@ -263,7 +263,8 @@ def replay_command(
 ) -> None:
     """Run an estimator over LOG's readings and controls (open loop, scored against its truth) and
     write a log in the usual contract: estimators compared on the very same data."""
-    from .experiment import ReplayError, replay
+    from . import api
+    from .experiment import ReplayError
     from .log import LogCorrupt, read_run
 
     try:
@@ -273,7 +274,7 @@ def replay_command(
             kind = json.loads(read_run(log).metadata.get("rfnoc.scenario", {}).get("json", "{}")).get("estimator", {})
             kind = kind.get("kind", "ekf") if isinstance(kind, dict) else "ekf"
         compile_engine([str(kind)])
-        result = replay(log, changes, out_dir, force)
+        result = api.replay(log, changes, out_dir, force)
     except (ScenarioError, SweepError, ReplayError, LogCorrupt) as e:
         fail(str(e))
     except LogExists as e:

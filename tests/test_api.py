@@ -22,7 +22,7 @@ ARRAYS = ("t", "truth", "estimate", "covariance", "heard", "readings", "control"
 
 
 def test_the_package_offers_its_api():
-    for name in ("load", "run", "read_log", "sweep", "open_sweep", "Sweep", "RunResult", "Scenario", "ScenarioError"):
+    for name in ("load", "run", "read_log", "replay", "sweep", "open_sweep", "Sweep", "RunResult", "Scenario"):
         assert name in dir(rfnoc) and getattr(rfnoc, name) is not None
     assert re.fullmatch(r"\d+\.\d+\.\d+.*", rfnoc.__version__)
 
@@ -61,6 +61,8 @@ def test_run_and_read_log_give_the_same_arrays(tmp_path):
     assert np.array_equal(alone.gains.C, back.gains.C) and np.array_equal(alone.gains.P, back.gains.P)
     assert alone.metrics == logged.metrics == back.metrics and back.status == alone.status == "ok"
     assert back.scenario == sc and math.isclose(alone.metrics["E_nominal"], 8.505, rel_tol=1e-3)
+    replayed = rfnoc.replay(logged.path, out=tmp_path / "replay")  # its own estimator over its data: the same
+    assert np.array_equal(replayed.estimate, logged.estimate) and replayed.path.name == "paper-seed1-ekf.mcap"
     # a repetition's stream is a sweep row's; another seed is another run
     assert not np.array_equal(rfnoc.run(sc, rep=3).truth, alone.truth)
     assert rfnoc.run(sc, seed=1).metrics == alone.metrics
