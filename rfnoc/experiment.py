@@ -255,12 +255,12 @@ def _describe_run(
     from .provenance import provenance
 
     w.metadata("rfnoc.model", model_metadata(scenario, model))
-    w.metadata("rfnoc.provenance", provenance_record or provenance())
     scenario_json = json.dumps(scenario.model_dump(mode="json"))
     from .core.noise import STREAM_VERSION
 
     record = {"json": scenario_json, **seed_record, "version": __version__, "stream_version": str(STREAM_VERSION)}
     w.metadata("rfnoc.scenario", record)
+    w.metadata("rfnoc.provenance", provenance_record or provenance())
     if scenario_file is not None:
         w.attachment(scenario_file[0], "application/yaml", scenario_file[1])
 
