@@ -25,5 +25,6 @@ def test_typescript_reader_opens_the_log(paper_prepared, tmp_path):
     every_sample = {t: 601 for t in ("/desired", "/nominal", "/truth", "/estimate", "/prior", "/sensors")}
     viz = {t: 601 for t in ("/tf", "/pose/truth", "/pose/estimate", "/pose/nominal", "/scene", "/metrics")}
     assert seen["counts"] == {**every_sample, "/control": 600, "/gain": 600, **viz, "/events": 1}
-    assert seen["ordered"] and seen["metadata"] == ["rfnoc.model", "rfnoc.scenario", "rfnoc.provenance", "rfnoc.summary"]
+    records = ["rfnoc.model", "rfnoc.provenance", "rfnoc.scenario", "rfnoc.summary"]  # the reader sorts them
+    assert seen["ordered"] and seen["metadata"] == records
     assert seen["attachments"] == ["paper.yaml"]
