@@ -127,6 +127,24 @@ class Sweep:
         over the ok runs (``rfnoc.stats.summarize_group``)."""
         return aggregate(self.results, self.points)
 
+    def compare(self, field: str, baseline: Any, metric: str = "E_nominal") -> list[dict[str, Any]]:
+        """Every other value of the axis ``field`` against ``field = baseline``, paired by repetition,
+        per combination of the other axes (``rfnoc report --baseline``): one flat dict per comparison,
+        the other axes' values, ``field``'s, and the statistics of ``rfnoc.stats.Paired`` (intervals
+        split into ``_low`` and ``_high``)."""
+        from .core.metrics import METRICS
+        from .report import flat
+        from .stats import paired_comparisons
+
+        if field not in self.axes:
+            raise SweepError(f"{field} is not an axis of the sweep (axes: {', '.join(self.axes)})")
+        if metric not in METRICS:
+            raise SweepError(f"no metric {metric!r}: one of {', '.join(METRICS)}")
+        if not any(_same(r[field], baseline) for r in self.results):
+            raise SweepError(f"{field} has no value {baseline!r} in the sweep")
+        entries = paired_comparisons(self.results, self.axes, field, baseline, metric)
+        return [{**{k: v for k, v in e.items() if k != "comparison"}, **flat(e["comparison"])} for e in entries]
+
     def to_pandas(self) -> Any:
         """``results`` as a pandas DataFrame (pandas is an extra: ``pip install 'rfnoc[pandas]'``)."""
         try:

@@ -148,7 +148,7 @@ class SweepReport:
     def paired_rows(self) -> list[dict[str, Any]]:
         """The paired comparisons as flat rows (the other axes, the compared value, every statistic)."""
         return [
-            {**{k: v for k, v in e.items() if k != "comparison"}, **_flat(e["comparison"])} for e in self.paired or []
+            {**{k: v for k, v in e.items() if k != "comparison"}, **flat(e["comparison"])} for e in self.paired or []
         ]
 
     def to_json(self) -> dict[str, Any]:
@@ -169,7 +169,7 @@ class SweepReport:
         return out
 
 
-def _flat(c: Paired) -> dict[str, Any]:
+def flat(c: Paired) -> dict[str, Any]:
     """A comparison's fields, intervals split into _low and _high."""
     out: dict[str, Any] = {}
     for k, v in vars(c).items():

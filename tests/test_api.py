@@ -90,6 +90,14 @@ def test_sweep_to_pandas_with_typed_columns_and_rerun_of_a_row(tmp_path):
     assert rerun.metrics == {k: row[k] for k in rerun.metrics} and rerun.truth.shape == (sc.time.steps + 1, 3)
     resumed = rfnoc.sweep(sc, axes, seeds=3, workers=1, out=tmp_path / "s", logs="none")  # nothing left to run
     assert resumed.results == s.results
+    paired = s.compare("estimator.negative_information", False)  # rfnoc report --baseline, from Python
+    assert len(paired) == 4 and {c["estimator.negative_information"] for c in paired} == {True}
+    c = next(c for c in paired if c["sensing.range"] == 3 and c["controller.R"] == [0.05, 0.05])
+    pick = df[(df["sensing.range"] == 3) & (df["controller.R"].map(lambda r: r == [0.05, 0.05]))]
+    by = {flag: g.set_index("rep")["E_nominal"] for flag, g in pick.groupby("estimator.negative_information")}
+    assert c["compared"] == 3 and c["difference"] == pytest.approx((by[True] - by[False]).mean(), rel=1e-12)
+    with pytest.raises(rfnoc.SweepError, match="not an axis"):
+        s.compare("sensing.peak", 1.0)
     with pytest.raises(rfnoc.SweepError, match="no point"):
         s.run({"sensing.range": 2, "controller.R": [0.1, 0.1], "estimator.negative_information": True}, 0)
 
