@@ -23,7 +23,7 @@ from .core.kinematics import Robot
 from .core.noise import NoiseModel
 from .core.nominal import TrackingGains
 from .core.riccati import Weights
-from .core.sensing import Detection, Sensing
+from .core.sensing import Detection, PathLoss, Sensing
 
 Pos = Annotated[float, Field(gt=0)]
 Pair = Annotated[list[float], Field(min_length=2, max_length=2)]
@@ -222,10 +222,65 @@ class DetectionConfig(_Strict):
         return Detection(self.model, self.width or 0.0, self.miss)
 
 
+class OffsetsConfig(_Strict):
+    std: Annotated[float, Field(ge=0.0)] = Field(description="dB: per-sensor offsets drawn once per run")
+
+
 class SensingConfig(_Strict):
-    peak: Pos = Field(1.0, description="m_bar, reading at a sensor")
-    range: Pos = Field(4.0, description="d_bar, sensing range, m")
-    detection: DetectionConfig = Field(DetectionConfig(), description="probability of hearing a sensor")
+    model: Literal["quartic", "log_distance"] = Field(
+        "quartic", description="quartic: the paper's rho(d); log_distance: path loss in dBm with shadowing"
+    )
+    peak: Pos = Field(1.0, description="quartic: m_bar, reading at a sensor")
+    range: Pos = Field(4.0, description="quartic: d_bar, sensing range, m (log_distance: the range emerges)")
+    detection: DetectionConfig = Field(DetectionConfig(), description="quartic: probability of hearing a sensor")
+    rss_at_ref: float | None = Field(None, description="log_distance: mean RSS at ref_distance, dBm")
+    ref_distance: Pos = Field(1.0, description="log_distance: d0, m")
+    exponent: Pos | None = Field(None, description="log_distance: path-loss exponent n")
+    shadowing_std: Pos | None = Field(None, description="log_distance: log-normal shadowing, dB")
+    correlation_distance: Annotated[float, Field(ge=0.0)] = Field(
+        0.0, description="log_distance: m, exponentially correlated shadowing along the path (0: white)"
+    )
+    sensitivity: float | None = Field(None, description="log_distance: dBm; a packet is heard above it")
+    packet_loss: Annotated[float, Field(ge=0.0, lt=1.0)] = Field(0.0, description="log_distance: probability")
+    quantization: Annotated[float, Field(ge=0.0)] = Field(
+        0.0, description="log_distance: dB step of readings (0: none)"
+    )
+    height: Annotated[float, Field(ge=0.0)] | list[Annotated[float, Field(ge=0.0)]] = Field(
+        0.0, description="log_distance: sensor height above the antenna, m (one, or one per sensor)"
+    )
+    offsets: OffsetsConfig | list[float] | None = Field(
+        None, description="log_distance: per-sensor calibration offsets, dB: a list (known), or {std} (drawn)"
+    )
+
+    @model_validator(mode="after")
+    def _model(self) -> SensingConfig:
+        needed = ("rss_at_ref", "exponent", "shadowing_std", "sensitivity")
+        if self.model == "quartic":
+            given = [k for k in needed if getattr(self, k) is not None]
+            if given or self.offsets is not None:
+                extra = ", ".join(given or ["offsets"])
+                raise ValueError(f"the quartic model takes no {extra}: set model: log_distance")
+            return self
+        missing = [k for k in needed if getattr(self, k) is None]
+        if missing:
+            raise ValueError(f"log_distance needs {', '.join(missing)}")
+        assert self.rss_at_ref is not None and self.sensitivity is not None
+        if self.sensitivity >= self.rss_at_ref:
+            raise ValueError(
+                f"sensitivity {self.sensitivity:g} dBm is not below rss_at_ref {self.rss_at_ref:g} dBm: "
+                "no sensor would be heard beyond ref_distance"
+            )
+        return self
+
+    def emergent_range(self) -> float:
+        """log_distance: the horizontal distance at which half the packets above the loss are heard
+        (the mean RSS equals the sensitivity), at the first sensor's height; quartic: ``range``."""
+        if self.model == "quartic":
+            return self.range
+        assert self.rss_at_ref is not None and self.exponent is not None and self.sensitivity is not None
+        d50 = self.ref_distance * 10.0 ** ((self.rss_at_ref - self.sensitivity) / (10.0 * self.exponent))
+        h = self.height if isinstance(self.height, float) else self.height[0]
+        return float(np.sqrt(max(d50 * d50 - h * h, 0.0)))
 
 
 class NoiseConfig(_Strict):
@@ -400,13 +455,34 @@ class Scenario(_Strict):
     controller: ControllerConfig
     estimator: EstimatorConfig
 
+    @model_validator(mode="after")
+    def _per_sensor(self) -> Scenario:
+        c, S = self.sensing, self.sensors.count()
+        for name, value in (("height", c.height), ("offsets", c.offsets)):
+            if isinstance(value, list) and len(value) != S:
+                raise ValueError(f"sensing.{name} lists {len(value)} values for {S} sensors: give one per sensor")
+        return self
+
     # -- conversion to the core, done once per scenario --
     def model(self) -> Model:
         rb = self.robot
         robot = Robot(rb.wheel_radius, rb.wheel_base, (rb.u_max_right, rb.u_max_left))
-        sensing = Sensing(self.sensors.positions_array(), self.sensing.peak, self.sensing.range)
+        sensing = Sensing(self.sensors.positions_array(), self.sensing.peak, self.sensing.emergent_range(),
+                          self.path_loss())  # fmt: skip
         return Model(robot, sensing, self.noise.actuator.to_core(), self.noise.measurement.to_core(), self.time.dt,
                      self.sensing.detection.to_core())  # fmt: skip
+
+    def path_loss(self) -> PathLoss | None:
+        c, S = self.sensing, self.sensors.count()
+        if c.model != "log_distance":
+            return None
+        assert c.rss_at_ref is not None and c.exponent is not None and c.shadowing_std is not None
+        assert c.sensitivity is not None
+        heights = np.broadcast_to(np.asarray(c.height, dtype=float), (S,)).copy()
+        known = np.asarray(c.offsets, dtype=float) if isinstance(c.offsets, list) else np.zeros(S)
+        drawn = c.offsets.std if isinstance(c.offsets, OffsetsConfig) else 0.0
+        return PathLoss(c.rss_at_ref, c.ref_distance, c.exponent, c.shadowing_std, c.correlation_distance,
+                        c.sensitivity, c.packet_loss, c.quantization, heights, known, drawn)  # fmt: skip
 
     def desired(self) -> traj.Trajectory:
         c = self.trajectory
