@@ -86,11 +86,12 @@ def test_the_ekf_nis_is_the_innovation_quadratic_form():
     S = H @ covariance(b) @ H.T + var * np.eye(3)
     nu = z - pred
     x_ref, P_ref = kalman(b[:3].copy(), covariance(b), H, z - pred + H @ b[:3], var)
-    nis = ekf.update(b, 0, sx, sy, z, ids, 3, range2, k, 0.0, var)
+    f = sensing.Field(sx, sy, 0, math.sqrt(range2), range2, k, detection.HARD, 0.0, 0.0)
+    nis = ekf.update(b, f, z, ids, 3, 0.0, var)
     assert nis == pytest.approx(nu @ np.linalg.solve(S, nu), rel=1e-10)
     np.testing.assert_allclose(b[:3], x_ref, rtol=1e-12)
     np.testing.assert_allclose(covariance(b), P_ref, rtol=1e-10, atol=1e-14)
-    assert math.isnan(ekf.update(belief(), 0, sx, sy, z, ids, 0, range2, k, 0.0, var))
+    assert math.isnan(ekf.update(belief(), f, z, ids, 0, 0.0, var))
 
 
 def test_the_particle_filter_converges_to_the_kalman_filter_on_a_linear_gaussian_update():

@@ -20,7 +20,7 @@ STREAM_VERSION = 2  # the layout below; recorded in every log and sweep. 1: 2 + 
 # Consumers beside the truth's noise draw from named children of a run's SeedSequence (spawn key
 # extended by these numbers), so adding one never shifts another's numbers: which sensors are heard
 # when hearing is random, the estimator's own draws (particles), the true start when it is sampled.
-DETECTION, ESTIMATOR, INITIAL_TRUTH = 1, 2, 3
+DETECTION, ESTIMATOR, INITIAL_TRUTH, SHADOWING = 1, 2, 3, 4
 
 
 def child(seed: np.random.SeedSequence, which: int) -> np.random.SeedSequence:

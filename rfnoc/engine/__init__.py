@@ -23,7 +23,7 @@ import numpy as np
 from ..core.closed_loop import Controller, Estimator, EstimatorStart, Model, Outcome, Plan, Trace
 from ..core.kinematics import wrap_angle
 from ..core.metrics import StepErrors, initial_spread
-from ..core.noise import DETECTION, ESTIMATOR, INITIAL_TRUTH, NoiseModel, child
+from ..core.noise import DETECTION, ESTIMATOR, INITIAL_TRUTH, SHADOWING, NoiseModel, child
 
 ENGINE_DIR = Path(__file__).parent
 
@@ -196,25 +196,30 @@ def true_start(x0: np.ndarray, P0: np.ndarray, seed: np.random.SeedSequence) -> 
     return q
 
 
-def _states(seeds: Sequence[np.random.SeedSequence], detection: bool, estimator: bool) -> np.ndarray:
-    """The three PCG64 states of each run: the truth's noise, detection, the estimator's; a stream
-    that will not be drawn from is left zero (seeding one costs a few percent of a run)."""
+def _states(
+    seeds: Sequence[np.random.SeedSequence], detection: bool, estimator: bool, shadowing: bool = False
+) -> np.ndarray:
+    """The four PCG64 states of each run: the truth's noise, detection, the estimator's, shadowing (and
+    packet loss); a stream that will not be drawn from is left zero (seeding one costs a few percent
+    of a run)."""
     k = _kernel()
-    out = np.zeros((len(seeds), 3, 4), dtype=np.uint64)
+    out = np.zeros((len(seeds), 4, 4), dtype=np.uint64)
     for i, s in enumerate(seeds):
         out[i, 0] = k.random.state_of(s)
         if detection:
             out[i, 1] = k.random.state_of(child(s, DETECTION))
         if estimator:
             out[i, 2] = k.random.state_of(child(s, ESTIMATOR))
+        if shadowing:
+            out[i, 3] = k.random.state_of(child(s, SHADOWING))
     return out
 
 
-def _draws(model: Model, estimator: Estimator) -> tuple[bool, bool]:
-    """Whether a run draws from its detection stream (the kernel's ``detection.is_random``) and from
-    its estimator stream."""
-    d = model.detection
-    return d.kind != "hard" or d.miss > 0, estimator.kind == "pf"
+def _draws(model: Model, estimator: Estimator) -> tuple[bool, bool, bool]:
+    """Whether a run draws from its detection stream (the kernel's ``detection.is_random``), from its
+    estimator stream, and from its shadowing stream (log_distance)."""
+    d, path_loss = model.detection, model.sensing.path_loss is not None
+    return not path_loss and (d.kind != "hard" or d.miss > 0), estimator.kind == "pf", path_loss
 
 
 def _noise_kind(k: Any, m: NoiseModel) -> int:
@@ -240,10 +245,22 @@ def _control(k: Any, c: Controller) -> tuple[int, int, float, float, float]:
 
 
 def _sensing(k: Any, model: Model) -> tuple[Any, ...]:
-    """The kernels' ``sens`` tuple: mean-reading model, detection model, width, miss, sensor x, y."""
-    d, positions = model.detection, model.sensing.positions
+    """The kernels' ``sens`` tuple: mean-reading model, detection model, width, miss, sensor x, y, and
+    the log-distance parameters (``kernel.field``; zeros for the quartic)."""
+    d, positions, pl = model.detection, model.sensing.positions, model.sensing.path_loss
     det = k.detection.HARD if d.kind == "hard" else k.detection.LOGISTIC
-    return (k.sensing.QUARTIC, det, float(d.width), float(d.miss), _f64(positions[:, 0]), _f64(positions[:, 1]))
+    S = positions.shape[0]
+    if pl is None:
+        params = (0.0, 0.0, 1.0, 1.0, 0.0, 0.0, np.zeros(S), np.zeros(S), 0.0, 0.0, 0.0)
+        kind = k.sensing.QUARTIC
+    else:
+        params = (
+            float(pl.rss_at_ref), 5.0 * float(pl.exponent), float(pl.ref_distance) ** 2, float(pl.shadowing_std),
+            float(pl.sensitivity), float(pl.packet_loss), _f64(pl.heights**2), _f64(pl.offsets),
+            float(pl.correlation_distance), float(pl.quantization), float(pl.offset_std),
+        )  # fmt: skip
+        kind = k.sensing.LOG_DISTANCE
+    return (kind, det, float(d.width), float(d.miss), _f64(positions[:, 0]), _f64(positions[:, 1]), params)
 
 
 def _mark_compiled(kind: str) -> None:

@@ -17,21 +17,20 @@ from .motion import arc_with_jacobians, wrap_angle
 
 @inlined
 def update(
-    b: np.ndarray, model: int, sx: np.ndarray, sy: np.ndarray, z: np.ndarray, heard_ids: np.ndarray, count: int,
-    range2: float, k: float, z_mean: float, z_var: float,
-) -> float:  # fmt: skip
+    b: np.ndarray, f: sensing.Field, z: np.ndarray, heard_ids: np.ndarray, count: int, z_mean: float, z_var: float
+) -> float:
     """Joseph-form update with the ``count`` heard sensors ``heard_ids[:count]`` (2x2 algebra in the
     information of the heard set), their sums taken in ascending order. Returns the NIS
     nu' S^-1 nu (S = H P H' + var I) by the matrix inversion lemma, w nu'nu - g' Kp g: the first
     two rows of Kp are P_pp (I + Lam P_pp)^-1 = (P_pp^-1 + Lam)^-1. NaN when nothing is heard."""
-    bx, by = b[0], b[1]
+    bx, by, sx, sy = b[0], b[1], f.sx, f.sy
     s00 = s01 = s11 = s0 = s1 = nn = 0.0
     for a in range(count):
         j = heard_ids[a]
         dx, dy = bx - sx[j], by - sy[j]
         d2 = dx * dx + dy * dy
-        nu = z[j] - z_mean - sensing.mean(model, d2, range2, k)
-        scale = sensing.slope(model, d2, range2, k)
+        nu = z[j] - z_mean - sensing.mean(f, j, d2)
+        scale = sensing.slope(f, j, d2)
         gx, gy = scale * dx, scale * dy
         s00 += gx * gx
         s01 += gx * gy

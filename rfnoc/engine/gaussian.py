@@ -27,7 +27,7 @@ import math
 
 import numpy as np
 
-from . import detection
+from . import detection, sensing
 from .jit import inlined, jit
 from .motion import wrap_angle
 from .sensing import Field
@@ -90,9 +90,21 @@ def probit_moments(mu: float, s2: float, edge: float, e: float, sign: float, mis
 
 @jit
 def negative_information(b: np.ndarray, f: Field, heard: np.ndarray) -> None:
-    """Condition the belief on every sensor's heard / not-heard state (module docstring)."""
+    """Condition the belief on every sensor's heard / not-heard state (module docstring). With the
+    log-distance model a heard packet's state adds nothing to its reading (censoring), and a miss
+    has likelihood loss + (1 - loss) Phi((d - r_j) / e_j), r_j the sensor's 50 % distance and e_j its
+    edge's width in distance (``sensing.rim``)."""
+    path_loss = f.model == sensing.LOG_DISTANCE
     e = 0.0 if f.detection == detection.HARD else LOGISTIC_AS_PROBIT * f.width
+    edge, miss = f.range_, f.miss
     for j in range(f.sx.shape[0]):
+        if path_loss:
+            if heard[j]:
+                continue
+            edge, e = sensing.rim(f, j)
+            miss = f.loss
+            if edge == 0.0:
+                continue  # a sensor so high it is heard from nowhere but by luck
         dx, dy = b[0] - f.sx[j], b[1] - f.sy[j]
         mu = math.sqrt(dx * dx + dy * dy)
         if mu == 0.0:
@@ -102,8 +114,8 @@ def negative_information(b: np.ndarray, f: Field, heard: np.ndarray) -> None:
         if not s2 > 0.0:
             continue
         sign = -1.0 if heard[j] else 1.0
-        if sign * (mu - f.range_) > GATE * math.sqrt(s2 + e * e):
+        if sign * (mu - edge) > GATE * math.sqrt(s2 + e * e):
             continue  # the belief lies well on the side the heard state implies
-        m, v = probit_moments(mu, s2, f.range_, e, sign, f.miss)
+        m, v = probit_moments(mu, s2, edge, e, sign, miss)
         v = max(v, VARIANCE_FLOOR * s2, min(s2, MIN_STD * MIN_STD))
         condition_on_position(b, ux, uy, m - mu, s2 - v)

@@ -71,7 +71,7 @@ def estimator_update(kind, negative, threshold, roughening, b, est_st, f, z, hea
 def gaussian_update(kind, b, f, z, heard_ids, count, z_mean, z_var):
     if kind == UKF:
         return ukf.update(b, f, z, heard_ids, count, z_mean, z_var)
-    return ekf.update(b, f.model, f.sx, f.sy, z, heard_ids, count, f.range2, f.k, z_mean, z_var)
+    return ekf.update(b, f, z, heard_ids, count, z_mean, z_var)
 
 
 @inlined
@@ -103,10 +103,10 @@ def state_size(kind, particles):
 
 
 @inlined
-def information_terms(f, d2, dx, dy, p):
+def information_terms(f, j, d2, dx, dy, p):
     """A sensor's share of the readings' expected Fisher information at the truth (for the PCRB), times
     the readings' variance: P_d s^2 (dx^2, dx dy, dy^2), s the slope factor of the mean reading."""
-    s = sensing.slope(f.model, d2, f.range2, f.k)
+    s = sensing.slope(f, j, d2)
     if s == 0.0:  # out of range, mostly: nothing to add
         return 0.0, 0.0, 0.0
     w = p * s * s
@@ -148,6 +148,16 @@ def record_pose(out, i, k, m, cov):
 
 
 @inlined
+def field(sx, sy, model, range_, peak, det_kind, width, miss, pl):
+    """The run's :class:`Field`; pl = (rss, 5 n, d0^2, shadowing std, sensitivity, loss, h^2 [S], known
+    offsets [S], correlation distance, quantization, unknown offsets' std) (log_distance)."""
+    range2 = range_ * range_
+    rss, n5, d0sq, sigma, sensitivity, loss, h2, offset = pl[0], pl[1], pl[2], pl[3], pl[4], pl[5], pl[6], pl[7]
+    return Field(sx, sy, model, range_, range2, peak / (range2 * range2), det_kind, width, miss, rss, n5, d0sq, sigma,
+                 sensitivity, loss, h2, offset)  # fmt: skip
+
+
+@inlined
 def run(states, i, kind, est, sens, ctrl, range_, peak, motion, plan, a_kind, a_mean, a_scale, z_kind, z_mean,
         z_scale, x0, P0, t0, out, record, tr):  # fmt: skip
     """Simulate run ``i`` drawing from its PCG64 states (module docstring); write its row of
@@ -156,16 +166,23 @@ def run(states, i, kind, est, sens, ctrl, range_, peak, motion, plan, a_kind, a_
     in tuples (est, sens, ctrl, motion, plan, out, tr: see :func:`run_batch`): a call of more than 30
     arguments is compiled as a call with ``*args``, which numba cannot inline."""
     negative, particles, threshold, roughening = est
-    model, det_kind, width, miss, sx, sy = sens
+    model, det_kind, width, miss, sx, sy, pl = sens
     r, l, u_max, dt = motion  # noqa: E741
     desired, nominal, u_nom, C = plan
     err, ok, saturated = out
     tr_truth, tr_est, tr_cov, tr_prior, tr_prior_cov, tr_heard, tr_z, tr_u = tr
-    st, det_st, est_st = states[0], states[1], states[2]
+    st, det_st, est_st, sh_st = states[0], states[1], states[2], states[3]
     S, N = sx.shape[0], u_nom.shape[0]
-    range2 = range_ * range_
-    f = Field(sx, sy, model, range_, range2, peak / (range2 * range2), det_kind, width, miss)
+    f = field(sx, sy, model, range_, peak, det_kind, width, miss, pl)
+    range2 = f.range2
     random_hearing = detection.is_random(det_kind, miss)
+    path_loss = model == sensing.LOG_DISTANCE
+    corr, quant, offset_std = pl[8], pl[9], pl[10]
+    psi, unknown = np.zeros(S), np.zeros(S)  # log_distance: the shadowing along the path, unknown offsets
+    if path_loss and offset_std > 0.0:
+        for j in range(S):
+            unknown[j] = offset_std * random.standard_normal(sh_st)
+    px, py = t0[0], t0[1]
     u_var = noise.variance(a_kind, a_scale, 2)
     b, m, mp = np.empty(state_size(kind, particles)), np.empty(9), np.empty(9)
     estimator_init(kind, b, x0, P0, est_st)
@@ -176,28 +193,42 @@ def run(states, i, kind, est, sens, ctrl, range_, peak, motion, plan, a_kind, a_
         # hear: the sensors the truth hears (within range, or drawn from P_d), their readings with noise
         count = 0
         j00 = j01 = j11 = 0.0
+        rho = 0.0  # log_distance: the shadowing's correlation over the path since the last sample
+        if path_loss and corr > 0.0 and k > 0:
+            rho = math.exp(-math.hypot(tx - px, ty - py) / corr)
+        px, py = tx, ty
         for j in range(S):
             dx, dy = tx - sx[j], ty - sy[j]
             d2 = dx * dx + dy * dy
-            if random_hearing:
-                p = sensing.probability(f, d2)
+            if path_loss:  # heard when the packet's RSS clears the sensitivity and it is not lost
+                psi[j] = rho * psi[j] + math.sqrt(1.0 - rho * rho) * f.sigma * random.standard_normal(sh_st)
+                rss = sensing.mean(f, j, d2) + unknown[j] + psi[j]
+                heard[j] = rss >= f.sensitivity and (f.loss == 0.0 or random.next_double(sh_st) >= f.loss)
+                z[j] = (math.floor(rss / quant + 0.5) * quant if quant > 0.0 else rss) if heard[j] else 0.0
+                p = sensing.probability(f, j, d2)
+            elif random_hearing:
+                p = sensing.probability(f, j, d2)
                 heard[j] = p > 0.0 and (p >= 1.0 or random.next_double(det_st) < p)
             else:
                 p = 1.0  # the hard rule: P_d is 1 wherever the quartic's slope is not 0
                 heard[j] = sensing.heard(model, d2, range2)
-            a, c, e = information_terms(f, d2, dx, dy, p)
+            a, c, e = information_terms(f, j, d2, dx, dy, p)
             if a != 0.0 or e != 0.0:
                 j00, j01, j11 = j00 + a, j01 + c, j11 + e
-            z[j] = sensing.mean(model, d2, range2, f.k) if heard[j] else 0.0
+            if not path_loss:
+                z[j] = sensing.mean(f, j, d2) if heard[j] else 0.0
             if heard[j]:
                 heard_ids[count] = j
                 count += 1
-        noise.measurement(st, z_kind, z_mean, z_scale, heard_ids, count, work, z)
-        z_var = noise.variance(z_kind, z_scale, count)
+        if path_loss:
+            z_var = f.sigma * f.sigma + quant * quant / 12.0
+        else:
+            noise.measurement(st, z_kind, z_mean, z_scale, heard_ids, count, work, z)
+            z_var = noise.variance(z_kind, z_scale, count)
         if record:
             estimator_summary(kind, b, mp)
         nis, ess = estimator_update(kind, negative, threshold, roughening, b, est_st, f, z, heard, heard_ids, count,
-                                    z_mean, z_var)  # fmt: skip
+                                    0.0 if path_loss else z_mean, z_var)  # fmt: skip
         estimator_summary(kind, b, m)
         info = (j00 / z_var, j01 / z_var, j11 / z_var)
         record_errors(i, k, tx, ty, tth, m, desired, nominal, count, nis, ess, info, err, ok)
@@ -246,7 +277,7 @@ def replay(states, kind, est, sens, scalars, plan, x0, P0, logged, out, tr):
     z_mean); plan = (desired, nominal); logged = (truth, heard, readings, control); out = (err, ok);
     tr = (estimate, covariance, prior, prior_covariance)."""
     negative, particles, threshold, roughening = est
-    model, det_kind, width, miss, sx, sy = sens
+    model, det_kind, width, miss, sx, sy, pl = sens
     r, l, dt, range_, peak, a_kind, a_mean, a_scale, z_kind, z_scale, z_mean = scalars  # noqa: E741
     desired, nominal = plan
     truth, heard_log, z_log, u_log = logged
@@ -254,8 +285,10 @@ def replay(states, kind, est, sens, scalars, plan, x0, P0, logged, out, tr):
     tr_est, tr_cov, tr_prior, tr_prior_cov = tr
     est_st = states[2]
     S, N = sx.shape[0], u_log.shape[0]
-    range2 = range_ * range_
-    f = Field(sx, sy, model, range_, range2, peak / (range2 * range2), det_kind, width, miss)
+    f = field(sx, sy, model, range_, peak, det_kind, width, miss, pl)
+    path_loss = model == sensing.LOG_DISTANCE
+    if path_loss:
+        z_mean = 0.0
     u_var = noise.variance(a_kind, a_scale, 2)
     b, m, mp = np.empty(state_size(kind, particles)), np.empty(9), np.empty(9)
     estimator_init(kind, b, x0, P0, est_st)
@@ -266,7 +299,7 @@ def replay(states, kind, est, sens, scalars, plan, x0, P0, logged, out, tr):
             if heard_log[k, j]:
                 heard_ids[count] = j
                 count += 1
-        z_var = noise.variance(z_kind, z_scale, count)
+        z_var = f.sigma * f.sigma + pl[9] * pl[9] / 12.0 if path_loss else noise.variance(z_kind, z_scale, count)
         estimator_summary(kind, b, mp)
         nis, ess = estimator_update(kind, negative, threshold, roughening, b, est_st, f, z_log[k], heard_log[k],
                                     heard_ids, count, z_mean, z_var)  # fmt: skip
@@ -275,7 +308,7 @@ def replay(states, kind, est, sens, scalars, plan, x0, P0, logged, out, tr):
         for j in range(S):
             dx, dy = truth[k, 0] - sx[j], truth[k, 1] - sy[j]
             d2 = dx * dx + dy * dy
-            a, c, e = information_terms(f, d2, dx, dy, sensing.probability(f, d2))
+            a, c, e = information_terms(f, j, d2, dx, dy, sensing.probability(f, j, d2))
             j00, j01, j11 = j00 + a, j01 + c, j11 + e
         info = (j00 / z_var, j01 / z_var, j11 / z_var)
         record_errors(0, k, truth[k, 0], truth[k, 1], truth[k, 2], m, desired, nominal, count, nis, ess, info,

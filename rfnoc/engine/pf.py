@@ -106,7 +106,7 @@ def update(
     logw = b[4 * n : 5 * n]  # scratch
     half_w = 0.5 / z_var
     top = -np.inf
-    hard = f.detection == detection.HARD  # P_d is 1 - miss or 0: four log factors, taken once
+    hard = f.model == sensing.QUARTIC and f.detection == detection.HARD  # P_d is 1 - miss or 0: four log factors
     in_heard, out_heard = detection.log_heard(1.0 - f.miss), detection.log_heard(0.0)
     in_unheard = detection.log_not_heard(1.0 - f.miss)
     near = np.empty(S, dtype=np.int64)  # the sensors whose factor can differ from 1 for some particle
@@ -125,7 +125,7 @@ def update(
         for a in range(count):
             j = heard_ids[a]
             dx, dy = px - f.sx[j], py - f.sy[j]
-            h[a] = sensing.mean(f.model, dx * dx + dy * dy, f.range2, f.k)
+            h[a] = sensing.mean(f, j, dx * dx + dy * dy)
             nu = z[j] - z_mean - h[a]
             ll -= half_w * nu * nu
             zhat[a] += w * h[a]
@@ -142,8 +142,7 @@ def update(
         elif negative:
             for j in range(S):
                 dx, dy = px - f.sx[j], py - f.sy[j]
-                p = sensing.probability(f, dx * dx + dy * dy)
-                ll += detection.log_heard(p) if heard[j] else detection.log_not_heard(p)
+                ll += sensing.log_heard_state(f, j, dx * dx + dy * dy, heard[j])
         logw[i] = (math.log(w) if w > 0.0 else -np.inf) + ll
         if logw[i] > top:
             top = logw[i]

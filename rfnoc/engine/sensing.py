@@ -7,49 +7,91 @@ A :class:`Field` carries the sensors and the run's sensing parameters through th
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import numpy as np
 
-from . import detection, quartic
+from . import detection, log_distance, quartic
 from .jit import inlined
 
-QUARTIC = 0  # sensing.model in the scenario (the paper's)
+QUARTIC, LOG_DISTANCE = 0, 1  # sensing.model in the scenario (quartic: the paper's)
+_EMPTY = np.zeros(0)
 
 
 class Field(NamedTuple):
-    """Sensor positions and one run's sensing model: mean-reading model, range, gain, detection."""
+    """Sensor positions and one run's sensing model: mean-reading model, range, gain, detection;
+    for log_distance its parameters (dBm, m), per-sensor squared heights and known offsets, and the
+    readings' variance the estimators assume."""
 
     sx: np.ndarray
     sy: np.ndarray
     model: int
-    range_: float
+    range_: float  # quartic: d_bar; log_distance: the emergent range (50 % heard)
     range2: float
     k: float  # peak / range^4
     detection: int
     width: float
     miss: float
+    rss: float = 0.0
+    n5: float = 0.0  # 5 n: the mean is rss + offset - 5 n log10(D^2 / d0^2)
+    d0sq: float = 1.0
+    sigma: float = 1.0  # shadowing std, dB
+    sensitivity: float = 0.0
+    loss: float = 0.0
+    h2: np.ndarray = _EMPTY
+    offset: np.ndarray = _EMPTY
 
 
 @inlined
 def heard(kind: int, d2: float, range2: float) -> bool:
-    """Whether a sensor at squared distance d2 is heard under the hard rule (d <= range)."""
+    """Whether a sensor at squared distance d2 is heard under the quartic's hard rule (d <= range)."""
     return quartic.heard(d2, range2)
 
 
 @inlined
-def mean(kind: int, d2: float, range2: float, k: float) -> float:
-    """The mean reading of a sensor at squared distance d2."""
-    return quartic.mean(d2, range2, k)
+def mean(f: Field, j: int, d2: float) -> float:
+    """The mean reading of sensor j at squared distance d2."""
+    if f.model == LOG_DISTANCE:
+        return log_distance.mean(f.rss, f.offset[j], f.n5, f.d0sq, f.h2[j], d2)
+    return quartic.mean(d2, f.range2, f.k)
 
 
 @inlined
-def slope(kind: int, d2: float, range2: float, k: float) -> float:
+def slope(f: Field, j: int, d2: float) -> float:
     """c in d mean / d(x, y) = c (x - x_j, y - y_j)."""
-    return quartic.slope(d2, range2, k)
+    if f.model == LOG_DISTANCE:
+        return log_distance.slope(f.n5, f.h2[j], d2)
+    return quartic.slope(d2, f.range2, f.k)
 
 
 @inlined
-def probability(f: Field, d2: float) -> float:
-    """P_d: the probability that a sensor at squared distance d2 is heard."""
+def probability(f: Field, j: int, d2: float) -> float:
+    """P_d: the probability that sensor j at squared distance d2 is heard."""
+    if f.model == LOG_DISTANCE:
+        return log_distance.probability(mean(f, j, d2), f.sensitivity, f.sigma, f.loss)
     return detection.probability(f.detection, d2, f.range_, f.range2, f.width, f.miss)
+
+
+@inlined
+def log_heard_state(f: Field, j: int, d2: float, heard: bool) -> float:
+    """log of the heard state's likelihood beside the readings'. Quartic: P_d or 1 - P_d (hearing is
+    drawn apart from the reading). log_distance: a heard packet's RSS is its reading, censored at the
+    sensitivity, so (heard, z) has likelihood (1 - loss) N(z; mean, std^2), a constant beside the
+    readings' (0 here), and a miss loss + (1 - loss) Phi((sensitivity - mean) / std) = 1 - P_d."""
+    p = probability(f, j, d2)
+    if f.model == LOG_DISTANCE:
+        return 0.0 if heard else detection.log_not_heard(p)
+    return detection.log_heard(p) if heard else detection.log_not_heard(p)
+
+
+@inlined
+def rim(f: Field, j: int) -> tuple[float, float]:
+    """log_distance: sensor j's horizontal 50 % distance r and the width e of the probit in distance
+    its edge is, Phi((r - d) / e), linearised at the rim (log10 D about D50, D about d = r)."""
+    d50 = math.sqrt(f.d0sq) * 10.0 ** ((f.rss + f.offset[j] - f.sensitivity) / (2.0 * f.n5))
+    r2 = d50 * d50 - f.h2[j]
+    if r2 <= 0.0:
+        return 0.0, 0.0
+    r = math.sqrt(r2)
+    return r, f.sigma * log_distance.LN10 * d50 / (2.0 * f.n5) * (d50 / r)

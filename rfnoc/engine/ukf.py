@@ -108,7 +108,7 @@ def update(b: np.ndarray, f: Field, z: np.ndarray, heard_ids: np.ndarray, count:
         target[a] = z[j] - z_mean
         for i in range(POINTS):
             dx, dy = X[i, 0] - f.sx[j], X[i, 1] - f.sy[j]
-            Z[i, a] = sensing.mean(f.model, dx * dx + dy * dy, f.range2, f.k)
+            Z[i, a] = sensing.mean(f, j, dx * dx + dy * dy)
     return correct(b, X, Z, target, count, z_var)
 
 
