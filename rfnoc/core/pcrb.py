@@ -41,9 +41,14 @@ def readings_information(model: Model, poses: Array) -> Array:
     s = model.sensing
     delta = poses[:, None, :2] - s.positions
     d2 = np.sum(delta**2, axis=-1)
-    range2, k = range_terms(s)
-    c = rho_slope(d2, range2, k)
-    w = detection_probability(model.detection, d2, s.range) * c * c / model.measurement_noise.variance(1)
+    if s.path_loss is not None:  # log_distance: its slope and P_d, the shadowing (and rounding) as noise
+        pl = s.path_loss
+        c = pl.slope(d2)
+        w = pl.detection_probability(d2) * c * c / pl.reading_variance()
+    else:
+        range2, k = range_terms(s)
+        c = rho_slope(d2, range2, k)
+        w = detection_probability(model.detection, d2, s.range) * c * c / model.measurement_noise.variance(1)
     J = np.zeros((poses.shape[0], 3, 3))
     J[:, :2, :2] = np.einsum("ks,ksi,ksj->kij", w, delta, delta)
     return J
