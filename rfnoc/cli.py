@@ -561,10 +561,20 @@ def sweep_tables(sr: Any) -> list[Table]:
             f"{k}={v}" for k, v in c.items() if k not in ("critical_range", "interval", "best_median_E_nominal")
         )
         lo, hi = c["interval"]
-        span = "none on the grid" if hi is None else (f"in ({lo}, {hi}] m" if lo is not None else f"at or below {hi} m")
+        g = lambda v: f"{v:.3g}"  # noqa: E731
+        span = (
+            "none on the grid"
+            if hi is None
+            else (f"in ({g(lo)}, {g(hi)}] m" if lo is not None else f"at or below {g(hi)} m")
+        )
         best = c["best_median_E_nominal"]
         rule = f"median E_nominal within {sr.tolerance:g}x the best, {best:.3g}"
-        captions.append(f"critical range{' (' + where + ')' if where else ''}: {span} ({rule})")
+        emergent = (
+            ""
+            if "sensing.range" in sr.axes
+            else "; the range of a log-distance radio: where half the packets are heard"
+        )
+        captions.append(f"critical range{' (' + where + ')' if where else ''}: {span} ({rule}{emergent})")
     if sr.provenance:
         from .report import made_by
 

@@ -168,9 +168,9 @@ def sweep_figure(report: SweepLike) -> Figure:
     """E_nominal, estimate RMSE and blind fraction against sensing range, mean with 95 % CI,
     one line per combination of the other swept fields."""
     report = as_report(report)
-    from .stats import RANGE_PATH
+    from .stats import RANGE_FIELDS, RANGE_PATH
 
-    others = [a for a in report.axes if a != RANGE_PATH]
+    others = [a for a in report.axes if a not in RANGE_FIELDS]
     groups: dict[str, list[dict[str, Any]]] = {}
     for p in report.points:
         label = ", ".join(f"{a.split('.')[-1]}={p[a]}" for a in others) or "all"
@@ -195,9 +195,9 @@ def sweep_figure(report: SweepLike) -> Figure:
 
 
 def _by_others(report: SweepReport) -> dict[str, list[dict[str, Any]]]:
-    from .stats import RANGE_PATH
+    from .stats import RANGE_FIELDS
 
-    others = [a for a in report.axes if a != RANGE_PATH]
+    others = [a for a in report.axes if a not in RANGE_FIELDS]
     groups: dict[str, list[dict[str, Any]]] = {}
     for p in report.points:
         label = ", ".join(f"{a.split('.')[-1]}={p[a]}" for a in others) or "all"

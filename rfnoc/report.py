@@ -20,7 +20,7 @@ import numpy as np
 
 from .core.metrics import METRICS, StepErrors, summarize
 from .log import RunLog, read_run
-from .stats import Paired, critical_ranges, paired_comparisons, summarize_group
+from .stats import RANGE_FIELDS, RANGE_PATH, Paired, critical_ranges, paired_comparisons, summarize_group
 from .sweeps import parse_cell, read_results
 
 
@@ -204,10 +204,13 @@ def sweep_report(
     def order(key: tuple[str, ...]) -> list[tuple[str, Any]]:
         return [(str(type(v)), v if not isinstance(v, list) else str(v)) for v in map(parse_cell, key)]
 
+    ranges = _ranges(definition, axes)
     points = []
     for key in sorted(groups, key=order):
         entry = summarize_group(dict(zip(axes, map(parse_cell, key), strict=True)), groups[key])
         entry["point"] = groups[key][0]["point"]
+        if RANGE_PATH not in axes and entry["point"] in ranges:  # the emergent range of a log-distance radio
+            entry[RANGE_PATH] = ranges[entry["point"]]
         for m in ("E_nominal", "rmse_position"):
             finite = [float(r[m]) for r in groups[key] if math.isfinite(float(r[m]))]
             entry[m + "_median"] = float(np.median(finite)) if finite else float("nan")
@@ -217,6 +220,15 @@ def sweep_report(
     timelines = _timelines(path, definition, points)
     return SweepReport(path, axes, int(definition["seeds"]), points, critical, tolerance, torn, timelines, baseline,
                        metric, paired, stored.get("provenance", {}))  # fmt: skip
+
+
+def _ranges(definition: dict[str, Any], axes: list[str]) -> dict[str, float]:
+    """Each point's sensing range when the grid sets it through the log-distance model (by point id)."""
+    from .sweeps import SweepDefinition, expand
+
+    if RANGE_PATH in axes or not any(a in RANGE_FIELDS for a in axes):
+        return {}
+    return {pt.point_id: pt.scenario.sensing.emergent_range() for pt in expand(SweepDefinition.from_json(definition))}
 
 
 def _paired(

@@ -16,6 +16,10 @@ if TYPE_CHECKING:
     from .sweeps.grid import Point
 
 RANGE_PATH = "sensing.range"
+# The fields that set the sensing range: the quartic's d_bar, and what the log-distance model's
+# emergent range (50 % heard) comes from. A point's range is its ``sensing.range`` entry.
+RANGE_FIELDS = (RANGE_PATH, "sensing.sensitivity", "sensing.rss_at_ref", "sensing.exponent", "sensing.ref_distance",
+                "sensing.height")  # fmt: skip
 AGGREGATED = ("E_desired", "E_nominal", "rmse_position", "visible_mean", "blind_fraction", "nees_mean", "nees_in_band",
               "nis_mean", "nis_in_band")  # fmt: skip
 
@@ -42,14 +46,16 @@ def summarize_group(coords: dict[str, Any], runs: Sequence[dict[str, Any]]) -> d
 
 def critical_ranges(points: list[dict[str, Any]], axes: list[str], tolerance: float) -> list[dict[str, Any]]:
     """Per combination of the other swept fields: the smallest grid range r such that at r and every
-    larger range the median E_nominal is at most ``tolerance`` x the best median.
+    larger range the median E_nominal is at most ``tolerance`` x the best median. A point's range is
+    its ``sensing.range`` entry: the swept d_bar, or for the log-distance model the emergent range
+    (the distance at which half the packets are heard), when an axis of :data:`RANGE_FIELDS` sets it.
 
     The true threshold lies in ``interval`` = (the next smaller grid range, r]; its lower end is None
     when even the smallest range on the grid qualifies.
     """
-    if RANGE_PATH not in axes:
+    if not any(a in RANGE_FIELDS for a in axes):
         return []
-    others = [a for a in axes if a != RANGE_PATH]
+    others = [a for a in axes if a not in RANGE_FIELDS]
     by_other: dict[str, list[dict[str, Any]]] = {}
     for p in points:
         by_other.setdefault(json.dumps([p[a] for a in others]), []).append(p)

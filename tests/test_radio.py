@@ -146,3 +146,22 @@ def test_radio_fields_are_validated_with_clear_errors():
     ):
         with pytest.raises(rfnoc.ScenarioError, match=says):
             rfnoc.load(CONFIGS / "paper.yaml", changes)
+
+
+def test_a_sweep_over_sensitivity_and_correlation_runs_the_radio_and_finds_the_emergent_critical_range(tmp_path):
+    from rfnoc.report import sweep_report
+
+    sc = scenario()
+    axes = {"sensing.sensitivity": [-58.0, -52.0], "sensing.correlation_distance": [0.0, 2.0]}
+    s = rfnoc.sweep(sc, axes, seeds=3, workers=1, out=tmp_path / "s", logs="none")
+    rows = s.results
+    point = {"sensing.sensitivity": -52.0, "sensing.correlation_distance": 2.0}
+    row = next(r for r in rows if all(r[k] == v for k, v in point.items()) and r["rep"] == 1)
+    assert s.run(point, 1).metrics == {k: row[k] for k in s.run(point, 1).metrics}  # a row is its run, radio and all
+    white = [r["E_nominal"] for r in rows if r["sensing.correlation_distance"] == 0.0]
+    correlated = [r["E_nominal"] for r in rows if r["sensing.correlation_distance"] == 2.0]
+    assert white != correlated
+    report = sweep_report(tmp_path / "s")
+    ranges = sorted({p["sensing.range"] for p in report.points})
+    assert ranges == pytest.approx([10 ** (12 / 25), 10 ** (18 / 25)])  # d50 = 10^((rss - s) / (10 n))
+    assert len(report.critical) == 2 and all(c["critical_range"] in ranges for c in report.critical)

@@ -27,6 +27,7 @@ from .sensing import Field
 
 EKF, UKF, PF = 0, 1, 2  # estimator kinds (estimator.kind in the scenario)
 NEIGHBOURING, KANAYAMA = 0, 1  # control laws (controller.law)
+GATE_SIGMAS = 8.0  # log_distance: a sensor whose mean RSS is this many stds below the sensitivity is out of reach
 ESTIMATE, TRUTH, NONE = 0, 1, 2  # what the law is fed (controller.feedback); NONE: u = u_o
 
 
@@ -178,10 +179,17 @@ def run(states, i, kind, est, sens, ctrl, range_, peak, motion, plan, a_kind, a_
     random_hearing = detection.is_random(det_kind, miss)
     path_loss = model == sensing.LOG_DISTANCE
     corr, quant, offset_std = pl[8], pl[9], pl[10]
-    psi, unknown = np.zeros(S), np.zeros(S)  # log_distance: the shadowing along the path, unknown offsets
-    if path_loss and offset_std > 0.0:
+    # log_distance: each sensor's shadowing, the path since it was last drawn (its correlation is
+    # exp(-path / corr), so a draw skipped while a sensor is out of reach is made up exactly later),
+    # its unknown offset, and the squared distance beyond which its mean RSS is GATE_SIGMAS
+    # shadowing stds below the sensitivity (heard with probability < 1e-15: not drawn, not heard)
+    psi, since, unknown, gate2 = np.zeros(S), np.full(S, np.inf), np.zeros(S), np.full(S, np.inf)
+    if path_loss:
         for j in range(S):
-            unknown[j] = offset_std * random.standard_normal(sh_st)
+            if offset_std > 0.0:
+                unknown[j] = offset_std * random.standard_normal(sh_st)
+            reach = (f.rss + f.offset[j] + unknown[j] - f.sensitivity + GATE_SIGMAS * f.sigma) / (2.0 * f.n5)
+            gate2[j] = f.d0sq * 10.0 ** (2.0 * reach) - f.h2[j]
     px, py = t0[0], t0[1]
     u_var = noise.variance(a_kind, a_scale, 2)
     b, m, mp = np.empty(state_size(kind, particles)), np.empty(9), np.empty(9)
@@ -193,26 +201,30 @@ def run(states, i, kind, est, sens, ctrl, range_, peak, motion, plan, a_kind, a_
         # hear: the sensors the truth hears (within range, or drawn from P_d), their readings with noise
         count = 0
         j00 = j01 = j11 = 0.0
-        rho = 0.0  # log_distance: the shadowing's correlation over the path since the last sample
-        if path_loss and corr > 0.0 and k > 0:
-            rho = math.exp(-math.hypot(tx - px, ty - py) / corr)
+        moved = math.hypot(tx - px, ty - py)
         px, py = tx, ty
         for j in range(S):
             dx, dy = tx - sx[j], ty - sy[j]
             d2 = dx * dx + dy * dy
             if path_loss:  # heard when the packet's RSS clears the sensitivity and it is not lost
-                psi[j] = rho * psi[j] + math.sqrt(1.0 - rho * rho) * f.sigma * random.standard_normal(sh_st)
-                rss = sensing.mean(f, j, d2) + unknown[j] + psi[j]
-                heard[j] = rss >= f.sensitivity and (f.loss == 0.0 or random.next_double(sh_st) >= f.loss)
-                z[j] = (math.floor(rss / quant + 0.5) * quant if quant > 0.0 else rss) if heard[j] else 0.0
-                p = sensing.probability(f, j, d2)
+                since[j] += moved
+                if d2 > gate2[j]:
+                    heard[j], z[j], p = False, 0.0, 0.0
+                else:
+                    rho = math.exp(-since[j] / corr) if corr > 0.0 else 0.0  # since is inf before a first draw
+                    psi[j] = rho * psi[j] + math.sqrt(1.0 - rho * rho) * f.sigma * random.standard_normal(sh_st)
+                    since[j] = 0.0
+                    rss = sensing.mean(f, j, d2) + unknown[j] + psi[j]
+                    heard[j] = rss >= f.sensitivity and (f.loss == 0.0 or random.next_double(sh_st) >= f.loss)
+                    z[j] = (math.floor(rss / quant + 0.5) * quant if quant > 0.0 else rss) if heard[j] else 0.0
+                    p = sensing.probability(f, j, d2)
             elif random_hearing:
                 p = sensing.probability(f, j, d2)
                 heard[j] = p > 0.0 and (p >= 1.0 or random.next_double(det_st) < p)
             else:
                 p = 1.0  # the hard rule: P_d is 1 wherever the quartic's slope is not 0
                 heard[j] = sensing.heard(model, d2, range2)
-            a, c, e = information_terms(f, j, d2, dx, dy, p)
+            a, c, e = information_terms(f, j, d2, dx, dy, p) if p > 0.0 else (0.0, 0.0, 0.0)
             if a != 0.0 or e != 0.0:
                 j00, j01, j11 = j00 + a, j01 + c, j11 + e
             if not path_loss:

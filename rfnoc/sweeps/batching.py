@@ -114,7 +114,7 @@ def batch_inputs(runs: Sequence[tuple[Point, int]], prepared: dict[str, Prepared
         return np.array([get(p) for p in preps], dtype=float)
 
     sensing = Sensing(first.sensing.positions, per_run(lambda p: p.model.sensing.peak),
-                      per_run(lambda p: p.model.sensing.range))  # fmt: skip
+                      per_run(lambda p: p.model.sensing.range), first.sensing.path_loss)  # fmt: skip
 
     def noise(name: str) -> NoiseModel:
         return NoiseModel(
