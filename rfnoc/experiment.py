@@ -81,8 +81,9 @@ def model_metadata(s: Scenario, m: Model) -> dict[str, str]:
         "u_max_left": s.robot.u_max_left,
         "dt": s.time.dt,
         "horizon": s.time.horizon,
-        "sensing_range": s.sensing.range,
+        "sensing_range": s.sensing.emergent_range(),
         "sensing_peak": s.sensing.peak,
+        "sensing_model": s.sensing.model,
         "actuator_noise_model": a.model,
         "measurement_noise_model": z.model,
         "actuator_noise_mean": a.mean,
@@ -101,6 +102,11 @@ def model_metadata(s: Scenario, m: Model) -> dict[str, str]:
         "detection_width": s.sensing.detection.width,
         "detection_miss": s.sensing.detection.miss,
     }
+    if s.sensing.model == "log_distance":  # the radio's parameters, as the scenario gives them
+        c = s.sensing
+        rec.update({f"sensing_{k}": getattr(c, k) for k in ("rss_at_ref", "ref_distance", "exponent", "shadowing_std",
+                    "correlation_distance", "sensitivity", "packet_loss", "quantization", "height")})  # fmt: skip
+        rec["sensing_offsets"] = s.model_dump(mode="json")["sensing"]["offsets"]
     for name, cfg in (("actuator", a), ("measurement", z)):
         key, value = ("std", cfg.std) if cfg.model == "gaussian" else ("radius", cfg.radius)
         rec[f"{name}_noise_{key}"] = value

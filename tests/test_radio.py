@@ -165,3 +165,15 @@ def test_a_sweep_over_sensitivity_and_correlation_runs_the_radio_and_finds_the_e
     ranges = sorted({p["sensing.range"] for p in report.points})
     assert ranges == pytest.approx([10 ** (12 / 25), 10 ** (18 / 25)])  # d50 = 10^((rss - s) / (10 n))
     assert len(report.critical) == 2 and all(c["critical_range"] in ranges for c in report.critical)
+
+
+def test_a_logged_radio_run_replays_to_its_estimate_and_says_what_radio_it_had(tmp_path):
+    from rfnoc.log import read_run
+
+    sc = scenario(sensing__offsets={"std": 1.0}, sensing__quantization=1.0)
+    logged = rfnoc.run(sc, out=tmp_path)
+    model = read_run(logged.path).model
+    assert model["sensing_model"] == "log_distance" and model["sensing_offsets"] == {"std": 1.0}
+    assert model["sensing_range"] == pytest.approx(10 ** (15 / 25))
+    replayed = rfnoc.replay(logged.path, out=tmp_path / "r")
+    assert np.array_equal(replayed.estimate, logged.estimate)
