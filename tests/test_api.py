@@ -149,11 +149,11 @@ def test_the_readmes_python_section_runs_as_written(tmp_path):
     subprocess.run([sys.executable, str(script)], check=True, cwd=tmp_path, timeout=600)
 
 
-def test_the_example_runs():
+def test_the_example_runs(tmp_path):
     pytest.importorskip("pandas")
     pytest.importorskip("matplotlib")
     example = ROOT / "examples" / "range_sweep.py"
-    env = {**os.environ, "RFNOC_EXAMPLE_SEEDS": "3"}
+    env = {**os.environ, "RFNOC_EXAMPLE_SEEDS": "3", "RFNOC_EXAMPLE_OUT": str(tmp_path)}
     out = subprocess.run([sys.executable, str(example)], check=True, cwd=ROOT, env=env, capture_output=True,
                          text=True, timeout=600).stdout  # fmt: skip
     summary = json.loads(out.strip().splitlines()[-1])
