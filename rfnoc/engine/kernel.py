@@ -9,9 +9,11 @@ loop is written once, and :func:`replay` runs the same estimator steps over logg
 Adding an estimator means a file with ``init / update / predict / summary`` on a flat state
 array, one branch in each ``estimator_*`` function, and its pair of entry points in :data:`KERNELS`.
 
-Streams of a run (``states[i]``, three PCG64 states): 0 the truth's noise (layout of
+Streams of a run (``states[i]``, four PCG64 states): 0 the truth's noise (layout of
 :mod:`rfnoc.core.noise`), 1 detection (one uniform per sensor whose P_d is not 0 or 1, when
-hearing is random), 2 the estimator's own draws (the particle filter's).
+hearing is random), 2 the estimator's own draws (the particle filter's), 3 the log-distance radio's
+(its unknown offsets once, then per sample and sensor within reach a shadowing normal and, with
+packet loss, a uniform).
 """
 
 from __future__ import annotations
@@ -198,7 +200,7 @@ def run(states, i, kind, est, sens, ctrl, range_, peak, motion, plan, a_kind, a_
     heard, heard_ids = np.empty(S, dtype=np.bool_), np.empty(S, dtype=np.int64)
     tx, ty, tth = t0[0], t0[1], t0[2]
     for k in range(N + 1):
-        # hear: the sensors the truth hears (within range, or drawn from P_d), their readings with noise
+        # hear: the sensors the truth hears (within range, drawn from P_d, or the radio's packets), their readings
         count = 0
         j00 = j01 = j11 = 0.0
         moved = math.hypot(tx - px, ty - py)
