@@ -85,7 +85,14 @@ def test_log_layout_follows_the_contract(logged):
     assert json.loads(model["Q"]) == [[1.0, 0, 0], [0, 1.0, 0], [0, 0, 0.5]]
     scenario = meta["rfnoc.scenario"]
     sensing = json.loads(scenario["json"])["sensing"]
-    assert sensing == {"peak": 1.0, "range": 4.0, "detection": {"model": "hard", "width": None, "miss": 0.0}}
+    quartic = {
+        "model": "quartic",
+        "peak": 1.0,
+        "range": 4.0,
+        "detection": {"model": "hard", "width": None, "miss": 0.0},
+    }
+    assert {k: sensing[k] for k in quartic} == quartic  # the resolved scenario, every default filled in
+    assert sensing["rss_at_ref"] is None and sensing["offsets"] is None  # the radio's fields, unused
     assert scenario["seed"] == "5"
     assert set(json.loads(meta["rfnoc.summary"]["json"])) == set(METRICS)
     assert attachments == {"paper.yaml": b"name: paper\n"}
