@@ -133,17 +133,17 @@ class Sweep:
         the other axes' values, ``field``'s, and the statistics of ``rfnoc.stats.Paired`` (intervals
         split into ``_low`` and ``_high``)."""
         from .core.metrics import METRICS
-        from .report import flat
+        from .report import flat_rows
         from .stats import paired_comparisons
 
         if field not in self.axes:
             raise SweepError(f"{field} is not an axis of the sweep (axes: {', '.join(self.axes)})")
         if metric not in METRICS:
             raise SweepError(f"no metric {metric!r}: one of {', '.join(METRICS)}")
-        if not any(_same(r[field], baseline) for r in self.results):
+        rows = self.results
+        if not any(_same(r[field], baseline) for r in rows):
             raise SweepError(f"{field} has no value {baseline!r} in the sweep")
-        entries = paired_comparisons(self.results, self.axes, field, baseline, metric)
-        return [{**{k: v for k, v in e.items() if k != "comparison"}, **flat(e["comparison"])} for e in entries]
+        return flat_rows(paired_comparisons(rows, self.axes, field, baseline, metric))
 
     def to_pandas(self) -> Any:
         """``results`` as a pandas DataFrame (pandas is an extra: ``pip install 'rfnoc[pandas]'``)."""

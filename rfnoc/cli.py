@@ -364,8 +364,8 @@ def sweep_command(
     finally:
         progress.stop()
     out.print(str(result.directory / "results.csv"), highlight=False)
-    out.print(aggregate_table(result))
     rows = result.results
+    out.print(aggregate_table(result, rows))
     errors = [r for r in rows if r["status"] == "error"]
     if errors:
         fail(f"{len(errors)} of {len(rows)} runs failed with an error (a fault of rfnoc or of this machine, not of the "
@@ -380,9 +380,9 @@ class SweepProgress:
         self._bar: Any = None
 
     def __call__(self, done: int, total: int, directory: Path) -> None:
-        from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
-
         if self._bar is None:
+            from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
+
             self.started, self.directory, self._first = True, directory, done
             # The statistics at the end need scipy.special (0.2 s to import): load it while the workers run.
             threading.Thread(target=importlib.import_module, args=("scipy.special",), daemon=True).start()
@@ -409,10 +409,12 @@ SHORT = {"E_desired": "E_des", "E_nominal": "E_nom", "rmse_position": "RMSE_pos"
          "nis_mean": "NIS/dof", "nis_in_band": "NIS in band"}  # fmt: skip
 
 
-def aggregate_table(result: Any) -> Table:
+def aggregate_table(result: Any, rows: list[dict[str, Any]]) -> Table:
     from rich import box
 
-    axes, agg = result.axes, result.aggregate()
+    from .stats import aggregate
+
+    axes, agg = result.axes, aggregate(rows, result.points)
     table = Table(
         title=f"per grid point: mean ± 95 % CI over ok runs ({result.definition.seeds} seeds)",
         box=box.SIMPLE_HEAD, pad_edge=False, caption=", ".join(f"{v}: {k}" for k, v in SHORT.items()),
@@ -591,10 +593,6 @@ def sweep_tables(sr: Any) -> list[Table]:
 
 def baseline_of(text: str) -> tuple[str, Any]:
     """``--baseline FIELD=VALUE``, the value read as YAML (as in --set)."""
-    import yaml
-
-    from .scenario import yaml_load
-
     field, sep, value = text.partition("=")
     if not sep or not field.strip() or not value.strip():
         fail(f"--baseline {text!r}: write FIELD=VALUE, e.g. controller.feedback=estimate")

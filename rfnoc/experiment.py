@@ -19,7 +19,7 @@ from .core.metrics import METRICS, StepErrors, initial_spread, summarize
 from .core.nominal import InfeasibleTrajectory, flatness_nominal, tracking_nominal
 from .core.riccati import Gains, nominal_gains
 from .log import Filtered, LogWriter, open_log, write_run
-from .scenario import Scenario, ScenarioError
+from .scenario import OffsetsConfig, Scenario, ScenarioError
 from .viz import SCHEMAS, Painter, RunView
 from .viz import TOPICS as VIZ_TOPICS
 
@@ -106,7 +106,7 @@ def model_metadata(s: Scenario, m: Model) -> dict[str, str]:
         c = s.sensing
         rec.update({f"sensing_{k}": getattr(c, k) for k in ("rss_at_ref", "ref_distance", "exponent", "shadowing_std",
                     "correlation_distance", "sensitivity", "packet_loss", "quantization", "height")})  # fmt: skip
-        rec["sensing_offsets"] = s.model_dump(mode="json")["sensing"]["offsets"]
+        rec["sensing_offsets"] = c.offsets.model_dump() if isinstance(c.offsets, OffsetsConfig) else c.offsets
     for name, cfg in (("actuator", a), ("measurement", z)):
         key, value = ("std", cfg.std) if cfg.model == "gaussian" else ("radius", cfg.radius)
         rec[f"{name}_noise_{key}"] = value

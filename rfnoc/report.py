@@ -10,8 +10,10 @@ repetition: the sweep gives repetition r the same noise at every grid point).
 
 from __future__ import annotations
 
+import functools
 import json
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -147,9 +149,7 @@ class SweepReport:
 
     def paired_rows(self) -> list[dict[str, Any]]:
         """The paired comparisons as flat rows (the other axes, the compared value, every statistic)."""
-        return [
-            {**{k: v for k, v in e.items() if k != "comparison"}, **flat(e["comparison"])} for e in self.paired or []
-        ]
+        return flat_rows(self.paired or [])
 
     def to_json(self) -> dict[str, Any]:
         clean = lambda d: {k: (_finite(v) if isinstance(v, float) else v) for k, v in d.items()}  # noqa: E731
@@ -167,6 +167,12 @@ class SweepReport:
             out["paired"] = {"baseline": {field: value}, "metric": self.metric,
                              "comparisons": [clean(r) for r in self.paired_rows()]}  # fmt: skip
         return out
+
+
+def flat_rows(entries: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """``stats.paired_comparisons`` entries as flat rows: the other axes, the compared value, and every
+    statistic of the comparison (:func:`flat`)."""
+    return [{**{k: v for k, v in e.items() if k != "comparison"}, **flat(e["comparison"])} for e in entries]
 
 
 def flat(c: Paired) -> dict[str, Any]:
@@ -204,7 +210,8 @@ def sweep_report(
     def order(key: tuple[str, ...]) -> list[tuple[str, Any]]:
         return [(str(type(v)), v if not isinstance(v, list) else str(v)) for v in map(parse_cell, key)]
 
-    ranges = _ranges(definition, axes)
+    scenarios = _lazy_scenarios(definition)
+    ranges = _ranges(scenarios, axes)
     points = []
     for key in sorted(groups, key=order):
         entry = summarize_group(dict(zip(axes, map(parse_cell, key), strict=True)), groups[key])
@@ -217,18 +224,28 @@ def sweep_report(
         entry["diverged"] = sum(r["status"] == "diverged" for r in groups[key]) / len(groups[key])
         points.append(entry)
     critical = critical_ranges(points, axes, tolerance)
-    timelines = _timelines(path, definition, points)
+    timelines = _timelines(path, scenarios, points)
     return SweepReport(path, axes, int(definition["seeds"]), points, critical, tolerance, torn, timelines, baseline,
                        metric, paired, stored.get("provenance", {}))  # fmt: skip
 
 
-def _ranges(definition: dict[str, Any], axes: list[str]) -> dict[str, float]:
-    """Each point's sensing range when the grid sets it through the log-distance model (by point id)."""
-    from .sweeps import SweepDefinition, expand
+def _lazy_scenarios(definition: dict[str, Any]) -> Callable[[], dict[str, Any]]:
+    """The grid points' scenarios by point id, expanded (and validated) once, when first asked for."""
 
+    @functools.cache
+    def by_id() -> dict[str, Any]:
+        from .sweeps import SweepDefinition, expand
+
+        return {pt.point_id: pt.scenario for pt in expand(SweepDefinition.from_json(definition))}
+
+    return by_id
+
+
+def _ranges(scenarios: Callable[[], dict[str, Any]], axes: list[str]) -> dict[str, float]:
+    """Each point's sensing range when the grid sets it through the log-distance model (by point id)."""
     if RANGE_PATH in axes or not any(a in RANGE_FIELDS for a in axes):
         return {}
-    return {pt.point_id: pt.scenario.sensing.emergent_range() for pt in expand(SweepDefinition.from_json(definition))}
+    return {pid: sc.sensing.emergent_range() for pid, sc in scenarios().items()}
 
 
 def _paired(
@@ -248,7 +265,9 @@ def _paired(
     return paired_comparisons(parsed, axes, field, value, metric)
 
 
-def _timelines(path: Path, definition: dict[str, Any], points: list[dict[str, Any]]) -> dict[str, PointTimeline]:
+def _timelines(
+    path: Path, scenarios_: Callable[[], dict[str, Any]], points: list[dict[str, Any]]
+) -> dict[str, PointTimeline]:
     """Per-step statistics and the bound of each point, from ``steps/`` (none in sweeps of earlier versions);
     adds to each point the time averages: RMSE and bound (RMS over time), the share of steps whose
     run-averaged NEES and NIS lie in their bands."""
@@ -256,12 +275,11 @@ def _timelines(path: Path, definition: dict[str, Any], points: list[dict[str, An
     from .core import pcrb
     from .core.consistency import inside
     from .experiment import prepare
-    from .sweeps import SweepDefinition, expand
 
     stats = step_stats.read(path)
     if not stats:
         return {}
-    scenarios = {pt.point_id: pt.scenario for pt in expand(SweepDefinition.from_json(definition))}
+    scenarios = scenarios_()
     out = {}
     for entry in points:
         pid = entry["point"]

@@ -22,7 +22,7 @@ import math
 
 import numpy as np
 
-from . import detection, ekf, gaussian, kanayama, neighbouring, noise, pf, random, sensing, ukf
+from . import detection, ekf, gaussian, kanayama, log_distance, neighbouring, noise, pf, random, sensing, ukf
 from .jit import inlined, jit
 from .motion import arc, wrap_angle
 from .sensing import Field
@@ -235,7 +235,7 @@ def run(states, i, kind, est, sens, ctrl, range_, peak, motion, plan, a_kind, a_
                 heard_ids[count] = j
                 count += 1
         if path_loss:
-            z_var = f.sigma * f.sigma + quant * quant / 12.0
+            z_var = log_distance.reading_variance(f.sigma, quant)
         else:
             noise.measurement(st, z_kind, z_mean, z_scale, heard_ids, count, work, z)
             z_var = noise.variance(z_kind, z_scale, count)
@@ -313,7 +313,7 @@ def replay(states, kind, est, sens, scalars, plan, x0, P0, logged, out, tr):
             if heard_log[k, j]:
                 heard_ids[count] = j
                 count += 1
-        z_var = f.sigma * f.sigma + pl[9] * pl[9] / 12.0 if path_loss else noise.variance(z_kind, z_scale, count)
+        z_var = log_distance.reading_variance(f.sigma, pl[9]) if path_loss else noise.variance(z_kind, z_scale, count)
         estimator_summary(kind, b, mp)
         nis, ess = estimator_update(kind, negative, threshold, roughening, b, est_st, f, z_log[k], heard_log[k],
                                     heard_ids, count, z_mean, z_var)  # fmt: skip

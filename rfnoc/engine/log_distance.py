@@ -25,5 +25,11 @@ def slope(n5: float, h2: float, d2: float) -> float:
 
 
 @inlined
+def reading_variance(sigma: float, quantization: float) -> float:
+    """What the estimators take for a reading's variance: the shadowing's, and rounding's q^2 / 12."""
+    return sigma * sigma + quantization * quantization / 12.0
+
+
+@inlined
 def probability(mean_rss: float, sensitivity: float, sigma: float, loss: float) -> float:
     return (1.0 - loss) * 0.5 * math.erfc(-(mean_rss - sensitivity) / (sigma * SQRT2))
