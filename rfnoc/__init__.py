@@ -9,7 +9,9 @@ The Python API (the command line is a thin shell over it)::
     df = s.to_pandas()
 
 ``rfnoc.read_log(path)`` reads a run log back as a RunResult, ``rfnoc.open_sweep(directory)`` a
-sweep, ``rfnoc.replay(log, {"estimator.kind": "pf"})`` runs another estimator over a logged run;
+sweep, ``rfnoc.replay(log, {"estimator.kind": "pf"})`` runs another estimator over a logged run (or,
+given a scenario, over a recorded run in CSV), ``rfnoc.calibrate(measurements, sensors)`` fits a
+sensing model to RSS measurements, ``rfnoc.export(log)`` writes a run as CSV;
 ``rfnoc.figures`` draws matplotlib Figures from logs and sweep reports.
 """
 
@@ -20,7 +22,7 @@ from typing import TYPE_CHECKING, Any
 __version__ = "0.1.0"
 
 if TYPE_CHECKING:
-    from .api import Sweep, load, open_sweep, read_log, replay, run, sweep  # noqa: F401
+    from .api import Sweep, calibrate, export, load, open_sweep, read_log, replay, run, sweep  # noqa: F401
     from .experiment import RunResult  # noqa: F401
     from .scenario import Scenario, ScenarioError  # noqa: F401
     from .sweeps import SweepError  # noqa: F401
@@ -28,7 +30,7 @@ if TYPE_CHECKING:
 # Loaded on first use, so that `import rfnoc` stays cheap and has no side effects.
 _EXPORTS = {
     "load": "api", "run": "api", "read_log": "api", "replay": "api", "sweep": "api", "open_sweep": "api",
-    "Sweep": "api",
+    "Sweep": "api", "calibrate": "api", "export": "api",
     "RunResult": "experiment", "Scenario": "scenario", "ScenarioError": "scenario", "SweepError": "sweeps",
 }  # fmt: skip
 __all__ = ["__version__", *_EXPORTS]

@@ -22,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from .calibration import Calibration
 from .experiment import RunResult, prepare, repetition_stream, run_logged, simulate_run
 from .provenance import provenance
 from .scenario import Scenario, load_scenario
@@ -80,16 +81,54 @@ def read_log(path: str | Path) -> RunResult:
 
 
 def replay(
-    log: str | Path, overrides: Mapping[str, Any] | None = None, out: str | Path | None = None, force: bool = False
-) -> RunResult:
+    log: str | Path, overrides: Mapping[str, Any] | None = None, out: str | Path | None = None, force: bool = False,
+    *, scenario: Scenario | str | Path | None = None, sensitivity: float | None = None, seed: int | None = None,
+) -> RunResult:  # fmt: skip
     """Run an estimator over a logged run (its heard sets, readings and applied controls, open loop,
     scored against its truth): the log's own, or another through ``overrides`` such as
     ``{"estimator.kind": "pf"}``. Writes ``<log>-<kind>[-neg].mcap`` into ``out`` (default: beside
     the log) and returns its RunResult. Raises ``ReplayError`` for changes that alter what was
-    recorded (sensors, time grid)."""
+    recorded (sensors, time grid).
+
+    ``log`` may also be a recording, a ``.csv`` (:mod:`rfnoc.recordings`), replayed with the
+    estimator of ``scenario`` (a Scenario or a scenario file; ``overrides`` applied to it), from
+    ``seed`` (default the scenario's), with the threshold raised to ``sensitivity`` dBm if given.
+    Raises ``CsvError`` for a recording that does not fit its format or the scenario."""
+    source = Path(log)
+    if source.suffix.lower() == ".csv":
+        from .experiment import replay_recording
+
+        if scenario is None:
+            raise ValueError(f"{source}: a recording is replayed with a scenario's estimator and model: give scenario")
+        sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
+        if overrides:
+            sc = sc.override(overrides)
+        return replay_recording(source, sc, None if out is None else Path(out), force, sensitivity, seed)
+    if scenario is not None or sensitivity is not None or seed is not None:
+        raise ValueError(f"{source}: a run log is replayed with its own scenario (change it with overrides); "
+                         "scenario, sensitivity and seed are for recordings (.csv)")  # fmt: skip
     from .experiment import replay as replay_log
 
-    return replay_log(Path(log), dict(overrides or {}), None if out is None else Path(out), force)
+    return replay_log(source, dict(overrides or {}), None if out is None else Path(out), force)
+
+
+def export(log: str | Path, out: str | Path | None = None, force: bool = False) -> list[Path]:
+    """A run log as CSV files in the recording, measurement and sensor formats of a real run
+    (:func:`rfnoc.experiment.export_csv`); returns their paths."""
+    from .experiment import export_csv
+
+    return export_csv(Path(log), None if out is None else Path(out), force)
+
+
+def calibrate(
+    measurements: str | Path, sensors: str | Path, ref_distance: float = 1.0, quantization: float | None = None
+) -> Calibration:
+    """Fit the log-distance and the quartic sensing models to RSS measurements (CSV files, see
+    :mod:`rfnoc.recordings`), the readings' rounding ``quantization`` dB (default: detected):
+    :class:`rfnoc.calibration.Calibration`."""
+    from .calibration import calibrate as fit
+
+    return fit(Path(measurements), Path(sensors), ref_distance, quantization)
 
 
 class Sweep:

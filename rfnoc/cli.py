@@ -254,39 +254,182 @@ def run_command(
 
 @app.command("replay")
 def replay_command(
-    log: Annotated[Path, typer.Argument(help="a run log (.mcap) written by rfnoc run or sweep")],
+    source: Annotated[Path, typer.Argument(help="a run log (.mcap) of rfnoc run or sweep, or a recording (.csv)")],
+    scenario: Annotated[
+        Path | None, typer.Option(help="a recording's scenario: its robot, sensors, sensing model and estimator")
+    ] = None,
+    sensitivity: Annotated[
+        float | None, typer.Option(help="a recording: raise the threshold to this (dBm), a shorter range")
+    ] = None,
+    seed: Annotated[
+        int | None, typer.Option(help="a recording: the particle filter's seed \\[default: the scenario's]")
+    ] = None,
     set_: Annotated[
         list[str] | None, typer.Option("--set", help="change the estimator: dotted.path=value (repeatable)")
     ] = None,
-    out_dir: Annotated[Path | None, typer.Option("--out", help="directory for the log \\[default: beside LOG]")] = None,
+    out_dir: Annotated[
+        Path | None, typer.Option("--out", help="directory for the log \\[default: beside SOURCE]")
+    ] = None,
     force: Annotated[bool, typer.Option(help="overwrite an existing log of the same name")] = False,
 ) -> None:
-    """Run an estimator over LOG's readings and controls (open loop, scored against its truth) and
-    write a log in the usual contract: estimators compared on the very same data."""
+    """Run an estimator over a run's readings and controls (open loop, scored against its truth) and
+    write a log in the usual contract: estimators compared on the very same data. SOURCE is a log
+    (its own estimator, or another with --set) or a recorded run in CSV (t, uR, uL or dx, dy,
+    dtheta, rss_0 .. rss_<S-1>, optionally x, y, theta; see the README), with --scenario."""
     from . import api
     from .experiment import ReplayError
     from .log import LogCorrupt, read_run
+    from .recordings import CsvError
 
+    recording = source.suffix.lower() == ".csv"
+    if recording and scenario is None:
+        fail(f"{source}: a recording is replayed with a scenario's model and estimator: pass --scenario S.yaml")
+    if not recording and (scenario is not None or sensitivity is not None or seed is not None):
+        fail(f"{source}: a log is replayed with its own scenario (change it with --set); --scenario, --sensitivity "
+             "and --seed are for recordings (.csv)")  # fmt: skip
+    if not source.is_file():
+        fail(f"{source}: no such file")
     try:
         changes = dict(single_value(t) for t in set_ or [])
-        kind = changes.get("estimator.kind")
-        if kind is None:  # the log's own estimator
-            kind = json.loads(read_run(log).metadata.get("rfnoc.scenario", {}).get("json", "{}")).get("estimator", {})
-            kind = kind.get("kind", "ekf") if isinstance(kind, dict) else "ekf"
-        compile_engine([str(kind)])
-        result = api.replay(log, changes, out_dir, force)
-    except (ScenarioError, SweepError, ReplayError, LogCorrupt) as e:
+        if recording:
+            assert scenario is not None
+            sc = read_scenario(scenario)[0].override(changes)
+            compile_engine([sc.estimator.kind])
+            result = api.replay(source, None, out_dir, force, scenario=sc, sensitivity=sensitivity, seed=seed)
+        else:
+            kind = changes.get("estimator.kind")
+            if kind is None:  # the log's own estimator
+                meta = read_run(source).metadata.get("rfnoc.scenario", {})
+                kind = json.loads(meta.get("json", "{}")).get("estimator", {})
+                kind = kind.get("kind", "ekf") if isinstance(kind, dict) else "ekf"
+            compile_engine([str(kind)])
+            result = api.replay(source, changes, out_dir, force)
+    except ScenarioError as e:
+        fail(str(e) if e.source else f"{scenario}: {e}")
+    except (SweepError, ReplayError, LogCorrupt, CsvError) as e:
         fail(str(e))
     except LogExists as e:
         fail(f"{e}; pass --force to overwrite it")
-    except FileNotFoundError:
-        fail(f"{log}: no such file")
     except KeyboardInterrupt as e:
         interrupted(e, "no log written")
     except OSError as e:
         fail(f"cannot write the log: {_oserror(e)}", code=1 if disk_full(e) else 2)
     out.print(str(result.path), highlight=False)
     out.print(summary_table(result))
+
+
+@app.command("export")
+def export_command(
+    log: Annotated[Path, typer.Argument(help="a run log (.mcap)")],
+    csv: Annotated[bool, typer.Option("--csv", help="as CSV: the recording, measurement and sensor formats")] = True,
+    out_dir: Annotated[
+        Path | None, typer.Option("--out", help="directory for the files \\[default: beside LOG]")
+    ] = None,
+    force: Annotated[bool, typer.Option(help="overwrite existing files")] = False,
+) -> None:
+    """Write a run as the files of a real one: LOG.recording.csv (rfnoc replay's input),
+    LOG.measurements.csv and LOG.sensors.csv (rfnoc calibrate's), to check both on a known model."""
+    from . import api
+    from .experiment import ReplayError
+    from .log import LogCorrupt
+
+    if not csv:
+        fail("export writes CSV (--csv), the only format so far")
+    if not log.is_file():
+        fail(f"{log}: no such file")
+    try:
+        paths = api.export(log, out_dir, force)
+    except (ReplayError, LogCorrupt) as e:
+        fail(str(e))
+    except LogExists as e:
+        fail(f"{e}; pass --force to overwrite it")
+    except OSError as e:
+        fail(f"cannot write the files: {_oserror(e)}", code=1 if disk_full(e) else 2)
+    for p in paths:
+        out.print(str(p), highlight=False)
+
+
+@app.command("calibrate")
+def calibrate_command(
+    measurements: Annotated[Path, typer.Argument(help="CSV: x, y (receiver, m) and rss_<id> (dBm; empty: not heard)")],
+    sensors: Annotated[Path, typer.Option(help="CSV: id, x, y[, z] (z: height above the receiver's antenna, m)")],
+    out_path: Annotated[
+        Path | None, typer.Option("--out", help="write the sensing: block for a scenario to this YAML file")
+    ] = None,
+    model: Annotated[str, typer.Option(help="the fit --out writes: log_distance or quartic")] = "log_distance",
+    ref_distance: Annotated[float, typer.Option(help="d0 of rss_at_ref, m")] = 1.0,
+    quantization: Annotated[
+        float | None, typer.Option(help="the readings' rounding step, dB (0: none) \\[default: detected]")
+    ] = None,
+    plot: Annotated[Path | None, typer.Option(help="write the goodness-of-fit figure into this directory")] = None,
+    format_: Annotated[str, typer.Option("--format", help="table or json (to stdout)")] = "table",
+    force: Annotated[bool, typer.Option(help="overwrite existing output files")] = False,
+) -> None:
+    """Fit the log-distance model (maximum likelihood, misses explained by packet loss and by censoring
+    below the sensitivity) and the paper's quartic (least squares in mW) to RSS measurements."""
+    from . import api
+    from .recordings import CsvError
+
+    if model not in ("log_distance", "quartic"):
+        fail(f"--model must be log_distance or quartic, not {model!r}")
+    if format_ not in ("table", "json"):
+        fail(f"--format must be table or json, not {format_!r}")
+    if not ref_distance > 0:
+        fail("--ref-distance must be positive")
+    if quantization is not None and not quantization >= 0:
+        fail("--quantization must be 0 (not rounded) or a positive step in dB")
+    figure = None if plot is None else plot / f"{measurements.stem}-calibration.png"
+    for target in (out_path, figure):
+        if target is not None and target.exists() and not force:
+            fail(f"{target} exists; pass --force to overwrite it")
+    try:
+        cal = api.calibrate(measurements, sensors, ref_distance, quantization)
+    except (CsvError, ValueError) as e:
+        fail(str(e))
+    if format_ == "json":
+        print(json.dumps(cal.to_json()))
+    else:
+        out.print(calibration_table(cal))
+    listing = out if format_ == "table" else err
+    try:
+        if out_path is not None:
+            from .sweeps.store import write_atomic
+
+            write_atomic(out_path, cal.scenario_yaml(model))  # type: ignore[arg-type]
+            listing.print(str(out_path), highlight=False)
+        if figure is not None:
+            from . import figures
+
+            plot.mkdir(parents=True, exist_ok=True)  # type: ignore[union-attr]
+            listing.print(str(figures.save(figures.calibration_figure(cal), figure)), highlight=False)
+    except ImportError as e:
+        fail(str(e))
+    except OSError as e:
+        fail(f"cannot write the output: {_oserror(e)}", code=1 if disk_full(e) else 2)
+
+
+def calibration_table(cal: Any) -> Table:
+    f, q = cal.log_distance, cal.quartic
+    t = Table(title=f"{cal.measurements.name}: {f.heard:,} readings heard, {f.missed:,} missed")
+    for col in ("model", "parameters", "residual std", "misses"):
+        t.add_column(col)
+    se = f.stderr
+    t.add_row(
+        "log_distance (MLE)",
+        f"rss_at_ref {f.rss_at_ref:.2f} ± {se['rss_at_ref']:.2f} dBm at {f.ref_distance:g} m, "
+        f"exponent {f.exponent:.3f} ± {se['exponent']:.3f}, shadowing_std {f.shadowing_std:.2f} ± "
+        f"{se['shadowing_std']:.2f} dB, sensitivity {f.sensitivity:.1f} dBm, packet_loss {f.packet_loss:.3f} ± "
+        f"{se['packet_loss']:.3f}" + (f"; readings rounded to {f.quantization:g} dB" if f.quantization > 0 else ""),
+        f"{f.residual_std:.2f} dB (heard); KS p {f.ks_pvalue:.2g}",
+        f"{f.explains_misses}: {f.misses_censored:,.0f} censored, {f.misses_lost:,.0f} lost",
+    )
+    t.add_row(
+        "quartic (least squares, mW)",
+        f"peak {q.peak:.4g} mW, range {q.range:.2f} m",
+        f"{q.residual_std:.3g} mW",
+        f"hard edge: {q.heard_beyond:,} heard beyond the range, {q.missed_within:,} missed within",
+    )
+    return t
 
 
 @app.command("sweep")

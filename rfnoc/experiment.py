@@ -7,7 +7,7 @@ and the log's metadata. Nothing here prints.
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -18,7 +18,7 @@ from .core.closed_loop import Controller, Estimator, EstimatorStart, Model, Plan
 from .core.metrics import METRICS, StepErrors, initial_spread, summarize
 from .core.nominal import InfeasibleTrajectory, flatness_nominal, tracking_nominal
 from .core.riccati import Gains, nominal_gains
-from .log import Filtered, LogWriter, open_log, write_run
+from .log import Filtered, LogExists, LogWriter, open_log, write_run
 from .scenario import OffsetsConfig, Scenario, ScenarioError
 from .viz import SCHEMAS, Painter, RunView
 from .viz import TOPICS as VIZ_TOPICS
@@ -355,3 +355,116 @@ def replay(source: Path, changes: dict[str, Any], out_dir: Path | None = None, f
     record = {k: v for k, v in meta.items() if k in ("seed", "rep", "seed_entropy")}
     record["replay_of"] = source.name
     return write_logged(p, errors, tr, status, reason, record, (out_dir or source.parent) / name, force=force)
+
+
+def replay_recording(
+    source: Path, scenario: Scenario, out_dir: Path | None = None, force: bool = False,
+    sensitivity: float | None = None, seed: int | None = None,
+) -> RunResult:  # fmt: skip
+    """Run ``scenario``'s estimator over a recorded run (a CSV, :func:`rfnoc.recordings.read_recording`)
+    from the scenario's estimator start, predicting over each of the recording's own steps; scored
+    against its true pose where the recording has one (without it only the NIS and the heard
+    counts are metrics). There is no plan, so the tracking metrics are NaN and the log has no
+    /desired, /nominal or /gain. ``sensitivity`` (log_distance, dBm) raises the threshold: readings
+    below it count as not heard, and the estimators know it, emulating a shorter range on real
+    data. ``seed`` (default the scenario's) seeds the particle filter as ``rfnoc run`` does. Writes
+    ``<source>-<kind>[-neg].mcap`` to ``out_dir`` (default: beside the recording)."""
+    import hashlib
+
+    from .engine import replay as replay_run
+    from .recordings import read_recording
+
+    if sensitivity is not None:
+        given = scenario.sensing.sensitivity
+        if scenario.sensing.model != "log_distance" or given is None:
+            raise ReplayError("--sensitivity needs a log_distance sensing model (a sensitivity in dBm)")
+        if sensitivity < given:
+            raise ReplayError(f"sensitivity {sensitivity:g} dBm is below the scenario's {given:g} dBm: it can only "
+                              "be raised (nothing below the receiver's threshold was recorded)")  # fmt: skip
+        scenario = scenario.override({"sensing.sensitivity": sensitivity})
+    model = scenario.model()
+    S = model.sensing.positions.shape[0]
+    rec = read_recording(source, model.robot, S)
+    heard = np.isfinite(rec.readings)
+    if sensitivity is not None:
+        heard &= np.nan_to_num(rec.readings, nan=-np.inf) >= sensitivity
+    readings = np.where(heard, rec.readings, 0.0)
+    N1 = rec.t.size
+    truth = rec.truth if rec.truth is not None else np.full((N1, 3), np.nan)
+    unplanned = np.full((N1, 3), np.nan)
+    start, estimator = scenario.estimator_start(), scenario.estimator_settings()
+    stream = np.random.SeedSequence(scenario.seed if seed is None else seed)
+    errors, tr = replay_run(model, start, estimator, stream, unplanned, unplanned, truth, heard, readings,
+                            rec.control, rec.dt)  # fmt: skip
+    u_max = np.asarray(model.robot.u_max)
+    errors.saturated[0] = np.any(np.isclose(np.abs(rec.control), u_max, rtol=0, atol=1e-12), axis=1)
+    # No plan, so the verdict looks at the estimate alone (and at its error where there is truth).
+    judged = replace(
+        errors,
+        to_nominal=np.zeros_like(errors.to_nominal),
+        est_position_sq=np.where(np.isfinite(truth[:, 0]), errors.est_position_sq, 0.0),
+    )
+    status, reason = judged.status(model.sensing.range, 0.0, initial_spread(start.covariance), t=rec.t)[0]
+    if status == "ok" and not np.all(np.isfinite(tr.estimate)):
+        status, reason = "nonfinite", "the estimate became NaN or infinite"
+    e = scenario.estimator
+    name = f"{source.name.removesuffix('.csv')}-{e.kind}{'-neg' if e.negative_information else ''}.mcap"
+    record = {"seed": str(stream.entropy), "recording": source.name,
+              "recording_sha256": hashlib.sha256(source.read_bytes()).hexdigest(), "inputs": rec.inputs}  # fmt: skip
+    metrics = {k: float(v[0]) for k, v in summarize(errors, float(np.mean(rec.dt))).items()}
+    path = (out_dir or source.parent) / name
+    with open_log(path, __version__, force=force) as w:
+        meta = model_metadata(scenario, model)
+        meta.update(dt=json.dumps(float(np.median(rec.dt))), horizon=json.dumps(float(rec.t[-1] - rec.t[0])))
+        w.metadata("rfnoc.model", meta)
+        w.metadata("rfnoc.scenario", {"json": json.dumps(scenario.model_dump(mode="json")), **record,
+                                      "version": __version__})  # fmt: skip
+        from .provenance import provenance
+
+        w.metadata("rfnoc.provenance", provenance())
+        assert errors.nis is not None and errors.ess is not None and tr.prior is not None
+        assert tr.prior_covariance is not None
+        filtered = Filtered(errors.nis[0], errors.ess[0], tr.prior[0], tr.prior_covariance[0])
+        write_run(w, rec.t, None, None, None, rec.truth, tr.estimate[0], tr.covariance[0], heard, readings,
+                  rec.control, None, None, filtered)  # fmt: skip
+        w.metadata("rfnoc.summary", summary_record(metrics, status, reason))
+    return RunResult(scenario, metrics, status, reason, path, rec.t, truth, tr.estimate[0], tr.covariance[0], heard,
+                     readings, rec.control)  # fmt: skip
+
+
+def export_csv(source: Path, out_dir: Path | None = None, force: bool = False) -> list[Path]:
+    """A run log as the CSV files of a real run (:mod:`rfnoc.recordings`): ``<stem>.recording.csv``
+    (t, the applied wheel speeds, the readings heard, the true pose), ``<stem>.measurements.csv``
+    (the true positions and the readings) and ``<stem>.sensors.csv`` (id, x, y, z), in ``out_dir``
+    (default: beside the log). So ``rfnoc calibrate`` and ``rfnoc replay`` can be checked on a run
+    whose model is known."""
+    from .log import read_run
+    from .recordings import measurements_csv, recording_csv, sensors_csv
+    from .sweeps.store import write_atomic
+
+    log = read_run(source)
+    if "rfnoc.scenario" not in log.metadata or log.t.size == 0:
+        raise ReplayError(f"{source}: not an rfnoc run log with samples (no rfnoc.scenario record or no messages)")
+    scenario = json.loads(log.metadata["rfnoc.scenario"]["json"])
+    sensors = np.asarray(log.model["sensors"], dtype=float).reshape(-1, 2)
+    S = sensors.shape[0]
+    height = scenario.get("sensing", {}).get("height", 0.0)
+    heights = np.broadcast_to(np.asarray(height, dtype=float), (S,))
+    heard = np.zeros((log.t.size, S), dtype=bool)
+    readings = np.zeros((log.t.size, S))
+    for k, (ids, z) in enumerate(zip(log.visible, log.readings, strict=True)):
+        heard[k, ids], readings[k, ids] = True, z
+    scored = bool(np.all(np.isfinite(log.truth)))
+    stem, where = source.name.removesuffix(".mcap"), out_dir or source.parent
+    files = {where / f"{stem}.recording.csv": recording_csv(log.t, log.control, readings, heard,
+                                                            log.truth if scored else None),
+             where / f"{stem}.sensors.csv": sensors_csv(sensors, heights)}  # fmt: skip
+    if scored:
+        files[where / f"{stem}.measurements.csv"] = measurements_csv(log.truth[:, :2], readings, heard)
+    taken = [p for p in files if p.exists()]
+    if taken and not force:
+        raise LogExists(f"{taken[0]} exists")
+    where.mkdir(parents=True, exist_ok=True)
+    for path, text in files.items():
+        write_atomic(path, text)
+    return list(files)

@@ -50,6 +50,7 @@ TOPICS: dict[str, dict[str, Any]] = {
 
 
 NEWER_TOPICS = ("/prior",)  # topics that logs of earlier versions do not have
+PLAN_TOPICS = ("/desired", "/nominal", "/truth")  # absent from a replayed recording's log (NaN when read)
 
 
 def schema_of(topic: str) -> dict[str, Any]:
@@ -181,17 +182,17 @@ class Filtered:
 def write_run(
     w: LogWriter,
     t: Array,
-    desired: Array,
-    nominal: Array,
-    u_nominal: Array,
-    truth: Array,
+    desired: Array | None,
+    nominal: Array | None,
+    u_nominal: Array | None,
+    truth: Array | None,
     estimate: Array,
     covariance: Array,
     heard: Array,
     readings: Array,
     control: Array,
-    gain_P: Array,
-    gain_C: Array,
+    gain_P: Array | None,
+    gain_C: Array | None,
     filtered: Filtered,
     extra_topics: dict[str, tuple[str, dict[str, Any]]] | None = None,
     extra: Callable[[int], Iterable[tuple[str, dict[str, Any]]]] | None = None,
@@ -203,33 +204,38 @@ def write_run(
 
     ``u_nominal`` and ``control`` have N rows; the nominal's input at t_N repeats the
     last one (it is held), while /control and /gain stop at t_N-1, the last sample
-    at which an input is applied.
+    at which an input is applied. A replayed recording has no plan (``desired``, ``nominal``,
+    ``u_nominal``, the gains None: no /desired, /nominal, /gain) and maybe no ``truth`` (no /truth).
     """
     N = control.shape[0]
+    planned, scored = nominal is not None, truth is not None
     rows = {
         "t": _json_rows(t),
-        "desired": _json_rows(desired),
-        "nominal": _json_rows(nominal),
-        "u_nom": _json_rows(np.vstack([u_nominal, u_nominal[-1:]])),
-        "truth": _json_rows(truth),
         "estimate": _json_rows(estimate),
         "cov": _json_rows(covariance.reshape(-1, 9)),
         "control": _json_rows(control),
-        "gP": _json_rows(gain_P[:N].reshape(-1, 9)),
-        "gC": _json_rows(gain_C.reshape(-1, 6)),
     }
+    if nominal is not None:
+        assert desired is not None and u_nominal is not None and gain_P is not None and gain_C is not None
+        held = np.vstack([u_nominal, u_nominal[-1:]])
+        rows.update(desired=_json_rows(desired), nominal=_json_rows(nominal), u_nom=_json_rows(held),
+                    gP=_json_rows(gain_P[:N].reshape(-1, 9)), gC=_json_rows(gain_C.reshape(-1, 6)))  # fmt: skip
+    if truth is not None:
+        rows["truth"] = _json_rows(truth)
     rows.update(nis=_json_rows(filtered.nis), ess=_json_rows(filtered.ess), prior=_json_rows(filtered.prior),
                     prior_cov=_json_rows(filtered.prior_covariance.reshape(-1, 9)))  # fmt: skip
     ids = np.arange(heard.shape[1])
     for topic, (name, schema) in (extra_topics or {}).items():
         w.channel(topic, schema, name)
     for k in range(t.size):
-        tk, ns = rows["t"][k], int(round(t[k] * NS))
-        d, q, e, u = rows["desired"][k], rows["truth"][k], rows["estimate"][k], rows["u_nom"][k]
-        n = rows["nominal"][k]
-        w.message("/desired", ns, {"t": tk, "x": d[0], "y": d[1], "theta": d[2]})
-        w.message("/nominal", ns, {"t": tk, "x": n[0], "y": n[1], "theta": n[2], "uR": u[0], "uL": u[1]})
-        w.message("/truth", ns, {"t": tk, "x": q[0], "y": q[1], "theta": q[2]})
+        tk, ns, e = rows["t"][k], int(round(t[k] * NS)), rows["estimate"][k]
+        if planned:
+            d, n, u = rows["desired"][k], rows["nominal"][k], rows["u_nom"][k]
+            w.message("/desired", ns, {"t": tk, "x": d[0], "y": d[1], "theta": d[2]})
+            w.message("/nominal", ns, {"t": tk, "x": n[0], "y": n[1], "theta": n[2], "uR": u[0], "uL": u[1]})
+        if scored:
+            q = rows["truth"][k]
+            w.message("/truth", ns, {"t": tk, "x": q[0], "y": q[1], "theta": q[2]})
         vis = ids[heard[k]]
         est = {"t": tk, "x": e[0], "y": e[1], "theta": e[2], "P": rows["cov"][k]}
         w.message("/estimate", ns, {**est, "nis": rows["nis"][k], "nis_dof": int(vis.size), "ess": rows["ess"][k]})
@@ -239,7 +245,8 @@ def write_run(
         if k < N:
             c = rows["control"][k]
             w.message("/control", ns, {"t": tk, "uR": c[0], "uL": c[1]})
-            w.message("/gain", ns, {"t": tk, "P": rows["gP"][k], "C": rows["gC"][k]})
+            if planned:
+                w.message("/gain", ns, {"t": tk, "P": rows["gP"][k], "C": rows["gC"][k]})
         if extra is not None:
             for topic, payload in extra(k):
                 w.message(topic, ns, payload)
@@ -333,20 +340,26 @@ def read_run(path: str | Path) -> RunLog:
         except Exception as e:  # noqa: BLE001 - any parse failure of the bytes means a damaged or foreign file
             raise LogCorrupt(f"{path}: not a readable MCAP log ({type(e).__name__}: {e})") from None
 
-    def pose(rows: list[dict[str, Any]]) -> Array:
-        return np.array([[r["x"], r["y"], r["theta"]] for r in rows], dtype=float).reshape(-1, 3)
-
     est, gain, ctrl, prior = cols["/estimate"], cols["/gain"], cols["/control"], cols["/prior"]
+    samples = len(est)
+    u_nominal = np.array([[r["uR"], r["uL"]] for r in cols["/nominal"]], dtype=float).reshape(-1, 2)
+    if not cols["/nominal"]:
+        u_nominal = np.full((samples, 2), np.nan)
+
+    def pose(rows: list[dict[str, Any]], topic: str = "") -> Array:
+        if topic in PLAN_TOPICS and not rows:  # a replayed recording: no plan, maybe no truth
+            return np.full((samples, 3), np.nan)
+        return np.array([[r["x"], r["y"], r["theta"]] for r in rows], dtype=float).reshape(-1, 3)
 
     def field(rows: list[dict[str, Any]], name: str) -> Array:
         return np.array([np.nan if r.get(name) is None else r[name] for r in rows], dtype=float)
 
     return RunLog(
-        t=np.array([r["t"] for r in cols["/truth"]], dtype=float),
-        desired=pose(cols["/desired"]),
-        nominal=pose(cols["/nominal"]),
-        u_nominal=np.array([[r["uR"], r["uL"]] for r in cols["/nominal"]], dtype=float).reshape(-1, 2),
-        truth=pose(cols["/truth"]),
+        t=np.array([r["t"] for r in est], dtype=float),
+        desired=pose(cols["/desired"], "/desired"),
+        nominal=pose(cols["/nominal"], "/nominal"),
+        u_nominal=u_nominal,
+        truth=pose(cols["/truth"], "/truth"),
         estimate=pose(est),
         covariance=np.array([r["P"] for r in est], dtype=float).reshape(-1, 3, 3),
         visible=[r["visible"] for r in cols["/sensors"]],
@@ -401,6 +414,9 @@ def recover(part: Path, out: Path, version: str, force: bool = False) -> tuple[i
             stopped = f"the next chunk is damaged: it does not decode ({type(e).__name__}: {e})"
     if "rfnoc.model" not in metadata:
         raise ValueError(f"{part}: holds no rfnoc.model record: not an rfnoc log, or cut before anything was written")
+    if "recording" in metadata.get("rfnoc.scenario", {}):
+        raise ValueError(f"{part}: the log of a replayed recording, whose samples need not be regular: "
+                         "replay the recording again instead")  # fmt: skip
     model = metadata["rfnoc.model"]
     dt = float(json.loads(model["dt"]))
     steps = int(round(float(json.loads(model["horizon"])) / dt))
@@ -410,7 +426,7 @@ def recover(part: Path, out: Path, version: str, force: bool = False) -> tuple[i
             by_topic.setdefault(channels[m.channel_id].topic, []).append(m)
     kept, why = _complete_samples(by_topic, steps, dt)
     stopped = stopped or why
-    until = by_topic["/truth"][kept - 1].log_time if kept else -1
+    until = by_topic["/estimate"][kept - 1].log_time if kept else -1
     counts = dict.fromkeys(TOPICS, 0)
     with open_log(out, version, force=force) as w:
         for name in ("rfnoc.model", "rfnoc.scenario"):

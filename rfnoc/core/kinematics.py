@@ -51,6 +51,17 @@ def wheel_speeds(robot: Robot, v: Array, omega: Array) -> Array:
     return np.stack([(v + 0.5 * l * omega) / r, (v - 0.5 * l * omega) / r], axis=-1)
 
 
+def odometry_wheel_speeds(robot: Robot, increments: Array, dt: Array | float) -> Array:
+    """The constant wheel speeds ``[..., 2]`` whose arc over ``dt`` makes the robot-frame odometry
+    increments ``(dx, dy, dtheta)`` ``[..., 3]``: the turn rate from dtheta, the speed from the
+    increment's projection on the arc's chord (at dtheta / 2). Exact for an increment on an arc,
+    the inverse of :func:`arc`; a sideways slip, which a differential drive cannot make, is dropped."""
+    dx, dy, dth = increments[..., 0], increments[..., 1], increments[..., 2]
+    half = 0.5 * dth
+    chord = dx * np.cos(half) + dy * np.sin(half)
+    return wheel_speeds(robot, chord / (dt * np.sinc(half / np.pi)), dth / dt)
+
+
 def saturate(robot: Robot, u: Array) -> Array:
     """Clip each wheel to its own limit (paper eq. 3)."""
     u_max = np.asarray(robot.u_max)

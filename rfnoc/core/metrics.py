@@ -123,8 +123,8 @@ class StepErrors:
             None if nis is None else nis[None],
         )  # fmt: skip
 
-    def status(self, sensing_range: float | Array, dt: float, initial_spread: float | Array = 0.0
-               ) -> list[tuple[str, str]]:  # fmt: skip
+    def status(self, sensing_range: float | Array, dt: float, initial_spread: float | Array = 0.0,
+               t: Array | None = None) -> list[tuple[str, str]]:  # fmt: skip
         """``(status, reason)`` of each run: ``("ok", "")`` or its first fault.
 
         ``nonfinite``: a NaN or infinity appeared; ``covariance``: the estimator's covariance
@@ -132,8 +132,10 @@ class StepErrors:
         than twice the sensing range from the truth, so the sensors it hears no longer
         match where it thinks it is, or, if that is larger, more than three standard
         deviations of the initial belief (``initial_spread``, see :func:`initial_spread`):
-        an estimate still within what it was told at the start has not lost the robot.
+        an estimate still within what it was told at the start has not lost the robot. Reasons
+        give sample k's time as k dt, or ``t[k]`` when the sample times ``t`` are given.
         """
+        at = (lambda k: k * dt) if t is None else (lambda k: float(t[k]))  # noqa: E731
         finite = np.isfinite(self.est_position_sq) & np.isfinite(self.to_nominal)
         runs = self.to_nominal.shape[:1]
         twice = 2.0 * np.broadcast_to(np.asarray(sensing_range, dtype=float), runs)
@@ -145,17 +147,17 @@ class StepErrors:
         for r in range(self.to_nominal.shape[0]):
             if not finite[r].all():
                 k = int(np.argmin(finite[r]))
-                out.append(("nonfinite", f"the state or estimate became NaN or infinite at t = {k * dt:.1f} s"))
+                out.append(("nonfinite", f"the state or estimate became NaN or infinite at t = {at(k):.1f} s"))
             elif not self.covariance_ok[r].all():
                 k = int(np.argmin(self.covariance_ok[r]))
                 out.append(
-                    ("covariance", f"the estimator's covariance stopped being positive definite at t = {k * dt:.1f} s")
+                    ("covariance", f"the estimator's covariance stopped being positive definite at t = {at(k):.1f} s")
                 )
             elif diverged[r].any():
                 k = int(np.argmax(diverged[r]))
                 off = float(np.sqrt(self.est_position_sq[r, k]))
                 why = "twice the sensing range" if twice[r] >= spread[r] else "three initial standard deviations"
-                out.append(("diverged", f"the position estimate was {off:.2f} m off at t = {k * dt:.1f} s "
+                out.append(("diverged", f"the position estimate was {off:.2f} m off at t = {at(k):.1f} s "
                                         f"(limit: {why}, {limit[r]:.2f} m)"))  # fmt: skip
             else:
                 out.append(("ok", ""))

@@ -286,15 +286,16 @@ def run_batch(states, kind, est, sens, ctrl, per_run, motion, plan, noise_kinds,
 @inlined
 def replay(states, kind, est, sens, scalars, plan, x0, P0, logged, out, tr):
     """The estimator alone over one logged run (open loop): update with the logged heard set and
-    readings, score against the logged truth, predict with the logged controls. est, sens: as for
-    :func:`run_batch`; scalars = (r, l, dt, range, peak, a_kind, a_mean, a_scale, z_kind, z_scale,
-    z_mean); plan = (desired, nominal); logged = (truth, heard, readings, control); out = (err, ok);
-    tr = (estimate, covariance, prior, prior_covariance)."""
+    readings, score against the logged truth, predict with the logged controls over each step's own
+    dt (a recording's sample times need not be regular). est, sens: as for :func:`run_batch`;
+    scalars = (r, l, range, peak, a_kind, a_mean, a_scale, z_kind, z_scale, z_mean); plan =
+    (desired, nominal); logged = (truth, heard, readings, control, dt [N]); out = (err, ok); tr =
+    (estimate, covariance, prior, prior_covariance)."""
     negative, particles, threshold, roughening = est
     model, det_kind, width, miss, sx, sy, pl = sens
-    r, l, dt, range_, peak, a_kind, a_mean, a_scale, z_kind, z_scale, z_mean = scalars  # noqa: E741
+    r, l, range_, peak, a_kind, a_mean, a_scale, z_kind, z_scale, z_mean = scalars  # noqa: E741
     desired, nominal = plan
-    truth, heard_log, z_log, u_log = logged
+    truth, heard_log, z_log, u_log, dts = logged
     err, ok = out
     tr_est, tr_cov, tr_prior, tr_prior_cov = tr
     est_st = states[2]
@@ -330,7 +331,7 @@ def replay(states, kind, est, sens, scalars, plan, x0, P0, logged, out, tr):
         record_pose(tr_est, 0, k, m, tr_cov)
         record_pose(tr_prior, 0, k, mp, tr_prior_cov)
         if k < N:
-            estimator_predict(kind, b, est_st, r, l, u_log[k, 0], u_log[k, 1], dt, a_kind, a_mean, a_scale, u_var)
+            estimator_predict(kind, b, est_st, r, l, u_log[k, 0], u_log[k, 1], dts[k], a_kind, a_mean, a_scale, u_var)
 
 
 # The compiled entry points, one pair per estimator kind: with the kind a constant, numba prunes the

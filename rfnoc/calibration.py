@@ -1,0 +1,116 @@
+"""``rfnoc calibrate``: RSS measurements and sensor positions (CSV) in, both sensing models fitted
+(:mod:`rfnoc.core.calibration`), and the ``sensing:`` block of a scenario out."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+import yaml
+
+from .core.calibration import LogDistanceFit, QuarticFit, fit_log_distance, fit_quartic
+from .recordings import CsvError, Sensors, read_measurements, read_sensors
+
+
+@dataclass(frozen=True)
+class Calibration:
+    """Both fits, and the data they were fitted to: ``distance`` (3-D) and ``horizontal`` ``[M, S]``
+    (m) and ``rss`` ``[M, S]`` (dBm, NaN: not heard), sensors in the sensors file's order."""
+
+    measurements: Path
+    sensors: Sensors
+    log_distance: LogDistanceFit
+    quartic: QuarticFit
+    distance: np.ndarray
+    horizontal: np.ndarray
+    rss: np.ndarray
+
+    def heights(self) -> float | list[float]:
+        h = [round(float(v), 6) for v in self.sensors.heights]
+        return h[0] if len(set(h)) == 1 else h
+
+    def sensing_block(self, model: Literal["log_distance", "quartic"] = "log_distance") -> dict[str, Any]:
+        """The ``sensing:`` section of a scenario with this fit (numbers to 6 significant digits)."""
+        if model == "quartic":
+            q = self.quartic
+            return {"model": "quartic", "peak": _g(q.peak), "range": _g(q.range)}
+        f = self.log_distance
+        block = {"model": "log_distance", "rss_at_ref": _g(f.rss_at_ref), "ref_distance": _g(f.ref_distance),
+                 "exponent": _g(f.exponent), "shadowing_std": _g(f.shadowing_std),
+                 "sensitivity": _g(f.sensitivity), "packet_loss": _g(f.packet_loss)}  # fmt: skip
+        if f.quantization > 0:
+            block["quantization"] = _g(f.quantization)
+        if self.heights() != 0.0:
+            block["height"] = self.heights()
+        return block
+
+    def scenario_yaml(self, model: Literal["log_distance", "quartic"] = "log_distance") -> str:
+        """The ``sensing:`` block (and the quartic's measurement noise, and the sensors in the order
+        of the sensors file), as YAML to paste into a scenario."""
+        doc: dict[str, Any] = {"sensing": self.sensing_block(model)}
+        if model == "quartic":
+            doc["noise"] = {"measurement": {"model": "gaussian", "mean": 0.0, "std": _g(self.quartic.residual_std)}}
+        doc["sensors"] = {"positions": [[_g(x), _g(y)] for x, y in self.sensors.positions]}
+        order = ", ".join(f"{i} = rss_{j}" for j, i in enumerate(self.sensors.ids))
+        head = (f"# rfnoc calibrate {self.measurements.name}: {model} fitted to {self.log_distance.heard:,} readings "
+                f"heard and {self.log_distance.missed:,} missed.\n# Sensors in the order of the sensors file "
+                f"(a recording names them by index: {order}).\n")  # fmt: skip
+        return head + yaml.safe_dump(doc, sort_keys=False)
+
+    def to_json(self) -> dict[str, Any]:
+        f, q = self.log_distance, self.quartic
+        return {
+            "measurements": str(self.measurements),
+            "log_distance": {**self.sensing_block(), "stderr": f.stderr, "heard": f.heard, "missed": f.missed,
+                             "misses_lost": f.misses_lost, "misses_censored": f.misses_censored,
+                             "explains_misses": f.explains_misses, "residual_std": f.residual_std,
+                             "ks_pvalue": f.ks_pvalue, "log_likelihood": f.log_likelihood},
+            "quartic": {**self.sensing_block("quartic"), "residual_std": q.residual_std, "unit": "mW",
+                        "heard_beyond": q.heard_beyond, "missed_within": q.missed_within},
+        }  # fmt: skip
+
+
+def _g(v: float) -> float:
+    return float(f"{v:.6g}")
+
+
+def rounding_step(z: np.ndarray) -> float:
+    """The step readings are rounded to (e.g. 1 dB, as BLE stacks report), or 0 when they are not:
+    every reading a multiple of the smallest gap between distinct readings, with far fewer distinct
+    values than readings."""
+    values = np.unique(z[np.isfinite(z)])
+    if values.size < 2 or values.size > z[np.isfinite(z)].size / 5:
+        return 0.0
+    step = float(np.min(np.diff(values)))
+    units = (values - values[0]) / step
+    return round(step, 9) if np.allclose(units, np.round(units), atol=1e-6) else 0.0
+
+
+def calibrate(measurements: Path, sensors: Path, ref_distance: float = 1.0, quantization: float | None = None
+              ) -> Calibration:  # fmt: skip
+    """Read the measurements and the sensors, match the ``rss_<id>`` columns to the sensors' ids and
+    fit both models, the log-distance one with the readings' rounding (``quantization`` dB; default:
+    :func:`rounding_step` of the readings). Raises :class:`CsvError` for files that do not fit their
+    format or each other, ``ValueError`` for data too thin to fit."""
+    m, s = read_measurements(measurements), read_sensors(sensors)
+    unknown = [i for i in m.ids if i not in s.ids]
+    if unknown:
+        raise CsvError(f"{measurements}: column(s) {', '.join('rss_' + i for i in unknown)} name no sensor of "
+                       f"{sensors} (its ids: {', '.join(s.ids)})")  # fmt: skip
+    rss = np.full((m.position.shape[0], len(s.ids)), np.nan)
+    for col, i in enumerate(m.ids):
+        rss[:, s.ids.index(i)] = m.rss[:, col]
+    delta = m.position[:, None, :] - s.positions[None, :, :]
+    horizontal = np.hypot(delta[..., 0], delta[..., 1])
+    distance = np.sqrt(horizontal**2 + s.heights**2)
+    measured = np.zeros(len(s.ids), dtype=bool)
+    measured[[s.ids.index(i) for i in m.ids]] = True  # a sensor without a column was not listened to
+    try:
+        step = rounding_step(rss) if quantization is None else quantization
+        ld = fit_log_distance(distance[:, measured], rss[:, measured], ref_distance, step)
+        qu = fit_quartic(horizontal[:, measured], rss[:, measured])
+    except ValueError as e:
+        raise ValueError(f"{measurements}: {e}") from None
+    return Calibration(measurements, s, ld, qu, distance[:, measured], horizontal[:, measured], rss[:, measured])

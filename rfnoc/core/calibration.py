@@ -1,0 +1,216 @@
+"""Fitting a sensing model to RSS measurements (``rfnoc calibrate``): pure numerics, no files.
+
+``log_distance`` by maximum likelihood. A reading z heard at 3-D distance D has mean mu(D) =
+rss_at_ref - 10 n log10(D / d0) and density (1 - q) phi((z - mu) / sigma) / sigma, for z at or
+above the sensitivity s; a miss has probability q + (1 - q) Phi((s - mu) / sigma): a packet lost
+(q, whatever the distance) or censored below the sensitivity. The likelihood grows with s until
+s reaches the weakest reading heard, so that reading is the MLE of s (given the others), and the
+rest is a smooth problem in (rss_at_ref, n, log sigma, logit q). Readings rounded to a step of
+q dB enter as the probability of their interval rather than a density. Each miss is then split between
+the two causes by its posterior odds, which says what explains the misses.
+
+``quartic`` (the paper's rho(d) = peak (1 - d^2 / range^2)^2 inside the range, nothing beyond) by
+least squares on the heard readings converted to a linear scale (mW).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, replace
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy import optimize, stats
+from scipy.special import expit, log_ndtr, ndtr
+
+Array = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class LogDistanceFit:
+    """The fitted parameters (``stderr``: their standard errors from the observed information; the
+    sensitivity's is not defined, it sits on the boundary), what explains the misses, and the fit's
+    quality: the heard readings' residual std about the fitted mean (below sigma when readings are
+    censored), the Kolmogorov-Smirnov p-value of their probability integral transform under the
+    fitted truncated normal (uniform when the model holds), the log-likelihood."""
+
+    rss_at_ref: float
+    ref_distance: float
+    exponent: float
+    shadowing_std: float
+    sensitivity: float
+    packet_loss: float
+    quantization: float  # dB, the rounding the likelihood accounted for (0: none)
+    stderr: dict[str, float]
+    heard: int
+    missed: int
+    misses_lost: float  # expected number of misses that were packet losses; the rest were censored
+    residual_std: float
+    ks_pvalue: float
+    log_likelihood: float
+
+    def mean(self, D: Array) -> Array:
+        return self.rss_at_ref - 10.0 * self.exponent * np.log10(D / self.ref_distance)
+
+    def detection_probability(self, D: Array) -> Array:
+        return (1.0 - self.packet_loss) * ndtr((self.mean(D) - self.sensitivity) / self.shadowing_std)
+
+    @property
+    def misses_censored(self) -> float:
+        return self.missed - self.misses_lost
+
+    @property
+    def explains_misses(self) -> str:
+        """Which cause explains most misses (or that there are none)."""
+        if self.missed == 0:
+            return "no misses"
+        return "censoring below the sensitivity" if self.misses_censored >= self.misses_lost else "packet loss"
+
+
+@dataclass(frozen=True)
+class QuarticFit:
+    """The paper's model fitted to the heard readings on a linear scale (mW): peak and range, the
+    residual std (what ``noise.measurement.std`` would be, in mW), and how often its hard edge
+    disagrees with the data: readings heard beyond the range, misses within it."""
+
+    peak: float
+    range: float
+    residual_std: float
+    heard_beyond: int
+    missed_within: int
+
+    def mean(self, d: Array) -> Array:
+        return np.where(d < self.range, self.peak * (1.0 - (d / self.range) ** 2) ** 2, 0.0)
+
+
+def _log_interval(a: Array, b: Array) -> Array:
+    """log(Phi(b) - Phi(a)) for a < b, accurate in both tails (upper ones by symmetry)."""
+    upper = a > 0
+    lo, hi = np.where(upper, -b, a), np.where(upper, -a, b)
+    top, bottom = log_ndtr(hi), log_ndtr(lo)
+    return top + np.log1p(-np.exp(np.minimum(bottom - top, 0.0)))
+
+
+def _negative_log_likelihood(theta: Array, x_heard: Array, z: Array, x_missed: Array, s: float, step: float) -> float:
+    """-log L at theta = (rss_at_ref, n, log sigma, logit q); x = -10 log10(D / d0). With readings
+    rounded to ``step`` dB a heard reading z stands for the RSS in [max(z - step/2, s), z + step/2)."""
+    a, n, log_sigma, logit_q = theta
+    sigma = np.exp(log_sigma)
+    log_q, log_kept = -np.logaddexp(0.0, -logit_q), -np.logaddexp(0.0, logit_q)  # log q, log (1 - q)
+    mu = a + n * x_heard
+    if step > 0:
+        lo, hi = (np.maximum(z - 0.5 * step, s) - mu) / sigma, (z + 0.5 * step - mu) / sigma
+        heard = z.size * log_kept + np.sum(_log_interval(lo, hi))
+    else:
+        r = (z - mu) / sigma
+        heard = z.size * (log_kept - log_sigma) - 0.5 * np.sum(r * r) - 0.5 * z.size * np.log(2.0 * np.pi)
+    c = (s - (a + n * x_missed)) / sigma
+    missed = np.sum(np.logaddexp(log_q, log_kept + log_ndtr(c)))
+    return -(heard + missed)
+
+
+def probability_integral_transform(fit: LogDistanceFit, D: Array, z: Array, seed: int = 0) -> Array:
+    """The heard readings' values of the fitted truncated normal's CDF, uniform on (0, 1) when the
+    model holds; for rounded readings the randomised transform (a uniform draw within each reading's
+    interval, from a fixed ``seed``, so it is reproducible)."""
+    mu, sigma, s = fit.mean(D), fit.shadowing_std, fit.sensitivity
+    lower = ndtr((s - mu) / sigma)
+
+    def F(v: Array) -> Array:
+        return (ndtr((np.maximum(v, s) - mu) / sigma) - lower) / np.maximum(1.0 - lower, 1e-300)
+
+    if fit.quantization <= 0:
+        return F(z)
+    lo, hi = F(z - 0.5 * fit.quantization), F(z + 0.5 * fit.quantization)
+    return lo + np.random.default_rng(seed).random(z.size) * (hi - lo)
+
+
+def _hessian(f: Callable[[Array], float], x: Array, h: Array) -> Array:
+    """Central-difference Hessian of the scalar function f at x with steps h."""
+    k = x.size
+    H = np.empty((k, k))
+    for i in range(k):
+        for j in range(i, k):
+            ei, ej = np.eye(k)[i] * h[i], np.eye(k)[j] * h[j]
+            H[i, j] = H[j, i] = (f(x + ei + ej) - f(x + ei - ej) - f(x - ei + ej) + f(x - ei - ej)) / (4 * h[i] * h[j])
+    return H
+
+
+def fit_log_distance(distance: Array, rss: Array, ref_distance: float = 1.0, quantization: float = 0.0
+                     ) -> LogDistanceFit:  # fmt: skip
+    """Fit the log-distance model to readings ``rss`` (dBm, NaN: not heard) at 3-D distances
+    ``distance`` (m, the same shape), rounded to ``quantization`` dB (0: not rounded). Needs at
+    least three heard readings at two distances."""
+    D, z_all = np.asarray(distance, dtype=float).ravel(), np.asarray(rss, dtype=float).ravel()
+    heard = np.isfinite(z_all)
+    if heard.sum() < 3 or np.ptp(D[heard]) <= 0:
+        raise ValueError(f"{int(heard.sum())} readings heard: a fit needs at least three, at two distances or more")
+    if np.any(D <= 0):
+        raise ValueError("a receiver position coincides with a sensor (distance 0, where the model has no mean)")
+    x = -10.0 * np.log10(D / ref_distance)
+    xh, z, xm = x[heard], z_all[heard], x[~heard]
+    s = float(z.min())
+    # Start from least squares on the heard readings (biased by the censoring, but near).
+    n0, a0 = np.polyfit(xh, z, 1)
+    sigma0 = max(float(np.std(z - (a0 + n0 * xh))), 1e-3)
+    q0 = min(max(0.5 * xm.size / D.size, 1e-4), 0.5)
+    theta0 = np.array([a0, n0, np.log(sigma0), np.log(q0 / (1.0 - q0))])
+
+    def nll(th: Array) -> float:
+        return _negative_log_likelihood(th, xh, z, xm, s, quantization)
+
+    bounds = [(None, None), (None, None), (np.log(1e-3), np.log(1e3)), (-30.0, 30.0)]
+    res = optimize.minimize(nll, theta0, method="L-BFGS-B", bounds=bounds)
+    res = optimize.minimize(nll, res.x, method="Nelder-Mead", options={"xatol": 1e-9, "fatol": 1e-10, "maxiter": 4000})
+    a, n, log_sigma, logit_q = res.x
+    sigma, q = float(np.exp(log_sigma)), float(expit(logit_q))
+    stderr = _standard_errors(nll, res.x, sigma, q)
+    # Each miss: P(lost | missed) = q / (q + (1 - q) Phi((s - mu) / sigma)).
+    censored = (1.0 - q) * ndtr((s - (a + n * xm)) / sigma)
+    lost = float(np.sum(q / (q + censored))) if xm.size else 0.0
+    fit = LogDistanceFit(float(a), ref_distance, float(n), sigma, s, q, quantization, stderr, int(z.size),
+                         int(xm.size), lost, float(np.std(z - (a + n * xh))), math.nan, float(-res.fun))  # fmt: skip
+    pit = probability_integral_transform(fit, D[heard], z)
+    return replace(fit, ks_pvalue=float(stats.kstest(pit, "uniform").pvalue))
+
+
+def _standard_errors(nll: Callable[[Array], float], theta: Array, sigma: float, q: float) -> dict[str, float]:
+    """From the inverse observed information, mapped from (log sigma, logit q) by the delta method;
+    with q on its bound (no packet lost) the others' come from their own block and q's is 0."""
+    free = [0, 1, 2] + ([3] if abs(theta[3]) < 25.0 else [])
+    h = np.array([1e-3, 1e-4, 1e-4, 1e-3])[free]
+
+    def sub(v: Array) -> float:
+        full = theta.copy()
+        full[free] = v
+        return nll(full)
+
+    try:
+        cov = np.linalg.inv(_hessian(sub, theta[free], h))
+        sd = np.sqrt(np.clip(np.diag(cov), 0.0, None))
+    except np.linalg.LinAlgError:
+        sd = np.full(len(free), np.nan)
+    sd_q = float(q * (1.0 - q) * sd[3]) if len(free) == 4 else 0.0
+    return {"rss_at_ref": float(sd[0]), "exponent": float(sd[1]), "shadowing_std": float(sigma * sd[2]),
+            "packet_loss": sd_q}  # fmt: skip
+
+
+def fit_quartic(distance: Array, rss: Array) -> QuarticFit:
+    """Fit the quartic to readings ``rss`` (dBm, NaN: not heard) at horizontal distances ``distance``,
+    by least squares in mW."""
+    d, z = np.asarray(distance, dtype=float).ravel(), np.asarray(rss, dtype=float).ravel()
+    heard = np.isfinite(z)
+    if heard.sum() < 3:
+        raise ValueError(f"{int(heard.sum())} readings heard: a fit needs at least three")
+    dh, lin = d[heard], 10.0 ** (z[heard] / 10.0)
+
+    def residual(p: Array) -> Array:
+        peak, rng = p
+        return np.where(dh < rng, peak * (1.0 - (dh / rng) ** 2) ** 2, 0.0) - lin
+
+    start = np.array([float(lin.max()), float(dh.max()) * 1.05])
+    res = optimize.least_squares(residual, start, bounds=([0.0, 1e-6], [np.inf, np.inf]), x_scale=start)
+    peak, rng = (float(v) for v in res.x)
+    return QuarticFit(peak, rng, float(np.sqrt(np.mean(res.fun**2))), int(np.sum(dh >= rng)),
+                      int(np.sum(d[~heard] < rng)))  # fmt: skip
