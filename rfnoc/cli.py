@@ -293,7 +293,10 @@ def replay_command(
         changes = dict(single_value(t) for t in set_ or [])
         if recording:
             assert scenario is not None
+            from .recordings import read_recording
+
             sc = read_scenario(scenario)[0].override(changes)
+            read_recording(source, sc.model().robot, sc.sensors.count())  # a bad file is refused before compiling
             compile_engine([sc.estimator.kind])
             result = api.replay(source, None, out_dir, force, scenario=sc, sensitivity=sensitivity, seed=seed)
         else:

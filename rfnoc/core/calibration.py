@@ -6,7 +6,8 @@ above the sensitivity s; a miss has probability q + (1 - q) Phi((s - mu) / sigma
 (q, whatever the distance) or censored below the sensitivity. The likelihood grows with s until
 s reaches the weakest reading heard, so that reading is the MLE of s (given the others), and the
 rest is a smooth problem in (rss_at_ref, n, log sigma, logit q). Readings rounded to a step of
-q dB enter as the probability of their interval rather than a density. Each miss is then split between
+q dB enter as the probability of their interval rather than a density, and s is fitted within
+half a step of the weakest reading. Each miss is then split between
 the two causes by its posterior odds, which says what explains the misses.
 
 ``quartic`` (the paper's rho(d) = peak (1 - d^2 / range^2)^2 inside the range, nothing beyond) by
@@ -156,16 +157,24 @@ def fit_log_distance(distance: Array, rss: Array, ref_distance: float = 1.0, qua
     sigma0 = max(float(np.std(z - (a0 + n0 * xh))), 1e-3)
     q0 = min(max(0.5 * xm.size / D.size, 1e-4), 0.5)
     theta0 = np.array([a0, n0, np.log(sigma0), np.log(q0 / (1.0 - q0))])
+    bounds = [(-1e3, 1e3), (-1e2, 1e2), (np.log(1e-3), np.log(1e3)), (-30.0, 30.0)]
+    if quantization > 0:
+        # Rounded, the weakest reading z_min only says s < z_min + q/2 (and s >= z_min - q/2, or a
+        # lower reading would have been heard): s is fitted within that interval.
+        theta0 = np.append(theta0, s)
+        bounds.append((s - 0.5 * quantization, s + 0.499 * quantization))
 
     def nll(th: Array) -> float:
-        return _negative_log_likelihood(th, xh, z, xm, s, quantization)
+        return _negative_log_likelihood(th[:4], xh, z, xm, float(th[4]) if th.size > 4 else s, quantization)
 
-    bounds = [(None, None), (None, None), (np.log(1e-3), np.log(1e3)), (-30.0, 30.0)]
     res = optimize.minimize(nll, theta0, method="L-BFGS-B", bounds=bounds)
-    res = optimize.minimize(nll, res.x, method="Nelder-Mead", options={"xatol": 1e-9, "fatol": 1e-10, "maxiter": 4000})
-    a, n, log_sigma, logit_q = res.x
+    res = optimize.minimize(nll, res.x, method="Nelder-Mead", bounds=bounds,
+                            options={"xatol": 1e-9, "fatol": 1e-10, "maxiter": 6000})  # fmt: skip
+    if res.x.size > 4:
+        s = float(res.x[4])
+    a, n, log_sigma, logit_q = res.x[:4]
     sigma, q = float(np.exp(log_sigma)), float(expit(logit_q))
-    stderr = _standard_errors(nll, res.x, sigma, q)
+    stderr = _standard_errors(lambda th: _negative_log_likelihood(th, xh, z, xm, s, quantization), res.x[:4], sigma, q)
     # Each miss: P(lost | missed) = q / (q + (1 - q) Phi((s - mu) / sigma)).
     censored = (1.0 - q) * ndtr((s - (a + n * xm)) / sigma)
     lost = float(np.sum(q / (q + censored))) if xm.size else 0.0
