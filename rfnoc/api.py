@@ -48,7 +48,7 @@ def run(
     ``.mcap`` path; ``force`` replaces an existing one, ``viz`` adds the Foxglove channels,
     ``scenario_file`` (name, bytes) is attached. ``overrides`` (dotted paths) are applied to the
     scenario and listed in the log's ``rfnoc.scenario`` record. The first run of an estimator kind
-    compiles its engine (about 40 s, once per machine). Raises ``RiccatiFailure`` when the plan
+    compiles its engine (about a minute, once per machine). Raises ``RiccatiFailure`` when the plan
     cannot be solved."""
     from .experiment import log_name
 

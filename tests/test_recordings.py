@@ -122,8 +122,8 @@ def radio_run(tmp_path_factory):
 
 def test_export_then_calibrate_recovers_the_simulated_radio(radio_run, tmp_path):
     res, files = radio_run
-    out = runner.invoke(app, ["calibrate", str(files["measurements"]), "--sensors", str(files["sensors"]),
-                              "--format", "json", "--out", str(tmp_path / "sensing.yaml"), "--plot", str(tmp_path)])  # fmt: skip
+    args = ["calibrate", str(files["measurements"]), "--sensors", str(files["sensors"]), "--format", "json"]
+    out = runner.invoke(app, [*args, "--out", str(tmp_path / "sensing.yaml"), "--plot", str(tmp_path)])
     assert out.exit_code == 0, out.output
     fit = json.loads(out.stdout)["log_distance"]
     assert abs(fit["exponent"] - 2.5) <= 0.05 and abs(fit["shadowing_std"] / 3.0 - 1) <= 0.05
@@ -133,7 +133,8 @@ def test_export_then_calibrate_recovers_the_simulated_radio(radio_run, tmp_path)
     assert (tmp_path / "radio-seed1.measurements-calibration.png").stat().st_size > 10_000
     # the block written is a scenario's: pasted into the paper's, it validates and runs
     block = rfnoc.scenario.yaml_load((tmp_path / "sensing.yaml").read_text())
-    sc = rfnoc.load(CONFIGS / "paper.yaml").model_copy(update={"sensing": block["sensing"], "sensors": block["sensors"]})
+    update = {"sensing": block["sensing"], "sensors": block["sensors"]}
+    sc = rfnoc.load(CONFIGS / "paper.yaml").model_copy(update=update)
     assert sc.sensing.exponent == fit["exponent"] and sc.sensors.count() == 25
 
 

@@ -69,7 +69,7 @@ def _mark(kind: str) -> str:
 
 
 def needs_compile(kind: str = "ekf") -> bool:
-    """Whether the kernels of estimator ``kind`` still need compiling (about 40 s, once per kind):
+    """Whether the kernels of estimator ``kind`` still need compiling (about a minute, once per kind):
     :func:`warm_up` compiles them and leaves a mark in the cache directory."""
     if _kernel.cache_info().currsize and all(f.signatures for f in _kernel().kernel.KERNELS[KINDS.index(kind)]):
         return False
