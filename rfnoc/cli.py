@@ -178,7 +178,8 @@ def compile_engine(kinds: Iterable[str] = ("ekf",)) -> None:
     for kind in sorted(set(kinds) & set(engine.KINDS), key=engine.KINDS.index):
         if engine.needs_compile(kind):
             where = engine.kernel_cache_dir() or "rfnoc/engine"
-            err.print(f"compiling the engine for the {kind.upper()} once, about a minute (cached in {where})", highlight=False)
+            say = f"compiling the engine for the {kind.upper()} once, about a minute (cached in {where})"
+            err.print(say, highlight=False)
             engine.warm_up(kind)
 
 
