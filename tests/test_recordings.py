@@ -206,7 +206,8 @@ def test_irregular_steps_are_predicted_over_each_gap(tmp_path):
     t = res.t[keep] + np.linspace(0, 0.03, keep.size) ** 2  # not on any grid
     control = res.control[keep[:-1]]
     (tmp_path / "irregular.csv").write_text(
-        recording_csv(t, control, res.readings[keep], res.heard[keep], res.truth[keep]))
+        recording_csv(t, control, res.readings[keep], res.heard[keep], res.truth[keep])
+    )
     again = rfnoc.replay(tmp_path / "irregular.csv", scenario=sc, out=tmp_path)
     m = sc.model()
     start = sc.estimator_start()
