@@ -31,7 +31,7 @@ def test_run_writes_a_log_and_prints_its_summary(tmp_path):
     assert forced.exit_code == 0
 
 
-@pytest.mark.parametrize("name", ["paper", "sparse", "circle", "figure8"])
+@pytest.mark.parametrize("name", ["paper", "sparse", "circle", "figure8", "radio"])
 def test_every_shipped_scenario_runs(name, tmp_path):
     res = runner.invoke(app, ["run", str(CONFIGS / f"{name}.yaml"), "--out", str(tmp_path)])
     assert res.exit_code == 0, res.output
