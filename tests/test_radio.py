@@ -136,6 +136,24 @@ def test_the_bound_uses_the_radios_slope_and_detection():
     assert model.sensing.range == pytest.approx(10 ** (15 / 25))  # the emergent range: 50 % heard
 
 
+def test_the_bounds_table_of_phi_and_the_information_the_engine_records():
+    import numba
+    from scipy.special import ndtr
+
+    @numba.njit
+    def table(z):
+        return np.array([log_distance.normal_cdf(v) for v in z])
+
+    z = np.linspace(-12.0, 12.0, 400_001)
+    assert np.abs(table(z) - ndtr(z)).max() < 2e-10  # the Hermite table the bound's P_d is read from
+    sc = scenario(sensing__packet_loss=0.1, sensing__height=1.0)
+    out = rfnoc.engine.simulate(sc.model(), rfnoc.experiment.prepare(sc).plan, sc.estimator_start(),
+                                [np.random.SeedSequence(3)], record=True)  # fmt: skip
+    J = pcrb.readings_information(sc.model(), out.trace.truth[0])  # numpy, with scipy's exact Phi
+    assert out.errors.information is not None and out.status == ["ok"]
+    np.testing.assert_allclose(out.errors.information[:, 0].T, J[:, [0, 0, 1], [0, 1, 1]], rtol=1e-8, atol=1e-9)
+
+
 def test_radio_fields_are_validated_with_clear_errors():
     for changes, says in (
         ({"sensing.model": "log_distance"}, "log_distance needs rss_at_ref, exponent, shadowing_std, sensitivity"),

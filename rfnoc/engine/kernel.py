@@ -181,6 +181,7 @@ def run(states, i, kind, est, sens, ctrl, range_, peak, motion, plan, a_kind, a_
     random_hearing = detection.is_random(det_kind, miss)
     path_loss = model == sensing.LOG_DISTANCE
     corr, quant, offset_std = pl[8], pl[9], pl[10]
+    inv_sigma = 1.0 / f.sigma if path_loss else 0.0
     # log_distance: each sensor's shadowing, the path since it was last drawn (its correlation is
     # exp(-path / corr), so a draw skipped while a sensor is out of reach is made up exactly later),
     # its unknown offset, and the squared distance beyond which its mean RSS is GATE_SIGMAS
@@ -216,10 +217,11 @@ def run(states, i, kind, est, sens, ctrl, range_, peak, motion, plan, a_kind, a_
                     rho = math.exp(-since[j] / corr) if corr > 0.0 else 0.0  # since is inf before a first draw
                     psi[j] = rho * psi[j] + math.sqrt(1.0 - rho * rho) * f.sigma * random.standard_normal(sh_st)
                     since[j] = 0.0
-                    rss = sensing.mean(f, j, d2) + unknown[j] + psi[j]
+                    mu = sensing.mean(f, j, d2)  # once, for the packet and for P_d (a logarithm each)
+                    rss = mu + unknown[j] + psi[j]
                     heard[j] = rss >= f.sensitivity and (f.loss == 0.0 or random.next_double(sh_st) >= f.loss)
                     z[j] = (math.floor(rss / quant + 0.5) * quant if quant > 0.0 else rss) if heard[j] else 0.0
-                    p = sensing.probability(f, j, d2)
+                    p = log_distance.probability_of_bound(mu, f.sensitivity, inv_sigma, f.loss)
             elif random_hearing:
                 p = sensing.probability(f, j, d2)
                 heard[j] = p > 0.0 and (p >= 1.0 or random.next_double(det_st) < p)
@@ -323,7 +325,7 @@ def replay(states, kind, est, sens, scalars, plan, x0, P0, logged, out, tr):
         for j in range(S):
             dx, dy = truth[k, 0] - sx[j], truth[k, 1] - sy[j]
             d2 = dx * dx + dy * dy
-            a, c, e = information_terms(f, j, d2, dx, dy, sensing.probability(f, j, d2))
+            a, c, e = information_terms(f, j, d2, dx, dy, sensing.probability_of_bound(f, j, d2))
             j00, j01, j11 = j00 + a, j01 + c, j11 + e
         info = (j00 / z_var, j01 / z_var, j11 / z_var)
         record_errors(0, k, truth[k, 0], truth[k, 1], truth[k, 2], m, desired, nominal, count, nis, ess, info,

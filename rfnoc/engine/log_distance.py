@@ -8,10 +8,21 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+from scipy.special import ndtr
+
 from .jit import inlined
 
 LN10 = math.log(10.0)
 SQRT2 = math.sqrt(2.0)
+
+# Phi and its density at knots 1/64 apart on [-9, 9], for the bound's P_d (probability_of_bound):
+# cubic Hermite between knots is within 2e-10 of Phi (tested), where libm's erfc, slow in the tails
+# (about 40 ns there), cost half of a radio run computing the expected information of every sensor
+# in reach at every step. Phi(-9) = 1e-19: 0 and 1 beyond.
+STEP, LOW, KNOTS, KNOTS_PER_UNIT = 1.0 / 64.0, -9.0, 18 * 64 + 1, 64.0
+_Z = LOW + STEP * np.arange(KNOTS)
+PHI, PDF = ndtr(_Z), np.exp(-0.5 * _Z * _Z) / math.sqrt(2.0 * math.pi)
 
 
 @inlined
@@ -33,3 +44,26 @@ def reading_variance(sigma: float, quantization: float) -> float:
 @inlined
 def probability(mean_rss: float, sensitivity: float, sigma: float, loss: float) -> float:
     return (1.0 - loss) * 0.5 * math.erfc(-(mean_rss - sensitivity) / (sigma * SQRT2))
+
+
+@inlined
+def normal_cdf(z: float) -> float:
+    """Phi(z) by cubic Hermite interpolation of the table (within 2e-10)."""
+    if z <= LOW:
+        return 0.0
+    t = (z - LOW) * KNOTS_PER_UNIT
+    i = int(t)
+    if i >= KNOTS - 1:
+        return 1.0
+    u = t - i
+    u2 = u * u
+    u3 = u2 * u
+    return ((2.0 * u3 - 3.0 * u2 + 1.0) * PHI[i] + (u3 - 2.0 * u2 + u) * STEP * PDF[i]
+            + (3.0 * u2 - 2.0 * u3) * PHI[i + 1] + (u3 - u2) * STEP * PDF[i + 1])  # fmt: skip
+
+
+@inlined
+def probability_of_bound(mean_rss: float, sensitivity: float, inv_sigma: float, loss: float) -> float:
+    """P_d for the bound's expected information: :func:`probability` with Phi from the table (and
+    the shadowing std's reciprocal: a division per sensor per step costs too)."""
+    return (1.0 - loss) * normal_cdf((mean_rss - sensitivity) * inv_sigma)

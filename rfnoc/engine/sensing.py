@@ -74,6 +74,15 @@ def probability(f: Field, j: int, d2: float) -> float:
 
 
 @inlined
+def probability_of_bound(f: Field, j: int, d2: float) -> float:
+    """P_d as the bound's expected information weighs it: log_distance's Phi from a table (within
+    2e-10, see log_distance.normal_cdf), the quartic's exact."""
+    if f.model == LOG_DISTANCE:
+        return log_distance.probability_of_bound(mean(f, j, d2), f.sensitivity, 1.0 / f.sigma, f.loss)
+    return detection.probability(f.detection, d2, f.range_, f.range2, f.width, f.miss)
+
+
+@inlined
 def log_heard_state(f: Field, j: int, d2: float, heard: bool) -> float:
     """log of the heard state's likelihood beside the readings'. Quartic: P_d or 1 - P_d (hearing is
     drawn apart from the reading). log_distance: a heard packet's RSS is its reading, censored at the
