@@ -1,4 +1,5 @@
-"""The engine's throughput with the log-distance model against the quartic (target: within 1.5x).
+"""The engine's throughput with the log-distance model against the quartic (the issue's target, 1.5x,
+is not met: 3.35x measured, see the README's "Sensing models").
 
     python benchmarks/bench_radio.py [--runs 1000] [--repeat 3]
 
