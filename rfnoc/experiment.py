@@ -377,7 +377,7 @@ def replay_recording(
     if sensitivity is not None:
         given = scenario.sensing.sensitivity
         if scenario.sensing.model != "log_distance" or given is None:
-            raise ReplayError("--sensitivity needs a log_distance sensing model (a sensitivity in dBm)")
+            raise ReplayError("a raised sensitivity needs a log_distance sensing model (a sensitivity in dBm)")
         if sensitivity < given:
             raise ReplayError(f"sensitivity {sensitivity:g} dBm is below the scenario's {given:g} dBm: it can only "
                               "be raised (nothing below the receiver's threshold was recorded)")  # fmt: skip
