@@ -325,7 +325,9 @@ def replay_command(
 @app.command("export")
 def export_command(
     log: Annotated[Path, typer.Argument(help="a run log (.mcap)")],
-    csv: Annotated[bool, typer.Option("--csv", help="as CSV: the recording, measurement and sensor formats")] = True,
+    csv: Annotated[
+        bool, typer.Option("--csv", help="as CSV: the recording, measurement and sensor formats (the only format)")
+    ] = True,
     out_dir: Annotated[
         Path | None, typer.Option("--out", help="directory for the files \\[default: beside LOG]")
     ] = None,
@@ -337,8 +339,6 @@ def export_command(
     from .experiment import ReplayError
     from .log import LogCorrupt
 
-    if not csv:
-        fail("export writes CSV (--csv), the only format so far")
     if not log.is_file():
         fail(f"{log}: no such file")
     try:
