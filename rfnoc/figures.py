@@ -79,7 +79,7 @@ def _snapshot(ax: Any, log: RunLog, k: int) -> None:
     heard = log.visible[k]
     ax.scatter(sensors[heard, 0], sensors[heard, 1], s=90, facecolors="none", edgecolors="tab:orange", lw=1.8,
                label="heard", zorder=4)  # fmt: skip
-    x, y = log.truth[k, :2]
+    x, y = log.truth[k, :2] if np.all(np.isfinite(log.truth[k, :2])) else log.estimate[k, :2]  # a recording: no truth
     ax.add_patch(Circle((x, y), log.model["sensing_range"], fill=False, color="tab:orange", lw=1, ls="-."))
     for j in heard:
         ax.plot([x, sensors[j, 0]], [y, sensors[j, 1]], color="tab:orange", lw=0.6, alpha=0.7)
@@ -89,7 +89,8 @@ def _snapshot(ax: Any, log: RunLog, k: int) -> None:
 
 
 def _field_limits(ax: Any, sensors: np.ndarray, log: RunLog) -> None:
-    pts = np.vstack([sensors, log.truth[:, :2], log.nominal[:, :2]])
+    pts = np.vstack([sensors, log.truth[:, :2], log.nominal[:, :2], log.estimate[:, :2]])
+    pts = pts[np.all(np.isfinite(pts), axis=1)]  # a replayed recording has no nominal, maybe no truth
     lo, hi = pts.min(axis=0) - 1.0, pts.max(axis=0) + 1.0
     ax.set_xlim(lo[0], hi[0])
     ax.set_ylim(lo[1], hi[1])

@@ -180,6 +180,10 @@ def test_replay_with_odometry_and_without_truth(radio_run, tmp_path):
     assert math.isnan(again.metrics["rmse_position"]) and again.status == "ok"
     log = read_run(again.path)
     assert np.isnan(log.truth).all() and log.metadata["rfnoc.scenario"]["inputs"] == "odometry"
+    # and it reports, figures included (no plan, no truth: those panels stay empty)
+    out = runner.invoke(app, ["report", str(again.path), "--plot", str(tmp_path / "figs")])
+    assert out.exit_code == 0, out.output
+    assert (tmp_path / "figs" / "odo-ekf-fig2.png").exists() and (tmp_path / "figs" / "odo-ekf-estimation.png").exists()
 
 
 def test_a_raised_sensitivity_drops_the_weaker_readings(radio_run, tmp_path):
@@ -263,3 +267,10 @@ def test_bad_calibration_input_and_bad_flags(tmp_path):
     s.write_text("id,x\na,0\n")
     out = runner.invoke(app, ["calibrate", str(m), "--sensors", str(s)])
     assert out.exit_code == 2 and "no column(s) y" in out.output
+
+
+def test_an_error_quoting_brackets_is_printed_as_written(tmp_path):
+    (tmp_path / "m.csv").write_text("x,y,rss_[a]\n0,0,-40\n")
+    (tmp_path / "s.csv").write_text("id,x,y\nb,0,1\n")
+    out = runner.invoke(app, ["calibrate", str(tmp_path / "m.csv"), "--sensors", str(tmp_path / "s.csv")])
+    assert out.exit_code == 2 and "rss_[a] name no sensor" in out.output, out.output
