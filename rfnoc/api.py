@@ -121,14 +121,15 @@ def export(log: str | Path, out: str | Path | None = None, force: bool = False) 
 
 
 def calibrate(
-    measurements: str | Path, sensors: str | Path, ref_distance: float = 1.0, quantization: float | None = None
-) -> Calibration:
+    measurements: str | Path, sensors: str | Path, ref_distance: float = 1.0, quantization: float | None = None,
+    offsets: bool = False,
+) -> Calibration:  # fmt: skip
     """Fit the log-distance and the quartic sensing models to RSS measurements (CSV files, see
-    :mod:`rfnoc.recordings`), the readings' rounding ``quantization`` dB (default: detected):
-    :class:`rfnoc.calibration.Calibration`."""
+    :mod:`rfnoc.recordings`), the readings' rounding ``quantization`` dB (default: detected), with
+    ``offsets`` each sensor's calibration offset too: :class:`rfnoc.calibration.Calibration`."""
     from .calibration import calibrate as fit
 
-    return fit(Path(measurements), Path(sensors), ref_distance, quantization)
+    return fit(Path(measurements), Path(sensors), ref_distance, quantization, offsets)
 
 
 class Sweep:

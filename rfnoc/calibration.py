@@ -26,6 +26,7 @@ class Calibration:
     distance: np.ndarray
     horizontal: np.ndarray
     rss: np.ndarray
+    measured: np.ndarray  # [S] bool: the sensors with a column in the measurements
 
     def heights(self) -> float | list[float]:
         h = [round(float(v), 6) for v in self.sensors.heights]
@@ -44,7 +45,18 @@ class Calibration:
             block["quantization"] = _g(f.quantization)
         if self.heights() != 0.0:
             block["height"] = self.heights()
+        if f.offsets is not None:  # known offsets, one per sensor of the sensors file (0: not fitted)
+            block["offsets"] = [_g(v) for v in self.sensor_offsets()]
         return block
+
+    def sensor_offsets(self) -> np.ndarray:
+        """The fitted offset of each sensor of the sensors file (0 where none was fitted)."""
+        o = self.log_distance.offsets
+        return np.zeros(len(self.sensors.ids)) if o is None else np.pad(o, (0, len(self.sensors.ids) - len(o)))
+
+    def reading_offsets(self) -> np.ndarray:
+        """``[M, S']``: the offset of each reading's sensor, the layout of ``rss``."""
+        return np.broadcast_to(self.sensor_offsets()[self.measured], self.rss.shape)
 
     def scenario_yaml(self, model: Literal["log_distance", "quartic"] = "log_distance") -> str:
         """The ``sensing:`` block (and the quartic's measurement noise, and the sensors in the order
@@ -66,7 +78,8 @@ class Calibration:
             "log_distance": {**self.sensing_block(), "stderr": f.stderr, "heard": f.heard, "missed": f.missed,
                              "misses_lost": f.misses_lost, "misses_censored": f.misses_censored,
                              "explains_misses": f.explains_misses, "residual_std": f.residual_std,
-                             "ks_pvalue": f.ks_pvalue, "log_likelihood": f.log_likelihood},
+                             "ks_pvalue": f.ks_pvalue, "log_likelihood": f.log_likelihood,
+                             "offsets_fitted": f.offsets is not None},
             "quartic": {**self.sensing_block("quartic"), "residual_std": q.residual_std, "unit": "mW",
                         "heard_beyond": q.heard_beyond, "missed_within": q.missed_within},
         }  # fmt: skip
@@ -88,12 +101,15 @@ def rounding_step(z: np.ndarray) -> float:
     return round(step, 9) if np.allclose(units, np.round(units), atol=1e-6) else 0.0
 
 
-def calibrate(measurements: Path, sensors: Path, ref_distance: float = 1.0, quantization: float | None = None
-              ) -> Calibration:  # fmt: skip
+def calibrate(
+    measurements: Path, sensors: Path, ref_distance: float = 1.0, quantization: float | None = None,
+    offsets: bool = False,
+) -> Calibration:  # fmt: skip
     """Read the measurements and the sensors, match the ``rss_<id>`` columns to the sensors' ids and
     fit both models, the log-distance one with the readings' rounding (``quantization`` dB; default:
-    :func:`rounding_step` of the readings). Raises :class:`CsvError` for files that do not fit their
-    format or each other, ``ValueError`` for data too thin to fit."""
+    :func:`rounding_step` of the readings) and, with ``offsets``, each sensor's calibration offset.
+    Raises :class:`CsvError` for files that do not fit their format or each other, ``ValueError``
+    for data too thin to fit."""
     m, s = read_measurements(measurements), read_sensors(sensors)
     unknown = [i for i in m.ids if i not in s.ids]
     if unknown:
@@ -109,8 +125,10 @@ def calibrate(measurements: Path, sensors: Path, ref_distance: float = 1.0, quan
     measured[[s.ids.index(i) for i in m.ids]] = True  # a sensor without a column was not listened to
     try:
         step = rounding_step(rss) if quantization is None else quantization
-        ld = fit_log_distance(distance[:, measured], rss[:, measured], ref_distance, step)
+        index = np.broadcast_to(np.arange(len(s.ids)), rss.shape)[:, measured] if offsets else None
+        ld = fit_log_distance(distance[:, measured], rss[:, measured], ref_distance, step, index)
         qu = fit_quartic(horizontal[:, measured], rss[:, measured])
     except ValueError as e:
         raise ValueError(f"{measurements}: {e}") from None
-    return Calibration(measurements, s, ld, qu, distance[:, measured], horizontal[:, measured], rss[:, measured])
+    return Calibration(measurements, s, ld, qu, distance[:, measured], horizontal[:, measured], rss[:, measured],
+                       measured)  # fmt: skip

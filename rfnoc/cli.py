@@ -7,6 +7,7 @@ import importlib
 import json
 import math
 import signal
+import statistics
 import sys
 import threading
 import time
@@ -364,6 +365,7 @@ def calibrate_command(
     ] = None,
     model: Annotated[str, typer.Option(help="the fit --out writes: log_distance or quartic")] = "log_distance",
     ref_distance: Annotated[float, typer.Option(help="d0 of rss_at_ref, m")] = 1.0,
+    offsets: Annotated[bool, typer.Option(help="also fit each sensor's calibration offset (dB)")] = False,
     quantization: Annotated[
         float | None, typer.Option(help="the readings' rounding step, dB (0: none) \\[default: detected]")
     ] = None,
@@ -389,7 +391,7 @@ def calibrate_command(
         if target is not None and target.exists() and not force:
             fail(f"{target} exists; pass --force to overwrite it")
     try:
-        cal = api.calibrate(measurements, sensors, ref_distance, quantization)
+        cal = api.calibrate(measurements, sensors, ref_distance, quantization, offsets)
     except (CsvError, ValueError) as e:
         fail(str(e))
     if format_ == "json":
@@ -425,7 +427,14 @@ def calibration_table(cal: Any) -> Table:
         f"rss_at_ref {f.rss_at_ref:.2f} ± {se['rss_at_ref']:.2f} dBm at {f.ref_distance:g} m, "
         f"exponent {f.exponent:.3f} ± {se['exponent']:.3f}, shadowing_std {f.shadowing_std:.2f} ± "
         f"{se['shadowing_std']:.2f} dB, sensitivity {f.sensitivity:.1f} dBm, packet_loss {f.packet_loss:.3f} ± "
-        f"{se['packet_loss']:.3f}" + (f"; readings rounded to {f.quantization:g} dB" if f.quantization > 0 else ""),
+        f"{se['packet_loss']:.3f}"
+        + (f"; readings rounded to {f.quantization:g} dB" if f.quantization > 0 else "")
+        + (
+            ""
+            if f.offsets is None
+            else f"; sensor offsets fitted, std {statistics.pstdev(f.offsets):.2f} dB, "
+            f"{min(f.offsets):+.1f} to {max(f.offsets):+.1f}"
+        ),
         f"{f.residual_std:.2f} dB (heard); KS p {f.ks_pvalue:.2g}",
         f"{f.explains_misses}: {f.misses_censored:,.0f} censored, {f.misses_lost:,.0f} lost",
     )

@@ -324,7 +324,8 @@ def calibration_figure(cal: Any) -> Figure:
     from .core.calibration import probability_integral_transform
 
     f, q = cal.log_distance, cal.quartic
-    D, z = cal.distance.ravel(), cal.rss.ravel()
+    D, offset = cal.distance.ravel(), cal.reading_offsets().ravel()
+    z = cal.rss.ravel() - offset  # with fitted offsets: each reading less its sensor's
     heard = np.isfinite(z)
     fig = Figure(figsize=(15, 4.6), layout="constrained")
     a, b, c = fig.subplots(1, 3)
@@ -345,7 +346,7 @@ def calibration_figure(cal: Any) -> Figure:
     a.set_xscale("log")
     a.set_ylim(bottom, None)
     a.set_xlabel("distance to the sensor (m)")
-    a.set_ylabel("RSS (dBm)")
+    a.set_ylabel("RSS less its sensor's fitted offset (dBm)" if f.offsets is not None else "RSS (dBm)")
     a.set_title("(a) readings and the fitted means", fontsize=10)
     a.legend(fontsize=7, loc="upper right")
 
@@ -373,7 +374,7 @@ def calibration_figure(cal: Any) -> Figure:
     b.set_title(f"(b) detection: misses explained by {f.explains_misses}", fontsize=10)
     b.legend(fontsize=7, loc="lower left")
 
-    pit = np.sort(probability_integral_transform(f, D[heard], z[heard]))
+    pit = np.sort(probability_integral_transform(f, D[heard], cal.rss.ravel()[heard], offset[heard]))
     uniform = (np.arange(pit.size) + 0.5) / pit.size
     c.plot(uniform, pit, color="tab:blue", lw=1.4)
     c.plot([0, 1], [0, 1], color="0.5", ls=":", lw=1)

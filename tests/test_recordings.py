@@ -274,3 +274,30 @@ def test_an_error_quoting_brackets_is_printed_as_written(tmp_path):
     (tmp_path / "s.csv").write_text("id,x,y\nb,0,1\n")
     out = runner.invoke(app, ["calibrate", str(tmp_path / "m.csv"), "--sensors", str(tmp_path / "s.csv")])
     assert out.exit_code == 2 and "rss_[a] name no sensor" in out.output, out.output
+
+
+def test_sensor_offsets_are_fitted_and_written_as_known_offsets(tmp_path):
+    rng = np.random.default_rng(8)
+    S, M = 10, 800
+    offsets = rng.normal(0, 3, S)
+    offsets -= offsets.mean()
+    sensors = rng.uniform(-15, 15, (S, 2))
+    receiver = rng.uniform(-15, 15, (M, 2))
+    D = np.sqrt(np.sum((receiver[:, None] - sensors) ** 2, axis=-1) + 0.25)  # 0.5 m above the antenna
+    rss = -45 + offsets - 27 * np.log10(D) + 4 * rng.standard_normal((M, S))
+    z = np.where(rss >= np.quantile(rss, 0.3), rss, np.nan)
+    (tmp_path / "m.csv").write_text(rfnoc.recordings.measurements_csv(receiver, np.nan_to_num(z), np.isfinite(z)))
+    (tmp_path / "s.csv").write_text(rfnoc.recordings.sensors_csv(sensors, np.full(S, 0.5)))
+    cal = rfnoc.calibrate(tmp_path / "m.csv", tmp_path / "s.csv", offsets=True)
+    f = cal.log_distance
+    assert np.abs(np.array(f.offsets) - offsets).max() < 0.5
+    assert abs(f.exponent - 2.7) <= 0.05 and abs(f.shadowing_std / 4.0 - 1) <= 0.05 and f.ks_pvalue > 0.01
+    plain = rfnoc.calibrate(tmp_path / "m.csv", tmp_path / "s.csv").log_distance
+    assert plain.shadowing_std > 1.2 * 4.0  # unfitted, the offsets end up in the shadowing
+    out = runner.invoke(app, ["calibrate", str(tmp_path / "m.csv"), "--sensors", str(tmp_path / "s.csv"),
+                              "--offsets", "--out", str(tmp_path / "sensing.yaml")])  # fmt: skip
+    assert out.exit_code == 0 and "sensor offsets fitted" in out.output, out.output
+    block = rfnoc.scenario.yaml_load((tmp_path / "sensing.yaml").read_text())
+    update = {"sensing": block["sensing"], "sensors": block["sensors"]}
+    sc = rfnoc.load(CONFIGS / "paper.yaml").model_copy(update=update)
+    assert np.allclose(sc.path_loss().offsets, f.offsets, atol=1e-5) and sc.sensing.height == 0.5

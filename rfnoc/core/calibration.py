@@ -19,6 +19,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, replace
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -50,9 +51,10 @@ class LogDistanceFit:
     residual_std: float
     ks_pvalue: float
     log_likelihood: float
+    offsets: tuple[float, ...] | None = None  # dB per sensor (summing to 0 over those fitted), when asked for
 
-    def mean(self, D: Array) -> Array:
-        return self.rss_at_ref - 10.0 * self.exponent * np.log10(D / self.ref_distance)
+    def mean(self, D: Array, offset: Array | float = 0.0) -> Array:
+        return self.rss_at_ref + offset - 10.0 * self.exponent * np.log10(D / self.ref_distance)
 
     def detection_probability(self, D: Array) -> Array:
         return (1.0 - self.packet_loss) * ndtr((self.mean(D) - self.sensitivity) / self.shadowing_std)
@@ -93,29 +95,35 @@ def _log_interval(a: Array, b: Array) -> Array:
     return top + np.log1p(-np.exp(np.minimum(bottom - top, 0.0)))
 
 
-def _negative_log_likelihood(theta: Array, x_heard: Array, z: Array, x_missed: Array, s: float, step: float) -> float:
-    """-log L at theta = (rss_at_ref, n, log sigma, logit q); x = -10 log10(D / d0). With readings
-    rounded to ``step`` dB a heard reading z stands for the RSS in [max(z - step/2, s), z + step/2)."""
+def _negative_log_likelihood(
+    theta: Array, x_heard: Array, z: Array, x_missed: Array, s: float, step: float,
+    off_heard: Array | float = 0.0, off_missed: Array | float = 0.0,
+) -> float:  # fmt: skip
+    """-log L at theta = (rss_at_ref, n, log sigma, logit q); x = -10 log10(D / d0), ``off_*`` each
+    reading's sensor offset. With readings rounded to ``step`` dB a heard reading z stands for the
+    RSS in [max(z - step/2, s), z + step/2)."""
     a, n, log_sigma, logit_q = theta
     sigma = np.exp(log_sigma)
     log_q, log_kept = -np.logaddexp(0.0, -logit_q), -np.logaddexp(0.0, logit_q)  # log q, log (1 - q)
-    mu = a + n * x_heard
+    mu = a + off_heard + n * x_heard
     if step > 0:
         lo, hi = (np.maximum(z - 0.5 * step, s) - mu) / sigma, (z + 0.5 * step - mu) / sigma
         heard = z.size * log_kept + np.sum(_log_interval(lo, hi))
     else:
         r = (z - mu) / sigma
         heard = z.size * (log_kept - log_sigma) - 0.5 * np.sum(r * r) - 0.5 * z.size * np.log(2.0 * np.pi)
-    c = (s - (a + n * x_missed)) / sigma
+    c = (s - (a + off_missed + n * x_missed)) / sigma
     missed = np.sum(np.logaddexp(log_q, log_kept + log_ndtr(c)))
     return -(heard + missed)
 
 
-def probability_integral_transform(fit: LogDistanceFit, D: Array, z: Array, seed: int = 0) -> Array:
+def probability_integral_transform(
+    fit: LogDistanceFit, D: Array, z: Array, offset: Array | float = 0.0, seed: int = 0
+) -> Array:
     """The heard readings' values of the fitted truncated normal's CDF, uniform on (0, 1) when the
     model holds; for rounded readings the randomised transform (a uniform draw within each reading's
-    interval, from a fixed ``seed``, so it is reproducible)."""
-    mu, sigma, s = fit.mean(D), fit.shadowing_std, fit.sensitivity
+    interval, from a fixed ``seed``, so it is reproducible). ``offset``: each reading's sensor offset."""
+    mu, sigma, s = fit.mean(D, offset), fit.shadowing_std, fit.sensitivity
     lower = ndtr((s - mu) / sigma)
 
     def F(v: Array) -> Array:
@@ -138,11 +146,16 @@ def _hessian(f: Callable[[Array], float], x: Array, h: Array) -> Array:
     return H
 
 
-def fit_log_distance(distance: Array, rss: Array, ref_distance: float = 1.0, quantization: float = 0.0
-                     ) -> LogDistanceFit:  # fmt: skip
+def fit_log_distance(
+    distance: Array, rss: Array, ref_distance: float = 1.0, quantization: float = 0.0,
+    sensor: NDArray[Any] | None = None,
+) -> LogDistanceFit:  # fmt: skip
     """Fit the log-distance model to readings ``rss`` (dBm, NaN: not heard) at 3-D distances
-    ``distance`` (m, the same shape), rounded to ``quantization`` dB (0: not rounded). Needs at
-    least three heard readings at two distances."""
+    ``distance`` (m, the same shape), rounded to ``quantization`` dB (0: not rounded). Given
+    ``sensor`` (each reading's sensor index, the same shape), also each sensor's offset, for the
+    sensors with at least ``MIN_HEARD_FOR_OFFSET`` readings heard (the others' stay 0), summing to 0
+    so that ``rss_at_ref`` stays the sensors' mean level. Needs at least three heard readings at two
+    distances."""
     D, z_all = np.asarray(distance, dtype=float).ravel(), np.asarray(rss, dtype=float).ravel()
     heard = np.isfinite(z_all)
     if heard.sum() < 3 or np.ptp(D[heard]) <= 0:
@@ -163,25 +176,61 @@ def fit_log_distance(distance: Array, rss: Array, ref_distance: float = 1.0, qua
         # lower reading would have been heard): s is fitted within that interval.
         theta0 = np.append(theta0, s)
         bounds.append((s - 0.5 * quantization, s + 0.499 * quantization))
+    core = theta0.size
+    # Offsets: one per fitted sensor but the first, whose offset is minus their sum.
+    j = None if sensor is None else np.asarray(sensor).ravel()
+    fitted = np.array([], dtype=int) if j is None else np.flatnonzero(
+        np.bincount(j[heard], minlength=int(j.max()) + 1) >= MIN_HEARD_FOR_OFFSET)  # fmt: skip
+    free = fitted.size - 1 if fitted.size > 1 else 0
+    theta0 = np.append(theta0, np.zeros(free))
+    bounds += [(-30.0, 30.0)] * free
+
+    def offsets_of(th: Array) -> Array:
+        out = np.zeros(0 if j is None else int(j.max()) + 1)
+        if free:
+            out[fitted[1:]] = th[core:]
+            out[fitted[0]] = -th[core:].sum()
+        return out
+
+    def per_reading(th: Array) -> tuple[Array | float, Array | float]:
+        if j is None:
+            return 0.0, 0.0
+        o = offsets_of(th)[j]
+        return o[heard], o[~heard]
 
     def nll(th: Array) -> float:
-        return _negative_log_likelihood(th[:4], xh, z, xm, float(th[4]) if th.size > 4 else s, quantization)
+        oh, om = per_reading(th)
+        return _negative_log_likelihood(th[:4], xh, z, xm, float(th[4]) if core > 4 else s, quantization, oh, om)
 
-    res = optimize.minimize(nll, theta0, method="L-BFGS-B", bounds=bounds)
-    res = optimize.minimize(nll, res.x, method="Nelder-Mead", bounds=bounds,
-                            options={"xatol": 1e-9, "fatol": 1e-10, "maxiter": 6000})  # fmt: skip
-    if res.x.size > 4:
-        s = float(res.x[4])
-    a, n, log_sigma, logit_q = res.x[:4]
+    res = optimize.minimize(nll, theta0, method="L-BFGS-B", bounds=bounds,
+                            options={"ftol": 1e-14, "gtol": 1e-9, "maxiter": 5000})  # fmt: skip
+    offsets = offsets_of(res.x)
+    oh, om = per_reading(res.x)
+
+    def nll_core(th: Array) -> float:
+        return _negative_log_likelihood(th[:4], xh, z, xm, float(th[4]) if core > 4 else s, quantization, oh, om)
+
+    # Polish the core parameters (offsets held) with Nelder-Mead, robust on the likelihood's flat spots.
+    polished = optimize.minimize(nll_core, res.x[:core], method="Nelder-Mead", bounds=bounds[:core],
+                                 options={"xatol": 1e-9, "fatol": 1e-10, "maxiter": 6000})  # fmt: skip
+    if core > 4:
+        s = float(polished.x[4])
+    a, n, log_sigma, logit_q = polished.x[:4]
     sigma, q = float(np.exp(log_sigma)), float(expit(logit_q))
-    stderr = _standard_errors(lambda th: _negative_log_likelihood(th, xh, z, xm, s, quantization), res.x[:4], sigma, q)
+    stderr = _standard_errors(
+        lambda th: _negative_log_likelihood(th, xh, z, xm, s, quantization, oh, om), polished.x[:4], sigma, q
+    )
     # Each miss: P(lost | missed) = q / (q + (1 - q) Phi((s - mu) / sigma)).
-    censored = (1.0 - q) * ndtr((s - (a + n * xm)) / sigma)
+    censored = (1.0 - q) * ndtr((s - (a + om + n * xm)) / sigma)
     lost = float(np.sum(q / (q + censored))) if xm.size else 0.0
     fit = LogDistanceFit(float(a), ref_distance, float(n), sigma, s, q, quantization, stderr, int(z.size),
-                         int(xm.size), lost, float(np.std(z - (a + n * xh))), math.nan, float(-res.fun))  # fmt: skip
-    pit = probability_integral_transform(fit, D[heard], z)
+                         int(xm.size), lost, float(np.std(z - (a + oh + n * xh))), math.nan, float(-polished.fun),
+                         None if j is None else tuple(float(v) for v in offsets))  # fmt: skip
+    pit = probability_integral_transform(fit, D[heard], z, oh)
     return replace(fit, ks_pvalue=float(stats.kstest(pit, "uniform").pvalue))
+
+
+MIN_HEARD_FOR_OFFSET = 5
 
 
 def _standard_errors(nll: Callable[[Array], float], theta: Array, sigma: float, q: float) -> dict[str, float]:
