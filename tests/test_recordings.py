@@ -301,3 +301,13 @@ def test_sensor_offsets_are_fitted_and_written_as_known_offsets(tmp_path):
     update = {"sensing": block["sensing"], "sensors": block["sensors"]}
     sc = rfnoc.load(CONFIGS / "paper.yaml").model_copy(update=update)
     assert np.allclose(sc.path_loss().offsets, f.offsets, atol=1e-5) and sc.sensing.height == 0.5
+
+
+def test_a_particle_filter_replays_a_recording_from_the_runs_seed(tmp_path):
+    sc = rfnoc.load(CONFIGS / "radio.yaml", {"estimator.kind": "pf", "estimator.particles": 200, "time.horizon": 20.0})
+    res = rfnoc.run(sc, out=tmp_path)  # seed 1, the scenario's
+    recording = next(p for p in rfnoc.export(res.path) if p.name.endswith(".recording.csv"))
+    again = rfnoc.replay(recording, scenario=sc, out=tmp_path / "again")
+    assert np.abs(again.estimate - res.estimate).max() < 1e-9
+    other = rfnoc.replay(recording, scenario=sc, seed=2, out=tmp_path / "other")
+    assert np.abs(other.estimate - res.estimate).max() > 1e-6  # the particles come from the seed
