@@ -231,8 +231,9 @@ def run_command(
         if not allow_large:
             budget.check(budget.run_estimate(sc.time.steps, sc.sensors.count(), sc.controller.solver, viz,
                                              sc.particles()))  # fmt: skip
-        compile_engine([sc.estimator.kind])
         try:
+            prepare(sc, cache=True)  # a path the wheels cannot follow is said before a first compile, not after
+            compile_engine([sc.estimator.kind])
             result = api.run(base, run_seed, rep, out_dir, overrides=changes or None, force=force, viz=viz,
                              scenario_file=(scenario.name, text))  # fmt: skip
         except RiccatiFailure as e:
@@ -276,10 +277,11 @@ def replay_command(
     ] = None,
     force: Annotated[bool, typer.Option(help="overwrite an existing log of the same name")] = False,
 ) -> None:
-    """Run an estimator over a run's readings and controls (open loop, scored against its truth) and
-    write a log in the usual contract: estimators compared on the very same data. SOURCE is a log
-    (its own estimator, or another with --set) or a recorded run in CSV (t, uR, uL or dx, dy,
-    dtheta, rss_0 .. rss_<S-1>, optionally x, y, theta; see the README), with --scenario."""
+    """Run an estimator over a logged or recorded run's readings and controls, into a new log.
+
+    Open loop, scored against the run's truth: estimators compared on the very same data.
+    SOURCE is a log (its own estimator, or another with --set), or a recorded run in CSV with --scenario:
+    t, uR, uL or dx, dy, dtheta, rss_0 .. rss_<S-1>, optionally x, y, theta (see the README)."""
     from . import api
     from .experiment import ReplayError
     from .log import LogCorrupt, read_run
@@ -336,8 +338,10 @@ def export_command(
     ] = None,
     force: Annotated[bool, typer.Option(help="overwrite existing files")] = False,
 ) -> None:
-    """Write a run as the files of a real one: LOG.recording.csv (rfnoc replay's input),
-    LOG.measurements.csv and LOG.sensors.csv (rfnoc calibrate's), to check both on a known model."""
+    """Write a run log as the CSV files of a real run (recording, measurements, sensors).
+
+    LOG.recording.csv is rfnoc replay's input, LOG.measurements.csv and LOG.sensors.csv rfnoc calibrate's:
+    to check both on a run whose model is known."""
     from . import api
     from .experiment import ReplayError
     from .log import LogCorrupt
@@ -373,8 +377,10 @@ def calibrate_command(
     format_: Annotated[str, typer.Option("--format", help="table or json (to stdout)")] = "table",
     force: Annotated[bool, typer.Option(help="overwrite existing output files")] = False,
 ) -> None:
-    """Fit the log-distance model (maximum likelihood, misses explained by packet loss and by censoring
-    below the sensitivity) and the paper's quartic (least squares in mW) to RSS measurements."""
+    """Fit the log-distance and the paper's quartic sensing models to RSS measurements.
+
+    log_distance by maximum likelihood, its misses explained by packet loss and by censoring below the sensitivity;
+    the quartic by least squares in mW. --out writes the sensing: block of a scenario."""
     from . import api
     from .recordings import CsvError
 
