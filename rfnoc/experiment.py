@@ -257,10 +257,11 @@ def write_logged(
 def _describe_run(
     w: LogWriter, scenario: Scenario, model: Model, seed_record: dict[str, str],
     scenario_file: tuple[str, bytes] | None, provenance_record: dict[str, str] | None = None,
+    model_changes: dict[str, str] | None = None,
 ) -> None:  # fmt: skip
     from .provenance import provenance
 
-    w.metadata("rfnoc.model", model_metadata(scenario, model))
+    w.metadata("rfnoc.model", {**model_metadata(scenario, model), **(model_changes or {})})
     scenario_json = json.dumps(scenario.model_dump(mode="json"))
     from .core.noise import STREAM_VERSION
 
@@ -413,15 +414,9 @@ def replay_recording(
               "recording_sha256": hashlib.sha256(source.read_bytes()).hexdigest(), "inputs": rec.inputs}  # fmt: skip
     metrics = {k: float(v[0]) for k, v in summarize(errors, float(np.mean(rec.dt))).items()}
     path = (out_dir or source.parent) / name
+    times = {"dt": json.dumps(float(np.median(rec.dt))), "horizon": json.dumps(float(rec.t[-1] - rec.t[0]))}
     with open_log(path, __version__, force=force) as w:
-        meta = model_metadata(scenario, model)
-        meta.update(dt=json.dumps(float(np.median(rec.dt))), horizon=json.dumps(float(rec.t[-1] - rec.t[0])))
-        w.metadata("rfnoc.model", meta)
-        w.metadata("rfnoc.scenario", {"json": json.dumps(scenario.model_dump(mode="json")), **record,
-                                      "version": __version__})  # fmt: skip
-        from .provenance import provenance
-
-        w.metadata("rfnoc.provenance", provenance())
+        _describe_run(w, scenario, model, record, None, model_changes=times)
         assert errors.nis is not None and errors.ess is not None and tr.prior is not None
         assert tr.prior_covariance is not None
         filtered = Filtered(errors.nis[0], errors.ess[0], tr.prior[0], tr.prior_covariance[0])
@@ -438,29 +433,24 @@ def export_csv(source: Path, out_dir: Path | None = None, force: bool = False) -
     (the true positions and the readings) and ``<stem>.sensors.csv`` (id, x, y, z), in ``out_dir``
     (default: beside the log). So ``rfnoc calibrate`` and ``rfnoc replay`` can be checked on a run
     whose model is known."""
-    from .log import read_run
     from .recordings import measurements_csv, recording_csv, sensors_csv
     from .sweeps.store import write_atomic
 
-    log = read_run(source)
-    if "rfnoc.scenario" not in log.metadata or log.t.size == 0:
-        raise ReplayError(f"{source}: not an rfnoc run log with samples (no rfnoc.scenario record or no messages)")
-    scenario = json.loads(log.metadata["rfnoc.scenario"]["json"])
-    sensors = np.asarray(log.model["sensors"], dtype=float).reshape(-1, 2)
-    S = sensors.shape[0]
-    height = scenario.get("sensing", {}).get("height", 0.0)
-    heights = np.broadcast_to(np.asarray(height, dtype=float), (S,))
-    heard = np.zeros((log.t.size, S), dtype=bool)
-    readings = np.zeros((log.t.size, S))
-    for k, (ids, z) in enumerate(zip(log.visible, log.readings, strict=True)):
-        heard[k, ids], readings[k, ids] = True, z
-    scored = bool(np.all(np.isfinite(log.truth)))
+    try:
+        run = result_of_log(source)
+    except ValueError as e:  # not an rfnoc run log
+        raise ReplayError(str(e)) from None
+    if run.t.size == 0:
+        raise ReplayError(f"{source}: a run log without samples (its run never started)")
+    sensors = run.scenario.sensors.positions_array()
+    heights = np.broadcast_to(np.asarray(run.scenario.sensing.height, dtype=float), (sensors.shape[0],))
+    scored = bool(np.all(np.isfinite(run.truth)))
     stem, where = source.name.removesuffix(".mcap"), out_dir or source.parent
-    files = {where / f"{stem}.recording.csv": recording_csv(log.t, log.control, readings, heard,
-                                                            log.truth if scored else None),
+    files = {where / f"{stem}.recording.csv": recording_csv(run.t, run.control, run.readings, run.heard,
+                                                            run.truth if scored else None),
              where / f"{stem}.sensors.csv": sensors_csv(sensors, heights)}  # fmt: skip
     if scored:
-        files[where / f"{stem}.measurements.csv"] = measurements_csv(log.truth[:, :2], readings, heard)
+        files[where / f"{stem}.measurements.csv"] = measurements_csv(run.truth[:, :2], run.readings, run.heard)
     taken = [p for p in files if p.exists()]
     if taken and not force:
         raise LogExists(f"{taken[0]} exists")

@@ -79,7 +79,7 @@ def probability_of_bound(f: Field, j: int, d2: float) -> float:
     2e-10, see log_distance.normal_cdf), the quartic's exact."""
     if f.model == LOG_DISTANCE:
         return log_distance.probability_of_bound(mean(f, j, d2), f.sensitivity, 1.0 / f.sigma, f.loss)
-    return detection.probability(f.detection, d2, f.range_, f.range2, f.width, f.miss)
+    return probability(f, j, d2)
 
 
 @inlined
