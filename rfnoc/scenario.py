@@ -600,7 +600,7 @@ def _suggest(path: list[str], data: Any) -> str:
     close = difflib.get_close_matches(path[-1], names, n=1)
     if close and close[0] != path[-1]:
         return f"; did you mean '{close[0]}'?"
-    if isinstance(node, dict) and "type" in node:
+    if len(path) > 1 and isinstance(node, dict) and "type" in node:
         return f"; a {path[-2]} of type '{node['type']}' takes: {', '.join(names)}"
     return f"; expected one of: {', '.join(names)}"
 

@@ -3,12 +3,19 @@ import tempfile
 from pathlib import Path
 
 import pytest
+from hypothesis import settings
 
 # The plan cache of the tests (and of the processes they start) is their own, not the user's.
 os.environ["RFNOC_CACHE_DIR"] = tempfile.mkdtemp(prefix="rfnoc-test-cache-")
 
 from rfnoc.experiment import Prepared, prepare
 from rfnoc.scenario import Scenario, load_scenario
+
+# Property tests draw the same examples on every run, so a CI run cannot fail on a draw that the run
+# before did not make; HYPOTHESIS_PROFILE=explore draws new ones (and many more) to search for bugs.
+settings.register_profile("default", derandomize=True)
+settings.register_profile("explore", derandomize=False, max_examples=2000)
+settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "default"))
 
 ROOT = Path(__file__).resolve().parent.parent
 CONFIGS = ROOT / "configs"

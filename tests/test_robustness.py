@@ -8,7 +8,7 @@ import sys
 import numpy as np
 import pytest
 import yaml
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 from mcap.reader import make_reader
 from typer.testing import CliRunner
@@ -185,7 +185,7 @@ PAPER = scenario_dict()
 PATHS = list(paths_of(PAPER))
 
 
-@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=3 * settings.default.max_examples, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(st.lists(st.tuples(st.sampled_from(PATHS), VALUES, st.booleans()), min_size=1, max_size=4))
 def test_mutated_scenarios_give_a_scenario_or_a_scenario_error(mutations):
     data = json.loads(json.dumps(PAPER))
@@ -204,8 +204,9 @@ def test_mutated_scenarios_give_a_scenario_or_a_scenario_error(mutations):
         assert str(e).startswith("fuzz.yaml") and "\n" not in e.message
 
 
-@settings(max_examples=200, deadline=None)
+@settings(max_examples=2 * settings.default.max_examples, deadline=None)
 @given(st.one_of(VALUES, st.text(max_size=200)))
+@example({"type": None})  # found in CI: a top-level 'type' key was taken for a tagged union's
 def test_random_documents_give_a_scenario_error(doc):
     text = doc if isinstance(doc, str) else yaml.safe_dump(doc)
     try:
@@ -216,7 +217,11 @@ def test_random_documents_give_a_scenario_error(doc):
         pass  # load_scenario turns these into ScenarioError: tested on its own below
 
 
-@settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(
+    max_examples=settings.default.max_examples,
+    deadline=None,
+    suppress_health_check=[HealthCheck.function_scoped_fixture],
+)
 @given(st.binary(max_size=300))
 def test_random_bytes_as_a_file_give_a_scenario_error(tmp_path, data):
     path = tmp_path / "fuzz.yaml"
