@@ -1,7 +1,7 @@
 """The engine's throughput with the log-distance model against the quartic (the issue's target, 1.5x,
-is not met: 3.35x measured, see the README's "Sensing models").
+is not met: 2.64x measured, see the README's "Sensing models").
 
-    python benchmarks/bench_radio.py [--runs 1000] [--repeat 3]
+    python benchmarks/bench_radio.py [--runs 1000] [--repeat 5]
 
 Paper scenario, EKF, metrics only, one process; the log-distance radio has the paper's emergent
 range (4 m: rss_at_ref -40 dBm, n 2.5, sensitivity -55 dBm, 3 dB shadowing). Not a test.
@@ -35,16 +35,18 @@ VARIANTS = {
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--runs", type=int, default=1000)
-    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--repeat", type=int, default=5)
     a = ap.parse_args()
     base = rfnoc.load(ROOT / "configs" / "paper.yaml")
     seeds = [np.random.SeedSequence([1, r]) for r in range(a.runs)]
-    rates = {}
-    for name, changes in VARIANTS.items():
-        p = prepare(base.override(changes) if changes else base)
+    prepared = {name: prepare(base.override(changes) if changes else base) for name, changes in VARIANTS.items()}
+    for p in prepared.values():
         simulate(p.model, p.plan, p.start, seeds[:2])  # compile or load the kernel
-        best = min(_timed(lambda p=p: simulate(p.model, p.plan, p.start, seeds)) for _ in range(a.repeat))
-        rates[name] = a.runs / best
+    best = dict.fromkeys(prepared, np.inf)
+    for _ in range(a.repeat):  # the variants in turn, so that a slow spell of the machine hits them all
+        for name, p in prepared.items():
+            best[name] = min(best[name], _timed(lambda p=p: simulate(p.model, p.plan, p.start, seeds)))
+    rates = {name: a.runs / t for name, t in best.items()}
     quartic = rates["quartic (the paper's)"]
     print(f"{'':70s} runs/s   x quartic")
     for name, rate in rates.items():

@@ -24,17 +24,19 @@ def scenario(**changes):
     return rfnoc.load(CONFIGS / "paper.yaml", {**RADIO, **{k.replace("__", "."): v for k, v in changes.items()}})
 
 
-def field(pl, sx, sy):
-    return sensing.Field(sx, sy, sensing.LOG_DISTANCE, 4.0, 16.0, 0.0, 0, 0.0, 0.0, pl.rss_at_ref, 5 * pl.exponent,
-                         pl.ref_distance**2, pl.shadowing_std, pl.sensitivity, pl.packet_loss, pl.heights**2,
-                         pl.offsets)  # fmt: skip
+def field(sc, sx, sy):
+    """The kernel's Field of a scenario's radio (rfnoc.engine._sensing's parameters), at sensors (sx, sy)."""
+    from rfnoc.engine import _sensing
+
+    params = _sensing(K, sc.model())[6]
+    return K.kernel.field(sx, sy, sensing.LOG_DISTANCE, 4.0, 1.0, 0, 0.0, 0.0, params)
 
 
 def test_mean_slope_and_detection_probability_are_the_closed_forms():
     sc = scenario(sensing__height=[1.5] * 25, sensing__offsets=list(np.linspace(-2, 2, 25)), sensing__packet_loss=0.1)
     pl = sc.path_loss()
     sx, sy = np.zeros(25), np.zeros(25)
-    f = field(pl, sx, sy)
+    f = field(sc, sx, sy)
     for j, (x, y) in enumerate([(1.0, 0.5), (3.0, -2.0), (0.2, 0.1)]):
         d2 = x * x + y * y
         D = math.sqrt(d2 + 1.5**2)
@@ -50,6 +52,8 @@ def test_mean_slope_and_detection_probability_are_the_closed_forms():
         # censoring: a heard packet's state adds nothing to its reading; a miss is 1 - P_d
         assert sensing.log_heard_state(f, j, d2, True) == 0.0
         assert sensing.log_heard_state(f, j, d2, False) == pytest.approx(math.log(1 - p), rel=1e-12)
+    f2 = field(scenario(sensing__ref_distance=2.0), sx, sy)  # rss_at_ref is at 2 m
+    assert sensing.mean(f2, 0, 9.0) == pytest.approx(-40.0 - 25.0 * math.log10(3.0 / 2.0), rel=1e-13)
     # the 50 % distance: the mean equals the sensitivity there
     r, e = sensing.rim(f, 0)
     assert sensing.mean(f, 0, r * r) == pytest.approx(-55.0, abs=1e-9)

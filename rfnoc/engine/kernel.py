@@ -156,8 +156,10 @@ def field(sx, sy, model, range_, peak, det_kind, width, miss, pl):
     offsets [S], correlation distance, quantization, unknown offsets' std) (log_distance)."""
     range2 = range_ * range_
     rss, n5, d0sq, sigma, sensitivity, loss, h2, offset = pl[0], pl[1], pl[2], pl[3], pl[4], pl[5], pl[6], pl[7]
-    return Field(sx, sy, model, range_, range2, peak / (range2 * range2), det_kind, width, miss, rss, n5, d0sq, sigma,
-                 sensitivity, loss, h2, offset)  # fmt: skip
+    a = n5 / log_distance.LN10
+    level = rss + offset + a * math.log(d0sq)
+    return Field(sx, sy, model, range_, range2, peak / (range2 * range2), det_kind, width, miss, a, sigma,
+                 sensitivity, loss, h2, level)  # fmt: skip
 
 
 @inlined
@@ -191,13 +193,12 @@ def run(states, i, kind, est, sens, ctrl, range_, peak, motion, plan, a_kind, a_
         for j in range(S):
             if offset_std > 0.0:
                 unknown[j] = offset_std * random.standard_normal(sh_st)
-            reach = (f.rss + f.offset[j] + unknown[j] - f.sensitivity + GATE_SIGMAS * f.sigma) / (2.0 * f.n5)
-            gate2[j] = f.d0sq * 10.0 ** (2.0 * reach) - f.h2[j]
+            gate2[j] = math.exp((f.level[j] + unknown[j] - f.sensitivity + GATE_SIGMAS * f.sigma) / f.a) - f.h2[j]
     px, py = t0[0], t0[1]
     u_var = noise.variance(a_kind, a_scale, 2)
     b, m, mp = np.empty(state_size(kind, particles)), np.empty(9), np.empty(9)
     estimator_init(kind, b, x0, P0, est_st)
-    z, work = np.empty(S), np.empty(S)
+    z, work, mu_of = np.empty(S), np.empty(S), np.empty(S)
     heard, heard_ids = np.empty(S, dtype=np.bool_), np.empty(S, dtype=np.int64)
     tx, ty, tth = t0[0], t0[1], t0[2]
     for k in range(N + 1):
@@ -206,6 +207,11 @@ def run(states, i, kind, est, sens, ctrl, range_, peak, motion, plan, a_kind, a_
         j00 = j01 = j11 = 0.0
         moved = math.hypot(tx - px, ty - py)
         px, py = tx, ty
+        if path_loss:  # the mean RSS of every sensor in reach, for its packet and its P_d: a logarithm
+            for j in range(S):  # each, in a loop of their own, where they overlap
+                dx, dy = tx - sx[j], ty - sy[j]
+                d2 = dx * dx + dy * dy
+                mu_of[j] = sensing.mean(f, j, d2) if d2 <= gate2[j] else -np.inf
         for j in range(S):
             dx, dy = tx - sx[j], ty - sy[j]
             d2 = dx * dx + dy * dy
@@ -214,14 +220,17 @@ def run(states, i, kind, est, sens, ctrl, range_, peak, motion, plan, a_kind, a_
                 if d2 > gate2[j]:
                     heard[j], z[j], p = False, 0.0, 0.0
                 else:
-                    rho = math.exp(-since[j] / corr) if corr > 0.0 else 0.0  # since is inf before a first draw
-                    psi[j] = rho * psi[j] + math.sqrt(1.0 - rho * rho) * f.sigma * random.standard_normal(sh_st)
+                    g = random.standard_normal(sh_st)
+                    if corr > 0.0:  # since is inf before a first draw
+                        rho = math.exp(-since[j] / corr)
+                        psi[j] = rho * psi[j] + math.sqrt(1.0 - rho * rho) * f.sigma * g
+                    else:  # white: the same number, without a square root on the way to the packet
+                        psi[j] = f.sigma * g
                     since[j] = 0.0
-                    mu = sensing.mean(f, j, d2)  # once, for the packet and for P_d (a logarithm each)
-                    rss = mu + unknown[j] + psi[j]
+                    rss = mu_of[j] + unknown[j] + psi[j]
                     heard[j] = rss >= f.sensitivity and (f.loss == 0.0 or random.next_double(sh_st) >= f.loss)
                     z[j] = (math.floor(rss / quant + 0.5) * quant if quant > 0.0 else rss) if heard[j] else 0.0
-                    p = log_distance.probability_of_bound(mu, f.sensitivity, inv_sigma, f.loss)
+                    p = log_distance.probability_of_bound(mu_of[j], f.sensitivity, inv_sigma, f.loss)
             elif random_hearing:
                 p = sensing.probability(f, j, d2)
                 heard[j] = p > 0.0 and (p >= 1.0 or random.next_double(det_st) < p)

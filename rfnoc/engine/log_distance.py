@@ -2,7 +2,10 @@
 RSS of sensor j at horizontal squared distance d2, rss + offset_j - 5 n log10((d2 + h_j^2) / d0^2)
 (dBm), the slope factor c of its gradient, d mean / d(x, y) = c (dx, dy) = -10 n / (ln 10 D^2)
 (dx, dy), and the probability that its packet is heard, (1 - loss) Phi((mean - sensitivity) / std).
-The formulas of :class:`rfnoc.core.sensing.PathLoss`."""
+The formulas of :class:`rfnoc.core.sensing.PathLoss`; the mean is computed as level_j - a ln D^2
+(a = 5 n / ln 10, level_j = rss + offset_j + a ln d0^2), one natural logarithm: glibc's log10 is a
+log and more, and the radio takes one per sensor in reach per step.
+"""
 
 from __future__ import annotations
 
@@ -26,13 +29,13 @@ PHI, PDF = ndtr(_Z), np.exp(-0.5 * _Z * _Z) / math.sqrt(2.0 * math.pi)
 
 
 @inlined
-def mean(rss: float, offset: float, n5: float, d0sq: float, h2: float, d2: float) -> float:
-    return rss + offset - n5 * math.log10((d2 + h2) / d0sq)
+def mean(level: float, a: float, h2: float, d2: float) -> float:
+    return level - a * math.log(d2 + h2)
 
 
 @inlined
-def slope(n5: float, h2: float, d2: float) -> float:
-    return -2.0 * n5 / (LN10 * (d2 + h2))
+def slope(a: float, h2: float, d2: float) -> float:
+    return -2.0 * a / (d2 + h2)
 
 
 @inlined

@@ -17,8 +17,12 @@ EPS = 2.220446049250313e-16  # np.finfo(float).eps, numpy's sinc at 0
 
 @inlined
 def wrap_angle(a: float) -> float:
-    """np.mod(a + pi, 2 pi) - pi: Python's % has numpy's sign rule for floats."""
-    return ((a + PI) % TWO_PI) - PI
+    """np.mod(a + pi, 2 pi) - pi: Python's % has numpy's sign rule for floats. An angle already in
+    [-pi, pi) skips the % (np.mod of a value in [0, 2 pi) is that value): numba's is a call."""
+    b = a + PI
+    if 0.0 <= b < TWO_PI:
+        return b - PI
+    return (b % TWO_PI) - PI
 
 
 @inlined

@@ -9,13 +9,15 @@ The same draws as numpy to the bit (tested on millions of draws).
 from __future__ import annotations
 
 import numpy as np
+from llvmlite import ir
+from numba import types
+from numba.extending import intrinsic
 from numba.np.random._constants import fi_double, ki_double, wi_double, ziggurat_nor_inv_r, ziggurat_nor_r
 
 from .jit import inlined
 
 _MASK = (1 << 64) - 1
-MUL_HI, MUL_LO = np.uint64(2549297995355413924), np.uint64(4865540595714422341)  # PCG_DEFAULT_MULTIPLIER_128
-_M32, _S32 = np.uint64(0xFFFFFFFF), np.uint64(32)
+MULTIPLIER = (2549297995355413924 << 64) + 4865540595714422341  # PCG_DEFAULT_MULTIPLIER_128
 _ROT, _63, _64 = np.uint64(58), np.uint64(63), np.uint64(64)
 
 
@@ -25,31 +27,38 @@ def state_of(seed: np.random.SeedSequence) -> tuple[int, int, int, int]:
     return s["state"] >> 64, s["state"] & _MASK, s["inc"] >> 64, s["inc"] & _MASK
 
 
-@inlined
-def _mul64(a, b):
-    """The 128-bit product of two uint64, as (high, low)."""
-    a0, a1 = a & _M32, a >> _S32
-    b0, b1 = b & _M32, b >> _S32
-    p00, p01, p10, p11 = a0 * b0, a0 * b1, a1 * b0, a1 * b1
-    mid = (p00 >> _S32) + (p01 & _M32) + (p10 & _M32)
-    return p11 + (p01 >> _S32) + (p10 >> _S32) + (mid >> _S32), (p00 & _M32) | (mid << _S32)
+@intrinsic
+def _lcg128(typingctx, s_hi, s_lo, i_hi, i_lo):
+    """(state * multiplier + inc) mod 2^128 on (high, low) words, in LLVM's 128-bit integers (numba has
+    none): three multiplies and a carry, where 32-bit halves took six and a dozen shifts and masks."""
+    u64 = types.uint64
+    sig = types.UniTuple(u64, 2)(u64, u64, u64, u64)
+
+    def codegen(context, builder, signature, args):
+        i128, i64 = ir.IntType(128), ir.IntType(64)
+
+        def join(hi, lo):
+            return builder.or_(builder.shl(builder.zext(hi, i128), ir.Constant(i128, 64)), builder.zext(lo, i128))
+
+        s = builder.add(builder.mul(join(args[0], args[1]), ir.Constant(i128, MULTIPLIER)), join(args[2], args[3]))
+        hi = builder.trunc(builder.lshr(s, ir.Constant(i128, 64)), i64)
+        return context.make_tuple(builder, signature.return_type, (hi, builder.trunc(s, i64)))
+
+    return sig, codegen
 
 
 @inlined
 def next_uint64(st):
     """state = state * multiplier + inc (mod 2^128), then the XSL-RR output of the new state."""
-    hi, lo = _mul64(st[1], MUL_LO)
-    hi = hi + st[1] * MUL_HI + st[0] * MUL_LO
-    lo2 = lo + st[3]
-    hi = hi + st[2] + (np.uint64(1) if lo2 < lo else np.uint64(0))
-    st[0], st[1] = hi, lo2
-    x, rot = hi ^ lo2, hi >> _ROT
+    hi, lo = _lcg128(st[0], st[1], st[2], st[3])
+    st[0], st[1] = hi, lo
+    x, rot = hi ^ lo, hi >> _ROT
     return (x >> rot) | (x << ((_64 - rot) & _63))
 
 
 @inlined
 def next_double(st):
-    return float(next_uint64(st) >> np.uint64(11)) * (1.0 / 9007199254740992.0)
+    return float(np.int64(next_uint64(st) >> np.uint64(11))) * (1.0 / 9007199254740992.0)  # signed: one instruction
 
 
 @inlined
@@ -61,7 +70,7 @@ def standard_normal(st):
         r >>= 8
         sign = r & 0x1
         rabs = (r >> 1) & 0x000FFFFFFFFFFFFF
-        x = rabs * wi_double[idx]
+        x = np.int64(rabs) * wi_double[idx]  # rabs < 2^52: exact as a signed integer, converted in one instruction
         if sign & 0x1:
             x = -x
         if rabs < ki_double[idx]:

@@ -33,14 +33,12 @@ class Field(NamedTuple):
     detection: int
     width: float
     miss: float
-    rss: float = 0.0
-    n5: float = 0.0  # 5 n: the mean is rss + offset - 5 n log10(D^2 / d0^2)
-    d0sq: float = 1.0
+    a: float = 0.0  # 5 n / ln 10: the mean is level_j - a ln(d2 + h_j^2) (log_distance.mean)
     sigma: float = 1.0  # shadowing std, dB
     sensitivity: float = 0.0
     loss: float = 0.0
     h2: np.ndarray = _EMPTY
-    offset: np.ndarray = _EMPTY
+    level: np.ndarray = _EMPTY  # rss + offset_j (the known one) + a ln d0^2
 
 
 @inlined
@@ -53,7 +51,7 @@ def heard(kind: int, d2: float, range2: float) -> bool:
 def mean(f: Field, j: int, d2: float) -> float:
     """The mean reading of sensor j at squared distance d2."""
     if f.model == LOG_DISTANCE:
-        return log_distance.mean(f.rss, f.offset[j], f.n5, f.d0sq, f.h2[j], d2)
+        return log_distance.mean(f.level[j], f.a, f.h2[j], d2)
     return quartic.mean(d2, f.range2, f.k)
 
 
@@ -61,7 +59,7 @@ def mean(f: Field, j: int, d2: float) -> float:
 def slope(f: Field, j: int, d2: float) -> float:
     """c in d mean / d(x, y) = c (x - x_j, y - y_j)."""
     if f.model == LOG_DISTANCE:
-        return log_distance.slope(f.n5, f.h2[j], d2)
+        return log_distance.slope(f.a, f.h2[j], d2)
     return quartic.slope(d2, f.range2, f.k)
 
 
@@ -97,10 +95,10 @@ def log_heard_state(f: Field, j: int, d2: float, heard: bool) -> float:
 @inlined
 def rim(f: Field, j: int) -> tuple[float, float]:
     """log_distance: sensor j's horizontal 50 % distance r and the width e of the probit in distance
-    its edge is, Phi((r - d) / e), linearised at the rim (log10 D about D50, D about d = r)."""
-    d50 = math.sqrt(f.d0sq) * 10.0 ** ((f.rss + f.offset[j] - f.sensitivity) / (2.0 * f.n5))
-    r2 = d50 * d50 - f.h2[j]
+    its edge is, Phi((r - d) / e), linearised at the rim (ln D about D50, D about d = r)."""
+    d50sq = math.exp((f.level[j] - f.sensitivity) / f.a)
+    r2 = d50sq - f.h2[j]
     if r2 <= 0.0:
         return 0.0, 0.0
     r = math.sqrt(r2)
-    return r, f.sigma * log_distance.LN10 * d50 / (2.0 * f.n5) * (d50 / r)
+    return r, f.sigma * d50sq / (2.0 * f.a * r)
