@@ -414,7 +414,7 @@ def calibrate_command(
         if figure is not None:
             from . import figures
 
-            plot.mkdir(parents=True, exist_ok=True)  # type: ignore[union-attr]
+            figure.parent.mkdir(parents=True, exist_ok=True)
             listing.print(str(figures.save(figures.calibration_figure(cal), figure)), highlight=False)
     except ImportError as e:
         fail(str(e))

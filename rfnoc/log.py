@@ -342,9 +342,8 @@ def read_run(path: str | Path) -> RunLog:
 
     est, gain, ctrl, prior = cols["/estimate"], cols["/gain"], cols["/control"], cols["/prior"]
     samples = len(est)
-    u_nominal = np.array([[r["uR"], r["uL"]] for r in cols["/nominal"]], dtype=float).reshape(-1, 2)
-    if not cols["/nominal"]:
-        u_nominal = np.full((samples, 2), np.nan)
+    u_nominal = (np.array([[r["uR"], r["uL"]] for r in cols["/nominal"]], dtype=float).reshape(-1, 2)
+                 if cols["/nominal"] else np.full((samples, 2), np.nan))  # fmt: skip
 
     def pose(rows: list[dict[str, Any]], topic: str = "") -> Array:
         if topic in PLAN_TOPICS and not rows:  # a replayed recording: no plan, maybe no truth
