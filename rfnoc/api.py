@@ -18,23 +18,39 @@ import json
 import os
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .calibration import Calibration
+from . import checks
 from .experiment import RunResult, prepare, repetition_stream, run_logged, simulate_run
 from .provenance import provenance
 from .scenario import Scenario, load_scenario
 from .sweeps import Axis, Point, SweepDefinition, SweepError, aggregate, expand, plan_sweep, read_results
+
+if TYPE_CHECKING:  # calibration needs scipy.optimize and scipy.stats: loaded only when used
+    from .calibration import Calibration
 
 Progress = Callable[[int, int, Path], None]  # (runs done, runs in the sweep, its directory)
 
 
 def load(path: str | Path, overrides: Mapping[str, Any] | None = None) -> Scenario:
     """A scenario file, with dotted-path ``overrides`` (``{"sensing.range": 3.0}``) re-validated."""
-    scenario = load_scenario(path)
-    return scenario.override(overrides) if overrides else scenario
+    changes = checks.mapping(overrides, "overrides")
+    scenario = load_scenario(checks.path(path, "path"))
+    return scenario.override(changes) if changes else scenario
+
+
+def _scenario(value: Any, name: str = "scenario") -> Scenario:
+    if isinstance(value, Scenario):
+        return value
+    how = ""
+    if isinstance(value, (str, os.PathLike)):
+        how = "a file name: rfnoc.load(path) reads it"
+    elif isinstance(value, Mapping):
+        how = "a mapping: rfnoc.scenario.validate_data(d) validates it"
+    raise TypeError(f"{name} must be a Scenario (from rfnoc.load), not {type(value).__name__}"
+                    f"{' (' + how + ')' if how else ''}")  # fmt: skip
 
 
 def run(
@@ -52,22 +68,24 @@ def run(
     cannot be solved."""
     from .experiment import log_name
 
-    if overrides:
-        scenario = scenario.override(overrides)
+    scenario, changes = _scenario(scenario), checks.mapping(overrides, "overrides")
+    seed, rep = checks.optional_integer(seed, "seed"), checks.optional_integer(rep, "rep")
+    out, force, viz = checks.optional_path(out, "out"), checks.flag(force, "force"), checks.flag(viz, "viz")
+    if changes:
+        scenario = scenario.override(changes)
     seed = scenario.seed if seed is None else seed
-    if seed < 0:
-        raise ValueError(f"the seed must be a non-negative integer (got {seed})")
     p = prepare(scenario, cache=True)
     if rep is None:
         stream, record = np.random.SeedSequence(seed), {"seed": str(seed)}
     else:
         stream, record = repetition_stream(seed, rep)
-    if overrides:
-        record["overrides"] = json.dumps(dict(overrides))
+    if changes:
+        record["overrides"] = json.dumps(changes)
     if out is None:
         return simulate_run(p, stream)
-    path = Path(out)
+    path = out
     if path.suffix != ".mcap":
+        checks.output_directory(path, "out")
         path.mkdir(parents=True, exist_ok=True)
         path = path / log_name(scenario, seed, rep)
     return run_logged(p, stream, record, path, scenario_file, force, viz, provenance())
@@ -77,7 +95,7 @@ def read_log(path: str | Path) -> RunResult:
     """A run log read back as the :class:`RunResult` of :func:`run` (the same arrays, to the bit)."""
     from .experiment import result_of_log
 
-    return result_of_log(Path(path))
+    return result_of_log(checks.path(path, "path"))
 
 
 def replay(
@@ -94,22 +112,30 @@ def replay(
     estimator of ``scenario`` (a Scenario or a scenario file; ``overrides`` applied to it), from
     ``seed`` (default the scenario's), with the threshold raised to ``sensitivity`` dBm if given.
     Raises ``CsvError`` for a recording that does not fit its format or the scenario."""
-    source = Path(log)
-    if source.suffix.lower() == ".csv":
+    from .log import is_log
+
+    source, changes = checks.path(log, "log"), checks.mapping(overrides, "overrides")
+    out_dir, force = checks.output_directory(out, "out"), checks.flag(force, "force")
+    sensitivity, seed = checks.optional_number(sensitivity, "sensitivity"), checks.optional_integer(seed, "seed")
+    if not is_log(source):  # a recording, whatever its name says (.csv, .txt)
         from .experiment import replay_recording
 
         if scenario is None:
-            raise ValueError(f"{source}: a recording is replayed with a scenario's estimator and model: give scenario")
-        sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
-        if overrides:
-            sc = sc.override(overrides)
-        return replay_recording(source, sc, None if out is None else Path(out), force, sensitivity, seed)
+            raise ValueError(f"{source}: not an MCAP log; a recording (CSV) is replayed with a scenario's estimator "
+                             "and model: give scenario")  # fmt: skip
+        if isinstance(scenario, (str, os.PathLike)):
+            sc = load_scenario(scenario)
+        else:
+            sc = _scenario(scenario)
+        if changes:
+            sc = sc.override(changes)
+        return replay_recording(source, sc, out_dir, force, sensitivity, seed)
     if scenario is not None or sensitivity is not None or seed is not None:
         raise ValueError(f"{source}: a run log is replayed with its own scenario (change it with overrides); "
                          "scenario, sensitivity and seed are for recordings (.csv)")  # fmt: skip
     from .experiment import replay as replay_log
 
-    return replay_log(source, dict(overrides or {}), None if out is None else Path(out), force)
+    return replay_log(source, changes, out_dir, force)
 
 
 def export(log: str | Path, out: str | Path | None = None, force: bool = False) -> list[Path]:
@@ -117,19 +143,22 @@ def export(log: str | Path, out: str | Path | None = None, force: bool = False) 
     (:func:`rfnoc.experiment.export_csv`); returns their paths."""
     from .experiment import export_csv
 
-    return export_csv(Path(log), None if out is None else Path(out), force)
+    return export_csv(checks.path(log, "log"), checks.output_directory(out, "out"), checks.flag(force, "force"))
 
 
 def calibrate(
     measurements: str | Path, sensors: str | Path, ref_distance: float = 1.0, quantization: float | None = None,
-    offsets: bool = False,
+    offsets: bool = False, *, allow_large: bool = False,
 ) -> Calibration:  # fmt: skip
     """Fit the log-distance and the quartic sensing models to RSS measurements (CSV files, see
     :mod:`rfnoc.recordings`), the readings' rounding ``quantization`` dB (default: detected), with
-    ``offsets`` each sensor's calibration offset too: :class:`rfnoc.calibration.Calibration`."""
+    ``offsets`` each sensor's calibration offset too: :class:`rfnoc.calibration.Calibration`.
+    ``allow_large`` reads files beyond the 256 MiB cap."""
     from .calibration import calibrate as fit
 
-    return fit(Path(measurements), Path(sensors), ref_distance, quantization, offsets)
+    m, s = checks.path(measurements, "measurements"), checks.path(sensors, "sensors")
+    d0, q = checks.number(ref_distance, "ref_distance"), checks.optional_number(quantization, "quantization")
+    return fit(m, s, d0, q, checks.flag(offsets, "offsets"), checks.flag(allow_large, "allow_large"))
 
 
 class Sweep:
@@ -139,13 +168,19 @@ class Sweep:
     swept values typed as they were given (numbers as numbers, lists as lists)."""
 
     def __init__(self, directory: str | Path):
-        self.directory = Path(directory)
+        self.directory = checks.path(directory, "directory")
+        stored = self.directory / "sweep.json"
+        if not self.directory.is_dir():
+            raise SweepError(f"{self.directory}: no such directory")
         try:
-            meta = json.loads((self.directory / "sweep.json").read_text())
-        except (OSError, ValueError) as e:
-            raise SweepError(f"{self.directory}: not a sweep directory ({e})") from None
-        self.definition = SweepDefinition.from_json(meta["definition"])
-        self.provenance: dict[str, str] = meta.get("provenance", {})
+            meta = json.loads(stored.read_text(encoding="utf-8"))
+            self.definition = SweepDefinition.from_json(meta["definition"])
+            self.provenance: dict[str, str] = dict(meta.get("provenance", {}))
+        except OSError as e:
+            raise SweepError(f"{self.directory}: not a sweep directory ({e.strerror or e}: {stored.name})") from None
+        except (ValueError, KeyError, TypeError, AttributeError, IndexError) as e:
+            what = f"no {e}" if isinstance(e, KeyError) else str(e).splitlines()[0]
+            raise SweepError(f"{stored}: not the definition of a sweep ({what})") from None
         self.axes = [a.path for a in self.definition.axes]
 
     def __repr__(self) -> str:
@@ -157,10 +192,13 @@ class Sweep:
 
     @property
     def results(self) -> list[dict[str, Any]]:
+        """The rows of ``results.csv`` (none before the first chunk finished), typed."""
+        if not self.directory.is_dir():
+            raise SweepError(f"{self.directory}: the sweep's directory is gone")
         path = self.directory / "results.csv"
         if not path.exists():
             return []
-        return [_typed(r, self.axes) for r in read_results(path)[0]]
+        return [_typed(r, self.axes, path, k + 2) for k, r in enumerate(read_results(path)[0])]
 
     def aggregate(self) -> list[dict[str, Any]]:
         """Per grid point: runs, failed share, and mean and 95 % t half-width of each aggregated metric
@@ -215,7 +253,8 @@ class Sweep:
 
     def run(self, point: str | int | Mapping[str, Any], rep: int, out: str | Path | None = None) -> RunResult:
         """Rerun one row with its full trace: the same numbers as its row in ``results``."""
-        if not 0 <= rep < self.definition.seeds:
+        rep = checks.integer(rep, "rep")
+        if not rep < self.definition.seeds:
             n = self.definition.seeds
             raise SweepError(f"no repetition {rep}: the sweep has {n}, 0 to {n - 1}")
         return run(self.point(point).scenario, seed=self.definition.root_seed, rep=rep, out=out)
@@ -225,18 +264,25 @@ def _same(a: Any, b: Any) -> bool:
     return bool(a == b) or json.dumps(a) == json.dumps(b)
 
 
-def _typed(row: dict[str, str], axes: Sequence[str]) -> dict[str, Any]:
-    """A results.csv row with its values typed: axes as JSON values, metrics as floats, rep and seed as ints."""
+def _typed(row: dict[str, str], axes: Sequence[str], path: Path, line: int) -> dict[str, Any]:
+    """A results.csv row with its values typed: axes as JSON values, metrics as floats, rep and seed as ints;
+    a cell that is not what its column holds is a SweepError naming the file, line and column."""
     from .core.metrics import METRICS
     from .sweeps import parse_cell
 
     out: dict[str, Any] = dict(row)
-    for a in axes:
-        out[a] = parse_cell(row[a])
-    for k in ("rep", "seed"):
-        out[k] = int(row[k])
-    for m in METRICS:
-        out[m] = float(row[m]) if row[m] != "" else float("nan")
+    column = ""
+    try:
+        for column in axes:
+            out[column] = parse_cell(row[column])
+        for column in ("rep", "seed"):
+            out[column] = int(row[column])
+        for column in METRICS:
+            out[column] = float(row[column]) if row[column] != "" else float("nan")
+    except KeyError:
+        raise SweepError(f"{path}: no column {column!r}: not the results table of this sweep") from None
+    except ValueError:
+        raise SweepError(f"{path}:{line}: column {column!r}: {row[column]!r} is not a number") from None
     return out
 
 
@@ -273,12 +319,16 @@ def sweep(
     KeyboardInterrupt propagates."""
     from . import budget, executors
     from .engine import needs_compile, warm_up
-    from .sweeps import finish_sweep
+    from .sweeps import LOG_POLICIES, finish_sweep
 
-    workers = workers or os.cpu_count() or 1
-    if executor not in ("local", "dask"):
-        raise SweepError(f"the executor must be local or dask, not {executor!r}")
-    grid = [Axis(path, tuple(values)) for path, values in axes.items()]
+    scenario, seeds = _scenario(scenario), checks.integer(seeds, "seeds", 1)
+    workers = checks.optional_integer(workers, "workers", 1) or os.cpu_count() or 1
+    out, seed, chunk = checks.output_directory(out, "out"), checks.optional_integer(seed, "seed"), \
+        checks.optional_integer(chunk, "chunk", 1)  # fmt: skip
+    logs, executor = checks.choice(logs, "logs", LOG_POLICIES), checks.choice(executor, "executor", ("local", "dask"))
+    for name, value in (("resume", resume), ("viz", viz), ("allow_large", allow_large)):
+        checks.flag(value, name)
+    grid = [Axis(p, checks.values(v, f"axes[{p!r}]")) for p, v in checks.mapping(axes, "axes").items()]
     if executor == "local" and workers > 1:
         runs = int(np.prod([len(a.values) for a in grid])) * seeds
         pf_swept = any(a.path == "estimator.kind" and "pf" in a.values for a in grid)

@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
@@ -10,8 +11,9 @@ from typing import Any, Literal
 import numpy as np
 import yaml
 
-from .core.calibration import LogDistanceFit, QuarticFit, fit_log_distance, fit_quartic
-from .recordings import CsvError, Sensors, read_measurements, read_sensors
+from .core.calibration import CalibrationError, LogDistanceFit, QuarticFit, fit_log_distance, fit_quartic
+from .files import write_file
+from .recordings import CsvError, Sensors, read_measurements, read_sensors, to_unit
 
 
 @dataclass(frozen=True)
@@ -21,12 +23,14 @@ class Calibration:
 
     measurements: Path
     sensors: Sensors
-    log_distance: LogDistanceFit
+    log_distance: LogDistanceFit | None  # None: readings in mW with no dBm value (see notes)
     quartic: QuarticFit
     distance: np.ndarray
     horizontal: np.ndarray
-    rss: np.ndarray
-    measured: np.ndarray  # [S] bool: the sensors with a column in the measurements
+    rss: np.ndarray  # dBm (mW when log_distance is None: readings in mW that have no dBm value)
+    measured: np.ndarray  # [S] bool: the sensors with a column in the measurements, heard at least once
+    unit: str = "dBm"  # of the readings in the measurements file
+    notes: tuple[str, ...] = ()  # what the fit left out or could not do, for the table
 
     def heights(self) -> float | list[float]:
         h = [round(float(v), 6) for v in self.sensors.heights]
@@ -38,6 +42,8 @@ class Calibration:
             q = self.quartic
             return {"model": "quartic", "peak": _g(q.peak), "range": _g(q.range)}
         f = self.log_distance
+        if f is None:
+            raise CalibrationError(f"{self.measurements}: {' '.join(self.notes)}; only the quartic was fitted")
         block = {"model": "log_distance", "rss_at_ref": _g(f.rss_at_ref), "ref_distance": _g(f.ref_distance),
                  "exponent": _g(f.exponent), "shadowing_std": _g(f.shadowing_std),
                  "sensitivity": _g(f.sensitivity), "packet_loss": _g(f.packet_loss)}  # fmt: skip
@@ -51,7 +57,7 @@ class Calibration:
 
     def sensor_offsets(self) -> np.ndarray:
         """The fitted offset of each sensor of the sensors file (0 where none was fitted)."""
-        o = self.log_distance.offsets
+        o = None if self.log_distance is None else self.log_distance.offsets
         return np.zeros(len(self.sensors.ids)) if o is None else np.pad(o, (0, len(self.sensors.ids) - len(o)))
 
     def reading_offsets(self) -> np.ndarray:
@@ -66,20 +72,37 @@ class Calibration:
             doc["noise"] = {"measurement": {"model": "gaussian", "mean": 0.0, "std": _g(self.quartic.residual_std)}}
         doc["sensors"] = {"positions": [[_g(x), _g(y)] for x, y in self.sensors.positions]}
         order = ", ".join(f"{i} = rss_{j}" for j, i in enumerate(self.sensors.ids))
-        head = (f"# rfnoc calibrate {self.measurements.name}: {model} fitted to {self.log_distance.heard:,} readings "
-                f"heard and {self.log_distance.missed:,} missed.\n# Sensors in the order of the sensors file "
+        head = (f"# rfnoc calibrate {self.measurements.name}: {model} fitted to {self.heard:,} readings "
+                f"heard and {self.missed:,} missed.\n# Sensors in the order of the sensors file "
                 f"(a recording names them by index: {order}).\n")  # fmt: skip
         return head + yaml.safe_dump(doc, sort_keys=False)
 
+    def write_block(self, path: Path, model: Literal["log_distance", "quartic"] = "log_distance",
+                    force: bool = False) -> Path:  # fmt: skip
+        """Write :meth:`scenario_yaml` to ``path`` atomically (:func:`rfnoc.files.write_file`)."""
+        return write_file(path, self.scenario_yaml(model), force)
+
+    @property
+    def heard(self) -> int:
+        return int(np.isfinite(self.rss).sum())
+
+    @property
+    def missed(self) -> int:
+        return int(self.rss.size - self.heard)
+
     def to_json(self) -> dict[str, Any]:
         f, q = self.log_distance, self.quartic
+        fit = None if f is None else {
+            **self.sensing_block(), "stderr": f.stderr, "heard": f.heard, "missed": f.missed,
+            "misses_lost": f.misses_lost, "misses_censored": f.misses_censored, "explains_misses": f.explains_misses,
+            "residual_std": f.residual_std, "ks_pvalue": f.ks_pvalue, "log_likelihood": f.log_likelihood,
+            "offsets_fitted": f.offsets is not None,
+        }  # fmt: skip
         return {
             "measurements": str(self.measurements),
-            "log_distance": {**self.sensing_block(), "stderr": f.stderr, "heard": f.heard, "missed": f.missed,
-                             "misses_lost": f.misses_lost, "misses_censored": f.misses_censored,
-                             "explains_misses": f.explains_misses, "residual_std": f.residual_std,
-                             "ks_pvalue": f.ks_pvalue, "log_likelihood": f.log_likelihood,
-                             "offsets_fitted": f.offsets is not None},
+            "unit": self.unit,
+            "notes": list(self.notes),
+            "log_distance": fit,
             "quartic": {**self.sensing_block("quartic"), "residual_std": q.residual_std, "unit": "mW",
                         "heard_beyond": q.heard_beyond, "missed_within": q.missed_within},
         }  # fmt: skip
@@ -101,19 +124,33 @@ def rounding_step(z: np.ndarray) -> float:
     return round(step, 9) if np.allclose(units, np.round(units), atol=1e-6) else 0.0
 
 
+MAX_QUANTIZATION = 20.0  # dB; radios round to 1 or 2 dB, a step beyond this is a wrong number
+
+
 def calibrate(
     measurements: Path, sensors: Path, ref_distance: float = 1.0, quantization: float | None = None,
-    offsets: bool = False,
+    offsets: bool = False, allow_large: bool = False,
 ) -> Calibration:  # fmt: skip
-    """Read the measurements and the sensors, match the ``rss_<id>`` columns to the sensors' ids and
-    fit both models, the log-distance one with the readings' rounding (``quantization`` dB; default:
-    :func:`rounding_step` of the readings) and, with ``offsets``, each sensor's calibration offset.
-    Raises :class:`CsvError` for files that do not fit their format or each other, ``ValueError``
-    for data too thin to fit."""
-    m, s = read_measurements(measurements), read_sensors(sensors)
+    """Read the measurements and the sensors, match the reading columns to the sensors' ids and fit both
+    models: the quartic in mW, the log-distance one in dBm with the readings' rounding (``quantization``
+    dB; default: :func:`rounding_step` of the readings) and, with ``offsets``, each sensor's calibration
+    offset. Readings in mW (a simulated quartic's, ``mw_<id>``) are converted to dBm for the log-distance
+    fit when all are positive; otherwise that fit is not made (``log_distance`` is None, ``notes`` says
+    why). A sensor never heard is left out of the fits, with a note. Raises :class:`CsvError` for files
+    that do not fit their format or each other, :class:`CalibrationError` for a fit that is no result
+    (a parameter on a bound, a flat likelihood, values outside the scenario schema's limits)."""
+    if not (isinstance(ref_distance, (int, float)) and math.isfinite(ref_distance) and ref_distance > 0):
+        raise ValueError(f"ref_distance must be a finite distance above 0 m, not {ref_distance!r}")
+    if quantization is not None and not (
+        isinstance(quantization, (int, float)) and 0 <= quantization <= MAX_QUANTIZATION
+    ):
+        raise ValueError(f"quantization must be 0 (not rounded) or a step of at most {MAX_QUANTIZATION:g} dB, "
+                         f"not {quantization!r}")  # fmt: skip
+    m, s = read_measurements(measurements, allow_large), read_sensors(sensors, allow_large)
+    prefix = "rss_" if m.unit == "dBm" else "mw_"
     unknown = [i for i in m.ids if i not in s.ids]
     if unknown:
-        raise CsvError(f"{measurements}: column(s) {', '.join('rss_' + i for i in unknown)} name no sensor of "
+        raise CsvError(f"{measurements}: column(s) {', '.join(prefix + i for i in unknown)} name no sensor of "
                        f"{sensors} (its ids: {', '.join(s.ids)})")  # fmt: skip
     rss = np.full((m.position.shape[0], len(s.ids)), np.nan)
     for col, i in enumerate(m.ids):
@@ -123,12 +160,49 @@ def calibrate(
     distance = np.sqrt(horizontal**2 + s.heights**2)
     measured = np.zeros(len(s.ids), dtype=bool)
     measured[[s.ids.index(i) for i in m.ids]] = True  # a sensor without a column was not listened to
+    notes = []
+    never = [j for j in np.flatnonzero(measured) if not np.isfinite(rss[:, j]).any()]
+    if never:  # its misses would be put down to packet loss or censoring everywhere
+        measured[never] = False
+        notes.append(f"sensor(s) {', '.join(s.ids[j] for j in never)} never heard in {rss.shape[0]:,} readings: left "
+                     "out of the fits (switched off, or out of reach everywhere?)")  # fmt: skip
+    if not measured.any():
+        raise CalibrationError(f"{measurements}: no sensor was ever heard: nothing to fit")
+    where = str(measurements)
+    power = to_unit(rss, m.unit, "mW", where)
     try:
-        step = rounding_step(rss) if quantization is None else quantization
-        index = np.broadcast_to(np.arange(len(s.ids)), rss.shape)[:, measured] if offsets else None
-        ld = fit_log_distance(distance[:, measured], rss[:, measured], ref_distance, step, index)
-        qu = fit_quartic(horizontal[:, measured], rss[:, measured])
-    except ValueError as e:
-        raise ValueError(f"{measurements}: {e}") from None
-    return Calibration(measurements, s, ld, qu, distance[:, measured], horizontal[:, measured], rss[:, measured],
-                       measured)  # fmt: skip
+        dbm: np.ndarray | None = to_unit(rss, m.unit, "dBm", where)
+    except CsvError as e:
+        dbm = None
+        notes.append(f"log_distance not fitted: {str(e).removeprefix(where + ': ')} (the quartic's readings, in mW)")
+    try:
+        ld = None
+        if dbm is not None:
+            step = rounding_step(dbm) if quantization is None else quantization
+            index = np.broadcast_to(np.arange(len(s.ids)), rss.shape)[:, measured] if offsets else None
+            ld = fit_log_distance(distance[:, measured], dbm[:, measured], ref_distance, step, index)
+        qu = fit_quartic(horizontal[:, measured], power[:, measured])
+        cal = Calibration(measurements, s, ld, qu, distance[:, measured], horizontal[:, measured],
+                          (dbm if dbm is not None else power)[:, measured], measured, m.unit, tuple(notes))  # fmt: skip
+        for model in ("log_distance", "quartic") if ld is not None else ("quartic",):
+            _check_schema(cal.sensing_block(model))
+    except CalibrationError as e:
+        raise CalibrationError(f"{measurements}: {e}") from None
+    return cal
+
+
+def _check_schema(block: dict[str, Any]) -> None:
+    """A fitted block the scenario schema refuses is no result (e.g. a negative exponent from three readings)."""
+    from pydantic import ValidationError
+
+    from .scenario import SensingConfig
+
+    try:
+        SensingConfig.model_validate(block)
+    except ValidationError as e:
+        err = e.errors()[0]
+        field = ".".join(str(p) for p in err["loc"]) or "the block"
+        value = block.get(str(err["loc"][0]), "") if err["loc"] else ""
+        raise CalibrationError(
+            f"the fitted {block['model']} {field} {value} is outside the scenario's limits ({err['msg']}): not a result"
+        ) from None

@@ -7,6 +7,7 @@ import importlib
 import json
 import math
 import signal
+import stat
 import statistics
 import sys
 import threading
@@ -25,10 +26,11 @@ from .budget import TooLarge
 from .core.metrics import METRICS, UNITS
 from .core.riccati import RiccatiFailure
 from .experiment import RunResult, prepare, write_failed_run
+from .files import DiskFull, FileExists, UnsafeTarget, destination, disk_full
 from .log import LogExists
 from .scenario import ScenarioError, read_scenario, yaml_load
 from .stats import AGGREGATED, RANGE_PATH
-from .sweeps import Axis, DiskFull, SweepError, disk_full
+from .sweeps import Axis, SweepError
 from .sweeps.grid import MAX_AXIS_VALUES
 
 USER_HELP = """A differential-drive robot tracks a planned trajectory while it estimates its pose from the
@@ -132,45 +134,63 @@ def parse_range(text: str) -> Axis:
         n = int(math.floor((stop - start) / step + 1e-9)) + 1
         values = [float(f"{start + i * step:.12g}") for i in range(n)]
     else:
-        values = [_number(v) for v in split_values(text)]
+        values = [_number(v) for v in split_values(text, f"--range {text!r}")]
     return Axis(RANGE_PATH, tuple(values))
 
 
-def split_values(text: str) -> list[str]:
-    """Split on commas outside brackets, so ``[1,2],[3,4]`` gives two values."""
-    out, depth, cur = [], 0, ""
+def split_values(text: str, where: str = "") -> list[str]:
+    """Split on commas outside brackets and quotes, so ``[1,2],[3,4]`` gives two values and ``"a,b"`` one."""
+    out, depth, quote, cur = [], 0, "", ""
     for ch in text:
-        depth += ch in "[{"
-        depth -= ch in "]}"
-        if ch == "," and depth == 0:
+        if quote:
+            quote = "" if ch == quote else quote
+        elif ch in "'\"" and not cur.strip():  # a quoted value, as YAML reads one (robot's is plain)
+            quote = ch
+        else:
+            depth += ch in "[{"
+            depth -= ch in "]}"
+        if ch == "," and depth == 0 and not quote:
             out.append(cur)
             cur = ""
         else:
             cur += ch
     out.append(cur)
+    where = where or repr(text)
+    if quote:
+        raise SweepError(f"{where}: a quote ({quote}) is not closed")
+    if len(out) == 1 and not out[0].strip():
+        raise SweepError(f"{where}: no value given")
     if any(not v.strip() for v in out):
-        raise SweepError(f"empty value in {text!r}")
+        raise SweepError(f"{where}: an empty value between commas")
     return [v.strip() for v in out]
 
 
 def parse_set(text: str) -> Axis:
-    """``dotted.path=v1,v2,...``; each value is read as YAML (numbers, lists, strings)."""
+    """``dotted.path=v1,v2,...``; each value is read as YAML (numbers, lists, strings), with the guards of
+    a scenario file's YAML (decimal numbers, no alias expansion beyond a file's size)."""
     path, sep, values = text.partition("=")
     if not sep or not path.strip():
         raise SweepError(f"--set {text!r}: write FIELD=V1,V2,... e.g. noise.measurement.std=0.1,0.2")
     try:
-        parsed = tuple(yaml_load(v) for v in split_values(values))
+        parsed = tuple(yaml_load(v) for v in split_values(values, f"--set {text!r}"))
     except yaml.YAMLError as e:
-        raise SweepError(f"--set {text!r}: a value is not valid YAML ({e})") from None
+        problem = getattr(e, "problem", None) or str(e).splitlines()[0]
+        raise SweepError(f"--set {text!r}: a value is not valid YAML ({problem})") from None
     return Axis(path.strip(), parsed)
 
 
-def single_value(text: str) -> tuple[str, Any]:
-    """``--set path=value`` of run: the sweep's syntax, one value."""
-    axis = parse_set(text)
-    if len(axis.values) != 1:
-        raise SweepError(f"--set {text!r}: give one value (a list of values is a sweep: rfnoc sweep --set)")
-    return axis.path, axis.values[0]
+def single_values(texts: list[str] | None) -> dict[str, Any]:
+    """``--set path=value`` of run, replay and validate: the sweep's syntax, one value each, each field once."""
+    changes: dict[str, Any] = {}
+    for text in texts or []:
+        axis = parse_set(text)
+        if len(axis.values) != 1:
+            raise SweepError(f"--set {text!r}: give one value (a list of values is a sweep: rfnoc sweep --set)")
+        if axis.path in changes:
+            raise SweepError(f"--set {axis.path} is given twice ({changes[axis.path]!r} and {axis.values[0]!r}): "
+                             "give each field once")  # fmt: skip
+        changes[axis.path] = axis.values[0]
+    return changes
 
 
 def compile_engine(kinds: Iterable[str] = ("ekf",)) -> None:
@@ -184,6 +204,18 @@ def compile_engine(kinds: Iterable[str] = ("ekf",)) -> None:
             say = f"compiling the engine for the {kind.upper()} once, about a minute (cached in {where})"
             err.print(say, highlight=False)
             engine.warm_up(kind)
+
+
+def input_file(path: Path) -> None:
+    """Refuse (exit 2) an input that is not a file that can be read, saying which of the reasons it is."""
+    try:
+        st = path.stat()
+    except FileNotFoundError:
+        fail(f"{path}: no such file" + (" (a symlink to nothing)" if path.is_symlink() else ""))
+    except OSError as e:  # a symlink loop, a permission
+        fail(f"{path}: cannot be read: {e.strerror or e}")
+    if stat.S_ISDIR(st.st_mode):
+        fail(f"{path}: is a directory, not a file")
 
 
 def _oserror(e: OSError) -> str:
@@ -225,7 +257,7 @@ def run_command(
 
     try:
         base, text = read_scenario(scenario)
-        changes = dict(single_value(t) for t in set_ or [])
+        changes = single_values(set_)
         sc = base.override(changes) if changes else base
         run_seed = sc.seed if seed is None else seed
         if not allow_large:
@@ -267,7 +299,7 @@ def replay_command(
         float | None, typer.Option(help="a recording: raise the threshold to this (dBm), a shorter range")
     ] = None,
     seed: Annotated[
-        int | None, typer.Option(help="a recording: the particle filter's seed \\[default: the scenario's]")
+        int | None, typer.Option(min=0, help="a recording: the particle filter's seed \\[default: the scenario's]")
     ] = None,
     set_: Annotated[
         list[str] | None, typer.Option("--set", help="change the estimator: dotted.path=value (repeatable)")
@@ -284,19 +316,19 @@ def replay_command(
     t, uR, uL or dx, dy, dtheta, rss_0 .. rss_<S-1>, optionally x, y, theta (see the README)."""
     from . import api
     from .experiment import ReplayError
-    from .log import LogCorrupt, read_run
+    from .log import LogCorrupt, is_log, read_run
     from .recordings import CsvError
 
-    recording = source.suffix.lower() == ".csv"
+    input_file(source)
+    recording = not is_log(source)  # by its first bytes, whatever its name (.csv, .txt)
     if recording and scenario is None:
-        fail(f"{source}: a recording is replayed with a scenario's model and estimator: pass --scenario S.yaml")
+        fail(f"{source}: not an MCAP log, so a recording (CSV), which is replayed with a scenario's model and "
+             "estimator: pass --scenario S.yaml")  # fmt: skip
     if not recording and (scenario is not None or sensitivity is not None or seed is not None):
         fail(f"{source}: a log is replayed with its own scenario (change it with --set); --scenario, --sensitivity "
              "and --seed are for recordings (.csv)")  # fmt: skip
-    if not source.is_file():
-        fail(f"{source}: no such file")
     try:
-        changes = dict(single_value(t) for t in set_ or [])
+        changes = single_values(set_)
         if recording:
             assert scenario is not None
             from .recordings import read_recording
@@ -346,8 +378,7 @@ def export_command(
     from .experiment import ReplayError
     from .log import LogCorrupt
 
-    if not log.is_file():
-        fail(f"{log}: no such file")
+    input_file(log)
     try:
         paths = api.export(log, out_dir, force)
     except (ReplayError, LogCorrupt) as e:
@@ -362,7 +393,9 @@ def export_command(
 
 @app.command("calibrate")
 def calibrate_command(
-    measurements: Annotated[Path, typer.Argument(help="CSV: x, y (receiver, m) and rss_<id> (dBm; empty: not heard)")],
+    measurements: Annotated[
+        Path, typer.Argument(help="CSV: x, y (receiver, m) and rss_<id> (dBm) or mw_<id> (mW); empty: not heard")
+    ],
     sensors: Annotated[Path, typer.Option(help="CSV: id, x, y[, z] (z: height above the receiver's antenna, m)")],
     out_path: Annotated[
         Path | None, typer.Option("--out", help="write the sensing: block for a scenario to this YAML file")
@@ -376,30 +409,37 @@ def calibrate_command(
     plot: Annotated[Path | None, typer.Option(help="write the goodness-of-fit figure into this directory")] = None,
     format_: Annotated[str, typer.Option("--format", help="table or json (to stdout)")] = "table",
     force: Annotated[bool, typer.Option(help="overwrite existing output files")] = False,
+    allow_large: Annotated[bool, typer.Option(help="read CSV files larger than 256 MiB")] = False,
 ) -> None:
     """Fit the log-distance and the paper's quartic sensing models to RSS measurements.
 
     log_distance by maximum likelihood, its misses explained by packet loss and by censoring below the sensitivity;
     the quartic by least squares in mW. --out writes the sensing: block of a scenario."""
     from . import api
+    from .calibration import MAX_QUANTIZATION
     from .recordings import CsvError
 
     if model not in ("log_distance", "quartic"):
         fail(f"--model must be log_distance or quartic, not {model!r}")
     if format_ not in ("table", "json"):
         fail(f"--format must be table or json, not {format_!r}")
-    if not ref_distance > 0:
-        fail("--ref-distance must be positive")
-    if quantization is not None and not quantization >= 0:
-        fail("--quantization must be 0 (not rounded) or a positive step in dB")
+    if not (math.isfinite(ref_distance) and ref_distance > 0):
+        fail(f"--ref-distance must be a finite distance above 0 m, not {ref_distance:g}")
+    if quantization is not None and not 0 <= quantization <= MAX_QUANTIZATION:
+        fail(f"--quantization must be 0 (not rounded) or a step of at most {MAX_QUANTIZATION:g} dB, "
+             f"not {quantization:g}")  # fmt: skip
     figure = None if plot is None else plot / f"{measurements.stem}-calibration.png"
-    for target in (out_path, figure):
-        if target is not None and target.exists() and not force:
-            fail(f"{target} exists; pass --force to overwrite it")
     try:
-        cal = api.calibrate(measurements, sensors, ref_distance, quantization, offsets)
+        for target in (out_path, figure):
+            if target is not None:
+                destination(target, force)  # refused now, not after the fit
+        cal = api.calibrate(measurements, sensors, ref_distance, quantization, offsets, allow_large=allow_large)
+    except FileExists as e:
+        fail(f"{e}; pass --force to overwrite it")
     except (CsvError, ValueError) as e:
         fail(str(e))
+    if out_path is not None and model == "log_distance" and cal.log_distance is None:
+        fail(f"{measurements}: {' '.join(cal.notes)}: --out can write the quartic's block: pass --model quartic")
     if format_ == "json":
         print(json.dumps(cal.to_json()))
     else:
@@ -407,16 +447,16 @@ def calibrate_command(
     listing = out if format_ == "table" else err
     try:
         if out_path is not None:
-            from .sweeps.store import write_atomic
-
-            write_atomic(out_path, cal.scenario_yaml(model))  # type: ignore[arg-type]
-            listing.print(str(out_path), highlight=False)
+            listing.print(str(cal.write_block(out_path, model, force)), highlight=False)  # type: ignore[arg-type]
         if figure is not None:
             from . import figures
 
-            figure.parent.mkdir(parents=True, exist_ok=True)
-            listing.print(str(figures.save(figures.calibration_figure(cal), figure)), highlight=False)
+            listing.print(str(figures.save(figures.calibration_figure(cal), figure, force)), highlight=False)
     except ImportError as e:
+        fail(str(e))
+    except FileExists as e:
+        fail(f"{e}; pass --force to overwrite it")
+    except UnsafeTarget as e:
         fail(str(e))
     except OSError as e:
         fail(f"cannot write the output: {_oserror(e)}", code=1 if disk_full(e) else 2)
@@ -424,26 +464,31 @@ def calibrate_command(
 
 def calibration_table(cal: Any) -> Table:
     f, q = cal.log_distance, cal.quartic
-    t = Table(title=f"{cal.measurements.name}: {f.heard:,} readings heard, {f.missed:,} missed")
+    unit = "" if cal.unit == "dBm" else f" (readings in {cal.unit})"
+    t = Table(title=f"{cal.measurements.name}: {cal.heard:,} readings heard, {cal.missed:,} missed{unit}",
+              caption="\n".join(f"note: {n}" for n in cal.notes) or None)  # fmt: skip
     for col in ("model", "parameters", "residual std", "misses"):
         t.add_column(col)
-    se = f.stderr
-    t.add_row(
-        "log_distance (MLE)",
-        f"rss_at_ref {f.rss_at_ref:.2f} ± {se['rss_at_ref']:.2f} dBm at {f.ref_distance:g} m, "
-        f"exponent {f.exponent:.3f} ± {se['exponent']:.3f}, shadowing_std {f.shadowing_std:.2f} ± "
-        f"{se['shadowing_std']:.2f} dB, sensitivity {f.sensitivity:.1f} dBm, packet_loss {f.packet_loss:.3f} ± "
-        f"{se['packet_loss']:.3f}"
-        + (f"; readings rounded to {f.quantization:g} dB" if f.quantization > 0 else "")
-        + (
-            ""
-            if f.offsets is None
-            else f"; sensor offsets fitted, std {statistics.pstdev(f.offsets):.2f} dB, "
-            f"{min(f.offsets):+.1f} to {max(f.offsets):+.1f}"
-        ),
-        f"{f.residual_std:.2f} dB (heard); KS p {f.ks_pvalue:.2g}",
-        f"{f.explains_misses}: {f.misses_censored:,.0f} censored, {f.misses_lost:,.0f} lost",
-    )
+    if f is None:
+        t.add_row("log_distance (MLE)", "not fitted (see the note)", "", "")
+    else:
+        se = f.stderr
+        t.add_row(
+            "log_distance (MLE)",
+            f"rss_at_ref {f.rss_at_ref:.2f} ± {se['rss_at_ref']:.2f} dBm at {f.ref_distance:g} m, "
+            f"exponent {f.exponent:.3f} ± {se['exponent']:.3f}, shadowing_std {f.shadowing_std:.2f} ± "
+            f"{se['shadowing_std']:.2f} dB, sensitivity {f.sensitivity:.1f} dBm, packet_loss {f.packet_loss:.3f} ± "
+            f"{se['packet_loss']:.3f}"
+            + (f"; readings rounded to {f.quantization:g} dB" if f.quantization > 0 else "")
+            + (
+                ""
+                if f.offsets is None
+                else f"; sensor offsets fitted, std {statistics.pstdev(f.offsets):.2f} dB, "
+                f"{min(f.offsets):+.1f} to {max(f.offsets):+.1f}"
+            ),
+            f"{f.residual_std:.2f} dB (heard); KS p {f.ks_pvalue:.2g}",
+            f"{f.explains_misses}: {f.misses_censored:,.0f} censored, {f.misses_lost:,.0f} lost",
+        )
     t.add_row(
         "quartic (least squares, mW)",
         f"peak {q.peak:.4g} mW, range {q.range:.2f} m",
@@ -629,6 +674,11 @@ def report_command(
     except (rep.ReportError, OSError, ValueError, KeyError) as e:
         fail(str(e) if isinstance(e, rep.ReportError) else f"cannot read the report's input: {e}")
     for sr in sweep_reports:
+        if not sr.complete:
+            state = f"still running ({sr.running})" if sr.running else "stopped before it finished"
+            hint = "its numbers will change as runs finish" if sr.running else "rfnoc sweep --resume completes it"
+            err.print(f"[yellow]warning:[/] {escape(str(sr.path))}: the sweep is incomplete, {state}: "
+                      f"{sr.progress()}; {hint}", highlight=False)  # fmt: skip
         if sr.torn:
             err.print(f"[yellow]warning:[/] {sr.path / 'results.csv'}: its last line was cut short (a sweep killed "
                       "mid-write?) and is left out; --resume runs it again", highlight=False)  # fmt: skip
@@ -836,14 +886,21 @@ def write_figures(
     kinds = ("sweep", "bound", "consistency")
     targets += [plot / f"{s.path.name}-{kind}.png" for s in sweeps for kind in kinds] if plot else []
     targets += [plot / f"{s.path.name}-paired.png" for s in sweeps if s.paired is not None] if plot else []
-    taken = [t for t in [*targets, *([animate] if animate else [])] if t.exists()]
-    if taken and not force:
+    taken = []
+    for t in [*targets, *([animate] if animate else [])]:
+        try:
+            destination(t, force)
+        except FileExists:
+            taken.append(t)
+        except UnsafeTarget as e:
+            fail(str(e))
+    if taken:
         fail(f"{taken[0]} exists{f' (and {len(taken) - 1} more)' if len(taken) > 1 else ''}; pass --force to overwrite")
     if plot is not None:
         plot.mkdir(parents=True, exist_ok=True)
 
         def save(fig: Any, name: str) -> None:
-            listing.print(str(figures.save(fig, plot / name)), highlight=False)
+            listing.print(str(figures.save(fig, plot / name, force)), highlight=False)
 
         for r in runs:
             log = read_run(r.path)
@@ -863,7 +920,7 @@ def write_figures(
             fail(f"--animate writes a GIF: name the file .gif, not {animate.name!r}")
         if frame_every <= 0:
             fail("--frame-every must be positive")
-        frames = figures.animate(read_run(runs[0].path), animate, seconds_per_frame=frame_every)
+        frames = figures.animate(read_run(runs[0].path), animate, seconds_per_frame=frame_every, force=force)
         listing.print(f"{animate} ({frames} frames)", highlight=False)
 
 
@@ -879,8 +936,7 @@ def recover_command(
     from . import __version__
     from .log import part_stem, recover
 
-    if not part.is_file():
-        fail(f"{part}: no such file")
+    input_file(part)
     target = out_path or part.with_name(f"{part_stem(part)}.recovered.mcap")
     try:
         kept, last, stopped = recover(part, target, __version__, force)
@@ -910,7 +966,7 @@ def validate_command(
     too_large = None
     try:
         sc = read_scenario(scenario)[0]
-        changes = dict(single_value(t) for t in set_ or [])
+        changes = single_values(set_)
         if changes:
             sc = sc.override(changes)
         try:
@@ -944,14 +1000,18 @@ def schema_command() -> None:
 
 def main() -> None:
     signal.signal(signal.SIGINT, _on_sigint)
+    signal.signal(signal.SIGTERM, _on_sigterm)  # every command stops as on Ctrl-C: part files removed, one line
     try:
         app()  # usage errors, Exit and Abort are handled by typer; anything else comes here
-    except KeyboardInterrupt:
-        err.print("interrupted")
-        sys.exit(130)
+    except KeyboardInterrupt as e:
+        terminated = isinstance(e, Terminated)
+        err.print("terminated" if terminated else "interrupted")
+        sys.exit(143 if terminated else 130)
     except SystemExit as e:  # typer turns a Ctrl-C it catches into a silent exit 130: say it
         if e.code == 130 and not _SIGNALLED["said"]:
             err.print("interrupted")
+        if e.code == 1 and type(sys.stdout).__name__ == "PacifyFlushWrapper":
+            sys.exit(0)  # click met a closed pipe (rfnoc report ... | head): the reader had enough, a clean exit
         raise
     except Exception as e:
         if DEBUG:
@@ -959,11 +1019,18 @@ def main() -> None:
         if _SIGNALLED["interrupt"]:  # e.g. an import cut short by Ctrl-C raises ImportError
             err.print("interrupted")
             sys.exit(130)
+        if isinstance(e, (UnsafeTarget, FileExists)):
+            force = "; pass --force to overwrite it" if isinstance(e, FileExists) else ""
+            err.print(f"[bold red]error:[/] {escape(str(e))}{force}", highlight=False)
+            sys.exit(2)
+        if isinstance(e, DiskFull):
+            err.print(f"[bold red]error:[/] {escape(str(e))}", highlight=False)
+            sys.exit(1)
         if isinstance(e, OSError):
             full = "no space left on the device: " if disk_full(e) else ""
-            err.print(f"[bold red]error:[/] {full}{_oserror(e)}",
+            err.print(f"[bold red]error:[/] {full}{escape(_oserror(e))}",
                       highlight=False)  # fmt: skip
             sys.exit(1)
-        err.print(f"[bold red]internal error:[/] {type(e).__name__}: {e} (run with --debug for the traceback)",
-                  highlight=False)  # fmt: skip
+        err.print(f"[bold red]internal error:[/] {type(e).__name__}: {escape(str(e))} (run with --debug for the "
+                  "traceback)", highlight=False)  # fmt: skip
         sys.exit(1)

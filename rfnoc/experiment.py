@@ -18,7 +18,7 @@ from .core.closed_loop import Controller, Estimator, EstimatorStart, Model, Plan
 from .core.metrics import METRICS, StepErrors, initial_spread, summarize
 from .core.nominal import InfeasibleTrajectory, flatness_nominal, tracking_nominal
 from .core.riccati import Gains, nominal_gains
-from .log import Filtered, LogExists, LogWriter, open_log, write_run
+from .log import Filtered, LogWriter, open_log, write_run
 from .scenario import OffsetsConfig, Scenario, ScenarioError
 from .viz import SCHEMAS, Painter, RunView
 from .viz import TOPICS as VIZ_TOPICS
@@ -373,10 +373,10 @@ def replay_recording(
     import hashlib
 
     from .engine import replay as replay_run
-    from .recordings import read_recording
+    from .recordings import CsvError, read_recording, to_unit
 
+    given = scenario.sensing.sensitivity
     if sensitivity is not None:
-        given = scenario.sensing.sensitivity
         if scenario.sensing.model != "log_distance" or given is None:
             raise ReplayError("a raised sensitivity needs a log_distance sensing model (a sensitivity in dBm)")
         if sensitivity < given:
@@ -386,10 +386,18 @@ def replay_recording(
     model = scenario.model()
     S = model.sensing.positions.shape[0]
     rec = read_recording(source, model.robot, S)
-    heard = np.isfinite(rec.readings)
+    z = to_unit(rec.readings, rec.unit, reading_unit(scenario), str(source))
+    if given is not None:  # below the receiver's own threshold nothing can be heard: a wrong scenario or file
+        below = np.isfinite(z) & (z < given - 0.5 * scenario.sensing.quantization - 1e-9)
+        if np.any(below):
+            k, j = (int(v) for v in np.argwhere(below)[0])
+            raise CsvError(f"{source}:{k + 2}: column {'rss_' if rec.unit == 'dBm' else 'mw_'}{j}: "
+                           f"{z[k, j]:g} dBm is below the scenario's sensitivity {given:g} dBm, where nothing is "
+                           "heard: lower sensing.sensitivity, or check the file")  # fmt: skip
+    heard = np.isfinite(z)
     if sensitivity is not None:
-        heard &= np.nan_to_num(rec.readings, nan=-np.inf) >= sensitivity
-    readings = np.where(heard, rec.readings, 0.0)
+        heard &= np.nan_to_num(z, nan=-np.inf) >= sensitivity
+    readings = np.where(heard, z, 0.0)
     N1 = rec.t.size
     truth = rec.truth if rec.truth is not None else np.full((N1, 3), np.nan)
     unplanned = np.full((N1, 3), np.nan)
@@ -427,14 +435,19 @@ def replay_recording(
                      readings, rec.control)  # fmt: skip
 
 
+def reading_unit(scenario: Scenario) -> str:
+    """The unit of a sensing model's readings: the quartic's are a linear power (mW), a radio's dBm."""
+    return "dBm" if scenario.sensing.model == "log_distance" else "mW"
+
+
 def export_csv(source: Path, out_dir: Path | None = None, force: bool = False) -> list[Path]:
     """A run log as the CSV files of a real run (:mod:`rfnoc.recordings`): ``<stem>.recording.csv``
     (t, the applied wheel speeds, the readings heard, the true pose), ``<stem>.measurements.csv``
     (the true positions and the readings) and ``<stem>.sensors.csv`` (id, x, y, z), in ``out_dir``
     (default: beside the log). So ``rfnoc calibrate`` and ``rfnoc replay`` can be checked on a run
     whose model is known."""
+    from .files import destination, write_file
     from .recordings import measurements_csv, recording_csv, sensors_csv
-    from .sweeps.store import write_atomic
 
     try:
         run = result_of_log(source)
@@ -446,15 +459,14 @@ def export_csv(source: Path, out_dir: Path | None = None, force: bool = False) -
     heights = np.broadcast_to(np.asarray(run.scenario.sensing.height, dtype=float), (sensors.shape[0],))
     scored = bool(np.all(np.isfinite(run.truth)))
     stem, where = source.name.removesuffix(".mcap"), out_dir or source.parent
+    unit = reading_unit(run.scenario)
     files = {where / f"{stem}.recording.csv": recording_csv(run.t, run.control, run.readings, run.heard,
-                                                            run.truth if scored else None),
+                                                            run.truth if scored else None, unit),
              where / f"{stem}.sensors.csv": sensors_csv(sensors, heights)}  # fmt: skip
     if scored:
-        files[where / f"{stem}.measurements.csv"] = measurements_csv(run.truth[:, :2], run.readings, run.heard)
-    taken = [p for p in files if p.exists()]
-    if taken and not force:
-        raise LogExists(f"{taken[0]} exists")
-    where.mkdir(parents=True, exist_ok=True)
+        files[where / f"{stem}.measurements.csv"] = measurements_csv(run.truth[:, :2], run.readings, run.heard, unit)
+    for path in files:
+        destination(path, force)  # every target checked before any is written
     for path, text in files.items():
-        write_atomic(path, text)
+        write_file(path, text, force)
     return list(files)

@@ -16,6 +16,7 @@ import numpy as np
 
 from .core.kinematics import wrap_angle
 from .core.metrics import label as metric_label
+from .files import atomic_path
 from .log import RunLog
 from .report import SweepReport
 
@@ -319,11 +320,12 @@ def calibration_figure(cal: Any) -> Figure:
     quartic (in dBm), misses as ticks at the bottom; (b) the share of packets heard per distance bin
     with its 95 % interval against each model's detection probability; (c) the heard readings'
     probability integral transform under the fitted truncated normal against the uniform."""
-    from scipy import stats
 
     from .core.calibration import probability_integral_transform
 
     f, q = cal.log_distance, cal.quartic
+    if f is None:
+        return _quartic_calibration_figure(cal)
     D, offset = cal.distance.ravel(), cal.reading_offsets().ravel()
     z = cal.rss.ravel() - offset  # with fitted offsets: each reading less its sensor's
     heard = np.isfinite(z)
@@ -350,19 +352,7 @@ def calibration_figure(cal: Any) -> Figure:
     a.set_title("(a) readings and the fitted means", fontsize=10)
     a.legend(fontsize=7, loc="upper right")
 
-    edges = np.quantile(D, np.linspace(0, 1, 21))
-    which = np.clip(np.searchsorted(edges, D, side="right") - 1, 0, edges.size - 2)
-    mid, share, low, high = [], [], [], []
-    for i in range(edges.size - 1):
-        inside = which == i
-        n, k = int(inside.sum()), int(heard[inside].sum())
-        if n == 0:
-            continue
-        ci = stats.binomtest(k, n).proportion_ci()
-        mid.append(float(np.median(D[inside])))
-        share.append(k / n)
-        low.append(k / n - ci.low)
-        high.append(ci.high - k / n)
+    mid, share, low, high = _heard_share(D, heard)
     b.errorbar(mid, share, yerr=[low, high], fmt="o", color="0.2", ms=3, capsize=2, label="heard (95 % CI)")
     b.plot(grid, f.detection_probability(grid), color="tab:blue", lw=1.6,
            label=f"log-distance: (1 − {f.packet_loss:.3f}) Φ((μ − s)/σ)")  # fmt: skip
@@ -386,6 +376,53 @@ def calibration_figure(cal: Any) -> Figure:
     return fig
 
 
+def _heard_share(D: np.ndarray, heard: np.ndarray) -> tuple[list[float], ...]:
+    """The share of readings heard in 20 distance bins of equal count: bin medians, shares, and the
+    distances from each share to its 95 % (Clopper-Pearson) interval's ends."""
+    from scipy import stats
+
+    edges = np.quantile(D, np.linspace(0, 1, 21))
+    which = np.clip(np.searchsorted(edges, D, side="right") - 1, 0, edges.size - 2)
+    mid, share, low, high = [], [], [], []
+    for i in range(edges.size - 1):
+        inside = which == i
+        n, k = int(inside.sum()), int(heard[inside].sum())
+        if n == 0:
+            continue
+        ci = stats.binomtest(k, n).proportion_ci()
+        mid.append(float(np.median(D[inside])))
+        share.append(k / n)
+        low.append(k / n - ci.low)
+        high.append(ci.high - k / n)
+    return mid, share, low, high
+
+
+def _quartic_calibration_figure(cal: Any) -> Figure:
+    """Readings in mW that have no dBm value (a quartic run's): (a) the readings and the fitted quartic
+    against the horizontal distance, (b) the share heard against its hard edge."""
+    q, d, z = cal.quartic, cal.horizontal.ravel(), cal.rss.ravel()
+    heard = np.isfinite(z)
+    fig = Figure(figsize=(10, 4.6), layout="constrained")
+    a, b = fig.subplots(1, 2)
+    grid = np.linspace(0.0, d.max(), 300)
+    a.scatter(d[heard], z[heard], s=3, color="0.3", alpha=0.35, lw=0, label="heard")
+    label = f"quartic: peak {q.peak:.3g} mW, range {q.range:.2f} m"
+    a.plot(grid, q.mean(grid), color="tab:orange", lw=1.6, label=label)
+    a.set_xlabel("horizontal distance to the sensor (m)")
+    a.set_ylabel("reading (mW)")
+    a.set_title(f"(a) readings and the fitted quartic (residual std {q.residual_std:.3g} mW)", fontsize=10)
+    a.legend(fontsize=7, loc="upper right")
+    mid, share, low, high = _heard_share(d, heard)
+    b.errorbar(mid, share, yerr=[low, high], fmt="o", color="0.2", ms=3, capsize=2, label="heard (95 % CI)")
+    b.plot(grid, (grid < q.range).astype(float), color="tab:orange", lw=1.2, label="quartic: hard edge")
+    b.set_ylim(-0.03, 1.03)
+    b.set_xlabel("horizontal distance to the sensor (m)")
+    b.set_ylabel("share heard")
+    b.set_title("(b) detection", fontsize=10)
+    b.legend(fontsize=7, loc="lower left")
+    return fig
+
+
 def _ellipse(P: np.ndarray, center: np.ndarray) -> Ellipse:
     """The 2-sigma ellipse of the position block of P."""
     vals, vecs = np.linalg.eigh(P[:2, :2])
@@ -395,7 +432,7 @@ def _ellipse(P: np.ndarray, center: np.ndarray) -> Ellipse:
     return Ellipse(xy, 4 * np.sqrt(vals[1]), 4 * np.sqrt(vals[0]), angle=angle, fill=False, color="tab:green")
 
 
-def animate(log: RunLike, path: Path, seconds_per_frame: float = 1.0, fps: int = 10) -> int:
+def animate(log: RunLike, path: Path, seconds_per_frame: float = 1.0, fps: int = 10, force: bool = False) -> int:
     """Replay the run into a GIF: robot, estimate with its 2σ ellipse, heard sensors lit, trails.
 
     Returns the number of frames.
@@ -435,10 +472,13 @@ def animate(log: RunLike, path: Path, seconds_per_frame: float = 1.0, fps: int =
         ax.set_title(f"t = {log.t[k]:5.1f} s   heard: {len(heard)}")
         return [lit, trail, est_trail, robot, est, ring, ell]
 
-    FuncAnimation(fig, draw, frames=frames, blit=False).save(str(path), writer=PillowWriter(fps=fps), dpi=80)
+    with atomic_path(path, force, keep_suffix=True) as part:  # Pillow takes the format from the suffix
+        FuncAnimation(fig, draw, frames=frames, blit=False).save(str(part), writer=PillowWriter(fps=fps), dpi=80)
     return len(frames)
 
 
-def save(fig: Figure, path: Path) -> Path:
-    fig.savefig(path, dpi=DPI)
+def save(fig: Figure, path: Path, force: bool = False) -> Path:
+    """Write ``fig`` as the PNG ``path`` atomically (:mod:`rfnoc.files`): never a truncated file."""
+    with atomic_path(path, force) as part:
+        fig.savefig(part, dpi=DPI, format="png")
     return path

@@ -10,8 +10,6 @@ expect. Reading checks every CRC: a damaged log is refused, never computed on.
 from __future__ import annotations
 
 import json
-import os
-import secrets
 from collections.abc import Callable, Iterable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -23,6 +21,8 @@ from mcap.exceptions import EndOfFile
 from mcap.records import Attachment, Channel, DataEnd, Message, Metadata, Schema
 from mcap.stream_reader import CRCValidationError, StreamReader
 from mcap.writer import Writer
+
+from .files import FileExists, atomic_path
 
 Array = np.ndarray
 NS = 1_000_000_000
@@ -101,61 +101,34 @@ class LogWriter:
         self._w.finish()
 
 
-class LogExists(FileExistsError):
-    """The log's final name is taken and overwriting was not asked for."""
+MAGIC = b"\x89MCAP"  # every MCAP file's first bytes
+
+
+def is_log(path: Path) -> bool:
+    """Whether ``path`` holds an MCAP file (by its first bytes, whatever its name); a file that cannot
+    be read is taken for what its suffix says, so that reading it says why not."""
+    try:
+        with open(path, "rb") as f:
+            return f.read(len(MAGIC)) == MAGIC
+    except OSError:
+        return Path(path).suffix.lower() == ".mcap"
+
+
+LogExists = FileExists  # the log's final name is taken and overwriting was not asked for
 
 
 class LogCorrupt(ValueError):
     """A log whose bytes fail a CRC check or do not parse: damaged, cut short or not MCAP."""
 
 
-def _create_part(path: Path) -> tuple[int, Path]:
-    """A new, unique ``NAME.XXXXXXXX.part`` beside ``path``, created with O_EXCL (never shared)."""
-    while True:
-        part = path.with_name(f"{path.name}.{secrets.token_hex(4)}.part")
-        try:
-            return os.open(part, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666), part
-        except FileExistsError:
-            continue
-
-
-def _publish(part: Path, path: Path, force: bool) -> None:
-    """Give ``part`` its final name. Without ``force`` a hard link, which fails if the name was
-    taken meanwhile (by another process), so a log it did not expect is never replaced."""
-    if force:
-        os.replace(part, path)
-        return
-    try:
-        os.link(part, path)
-    except FileExistsError:
-        raise LogExists(f"{path} was written by another process while this run wrote it; it was not replaced") from None
-    except OSError:  # a file system without hard links: check, then rename
-        if path.exists():
-            raise LogExists(f"{path} exists") from None
-        os.replace(part, path)
-        return
-    part.unlink()
-
-
 @contextmanager
 def open_log(path: Path, version: str, force: bool = False) -> Iterator[LogWriter]:
-    """Write to a part file of this writer's own; on success fsync and publish it as ``path``,
-    on error (or when ``path`` was taken meanwhile) remove the part."""
-    if path.exists() and not force:
-        raise LogExists(f"{path} exists")
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, part = _create_part(path)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            w = LogWriter(f, version)
-            yield w
-            w.finish()
-            f.flush()
-            os.fsync(f.fileno())
-        _publish(part, path, force)
-    except BaseException:
-        part.unlink(missing_ok=True)
-        raise
+    """Write to a part file of this writer's own (:func:`rfnoc.files.atomic_path`): on success it is
+    synced and published as ``path``, on error (or when ``path`` was taken meanwhile) removed."""
+    with atomic_path(path, force) as part, open(part, "wb") as f:
+        w = LogWriter(f, version)
+        yield w
+        w.finish()
 
 
 def part_stem(part: Path) -> str:

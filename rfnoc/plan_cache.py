@@ -22,6 +22,7 @@ from .core import kinematics, nominal, riccati, trajectories
 from .core.closed_loop import Plan
 from .core.nominal import Nominal
 from .core.riccati import Gains
+from .files import atomic_path
 from .scenario import Scenario
 
 PLAN_FIELDS = ("time", "robot", "trajectory", "nominal", "controller")
@@ -69,10 +70,8 @@ def store(scenario: Scenario, plan: Plan) -> None:
     try:
         root.mkdir(parents=True, exist_ok=True)
         path = root / f"plan-{plan_key(scenario)}.npz"
-        tmp = path.with_name(f"{path.name}.{os.getpid()}.tmp")
         n, g = plan.nominal, plan.gains
-        with open(tmp, "wb") as f:
+        with atomic_path(path, force=True) as part, open(part, "wb") as f:
             np.savez(f, t=n.t, desired=n.desired, pose=n.pose, u=n.u, P=g.P, C=g.C)
-        os.replace(tmp, path)
-    except OSError:
+    except (OSError, ValueError):
         pass  # a cache that cannot be written only costs time

@@ -3,14 +3,17 @@ and ``rfnoc export`` writes (the formats are in the README's "Sensing models").
 
 - A **recording**: ``t`` (s, increasing), the inputs as wheel speeds ``uR, uL`` (rad/s, row k held
   from t_k to t_k+1; the last row's are not used) or odometry increments ``dx, dy, dtheta`` (robot
-  frame, row k the motion from t_k-1 to t_k; the first row's are not used), one ``rss_<id>`` column
-  per sensor (empty or NaN: not heard) and optionally the true pose ``x, y, theta``.
-- **Measurements**: ``x, y`` (receiver position, m) and the ``rss_<id>`` columns; a recording with
-  its truth is also a measurement file (its other columns are ignored).
+  frame, row k the motion from t_k-1 to t_k; the first row's are not used), one reading column per
+  sensor (empty or NaN: not heard) and optionally the true pose ``x, y, theta``.
+- **Measurements**: ``x, y`` (receiver position, m) and the reading columns; a recording with its
+  truth is also a measurement file (its other columns are ignored).
 - **Sensors**: ``id, x, y[, z]`` (z: height above the receiver's antenna, m).
 
-Numbers are written with Python's shortest round-trip repr, so a file read back gives the same
-floats to the bit.
+Readings are ``rss_<id>`` in dBm (what radios report) or ``mw_<id>`` in mW (a linear power, the
+unit of the paper's quartic model, which may be negative with its Gaussian noise), never both in
+one file: the column names carry the unit. Numbers are decimal (``-50``, ``1.5e-3``); ``inf``,
+non-ASCII digits and ``_`` groupings are refused, not read. Numbers are written with Python's
+shortest round-trip repr, so a file read back gives the same floats to the bit.
 """
 
 from __future__ import annotations
@@ -18,6 +21,7 @@ from __future__ import annotations
 import csv
 import io
 import math
+import re
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -27,10 +31,54 @@ import numpy as np
 from .core.kinematics import Robot, odometry_wheel_speeds
 
 WHEELS, ODOMETRY, TRUTH = ("uR", "uL"), ("dx", "dy", "dtheta"), ("x", "y", "theta")
+UNITS = {"rss_": "dBm", "mw_": "mW"}  # a reading column's prefix names its unit
+PLAUSIBLE = {"dBm": (-200.0, 60.0), "mW": (-1e6, 1e6)}  # -200 dBm is far below thermal noise; 60 dBm is 1 kW
+MAX_CSV_BYTES = 256 << 20  # larger is a wrong path (/dev/zero, a log); allow_large reads it anyway
+_DECIMAL = re.compile(r"[-+]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][-+]?[0-9]+)?", re.ASCII)
+_NOT_HEARD = ("", "nan", "NaN", "NAN")
 
 
 class CsvError(ValueError):
     """A CSV file that does not hold what its format says, naming the file, line and column."""
+
+
+def reading_unit(column: str) -> str | None:
+    return next((unit for prefix, unit in UNITS.items() if column.startswith(prefix)), None)
+
+
+def to_unit(z: np.ndarray, unit: str, wanted: str, where: str) -> np.ndarray:
+    """Readings (NaN: not heard) converted from ``unit`` to ``wanted`` (dBm <-> mW); a reading of 0 mW
+    or less, which has no dBm value, is a :class:`CsvError` naming ``where``."""
+    if unit == wanted:
+        return z
+    if wanted == "mW":
+        return 10.0 ** (z / 10.0)
+    bad = np.isfinite(z) & ~(z > 0)
+    if np.any(bad):
+        raise CsvError(f"{where}: {int(bad.sum())} reading(s) of 0 mW or less (the first {z[bad][0]:g} mW) have no "
+                       "value in dBm, which this model needs")  # fmt: skip
+    with np.errstate(invalid="ignore"):
+        return 10.0 * np.log10(z)
+
+
+def read_text(path: Path, allow_large: bool = False) -> str:
+    """A CSV file's text (at most :data:`MAX_CSV_BYTES` unless ``allow_large``), or a CsvError saying why not."""
+    try:
+        if path.is_dir():
+            raise CsvError(f"{path}: is a directory, not a CSV file")
+        with open(path, "rb") as f:
+            data = f.read() if allow_large else f.read(MAX_CSV_BYTES + 1)
+    except FileNotFoundError:
+        raise CsvError(f"{path}: no such file") from None
+    except OSError as e:
+        raise CsvError(f"{path}: cannot be read: {e.strerror or e}") from None
+    if len(data) > MAX_CSV_BYTES and not allow_large:
+        raise CsvError(f"{path}: larger than {MAX_CSV_BYTES >> 20} MiB: not a recording or measurements file? "
+                       "(allow_large, --allow-large, reads it anyway)")  # fmt: skip
+    try:
+        return data.decode("utf-8-sig")
+    except UnicodeDecodeError:
+        raise CsvError(f"{path}: not a text (UTF-8) CSV file") from None
 
 
 @dataclass(frozen=True)
@@ -39,14 +87,19 @@ class Table:
 
     path: Path
     columns: dict[str, np.ndarray]
+    unit: str = "dBm"  # of the readings
+
+    @property
+    def prefix(self) -> str:
+        return _prefix(self.unit)
 
     @property
     def rss_ids(self) -> list[str]:
-        return [c.removeprefix("rss_") for c in self.columns if c.startswith("rss_")]
+        return [c.removeprefix(self.prefix) for c in self.columns if c.startswith(self.prefix)]
 
     def rss(self) -> np.ndarray:
-        """``[rows, S]`` readings in column order, NaN where nothing was heard."""
-        return np.column_stack([self.columns[f"rss_{i}"] for i in self.rss_ids])
+        """``[rows, S]`` readings in column order (in :attr:`unit`), NaN where nothing was heard."""
+        return np.column_stack([self.columns[self.prefix + i] for i in self.rss_ids])
 
     def require_complete(self, names: Sequence[str], rows: slice = slice(None)) -> None:
         for name in names:
@@ -58,27 +111,31 @@ class Table:
 
 
 def read_table(
-    path: Path, allowed: Sequence[str], what: str, text_columns: Sequence[str] = ()
-) -> tuple[Table, dict[str, list[str]]]:
-    """Read ``path`` (a header, then rows): the columns in ``allowed`` or ``rss_<id>`` as numbers, those
-    in ``text_columns`` as text. Unknown columns, ragged rows and non-numbers are :class:`CsvError`."""
-    try:
-        text = path.read_text(encoding="utf-8-sig")
-    except FileNotFoundError:
-        raise CsvError(f"{path}: no such file") from None
-    except UnicodeDecodeError:
-        raise CsvError(f"{path}: not a text (UTF-8) CSV file") from None
-    reader = csv.reader(io.StringIO(text))
+    path: Path, allowed: Sequence[str], what: str, text_columns: Sequence[str] = (), readings: bool = True,
+    allow_large: bool = False,
+) -> tuple[Table, dict[str, list[str]]]:  # fmt: skip
+    """Read ``path`` (a header, then rows): the columns in ``allowed`` (and, with ``readings``, the reading
+    columns ``rss_<id>`` or ``mw_<id>``) as decimal numbers, those in ``text_columns`` as text. Unknown
+    columns, ragged rows, non-numbers, infinities and implausible readings are :class:`CsvError`."""
+    reader = csv.reader(io.StringIO(read_text(path, allow_large)))
     header = [h.strip() for h in next(reader, [])]
     if not header or header == [""]:
         raise CsvError(f"{path}: empty: {what} needs a header line")
-    unknown = [h for h in header if h not in allowed and h not in text_columns and not h.startswith("rss_")]
+    is_reading = [readings and reading_unit(h) is not None for h in header]
+    known = {*allowed, *text_columns}
+    unknown = [h for h, r in zip(header, is_reading, strict=True) if h not in known and not r]
     if unknown:
+        more = " and rss_<id> (dBm) or mw_<id> (mW)" if readings else " (readings belong in a measurements file)"
         raise CsvError(f"{path}: unknown column(s) {', '.join(map(repr, unknown))}; {what} has "
-                       f"{', '.join([*text_columns, *allowed])} and rss_<id>")  # fmt: skip
+                       f"{', '.join([*text_columns, *allowed])}{more}")  # fmt: skip
     twice = sorted({h for h in header if header.count(h) > 1})
     if twice:
         raise CsvError(f"{path}: column(s) {', '.join(map(repr, twice))} given twice")
+    units = sorted({str(reading_unit(h)) for h, r in zip(header, is_reading, strict=True) if r})
+    if len(units) > 1:
+        raise CsvError(f"{path}: readings in dBm (rss_<id>) and in mW (mw_<id>) at once; give one unit")
+    unit = units[0] if units else "dBm"
+    low, high = PLAUSIBLE[unit]
     values: dict[str, list[float]] = {h: [] for h in header if h not in text_columns}
     texts: dict[str, list[str]] = {h: [] for h in header if h in text_columns}
     for row in reader:
@@ -87,16 +144,24 @@ def read_table(
         line = reader.line_num
         if len(row) != len(header):
             raise CsvError(f"{path}:{line}: {len(row)} fields where the header has {len(header)}")
-        for name, cell in zip(header, row, strict=True):
+        for name, cell, reading in zip(header, row, is_reading, strict=True):
             cell = cell.strip()
             if name in texts:
                 texts[name].append(cell)
                 continue
-            try:
-                values[name].append(float(cell) if cell else math.nan)
-            except ValueError:
-                raise CsvError(f"{path}:{line}: column {name!r}: {cell!r} is not a number") from None
-    return Table(path, {k: np.array(v, dtype=float) for k, v in values.items()}), texts
+            if cell in _NOT_HEARD:
+                values[name].append(math.nan)
+                continue
+            if not _DECIMAL.fullmatch(cell):
+                raise CsvError(f"{path}:{line}: column {name!r}: {cell!r} is not a decimal number")
+            v = float(cell)
+            if not math.isfinite(v):
+                raise CsvError(f"{path}:{line}: column {name!r}: {cell!r} is not a finite number")
+            if reading and not low <= v <= high:
+                raise CsvError(f"{path}:{line}: column {name!r}: a reading of {cell} {unit} is not a received power "
+                               f"(plausible: {low:g} to {high:g} {unit})")  # fmt: skip
+            values[name].append(v)
+    return Table(path, {k: np.array(v, dtype=float) for k, v in values.items()}, unit), texts
 
 
 @dataclass(frozen=True)
@@ -111,16 +176,18 @@ class Recording:
     readings: np.ndarray
     truth: np.ndarray | None
     inputs: str  # "wheel speeds" or "odometry"
+    unit: str = "dBm"  # of the readings
 
     @property
     def dt(self) -> np.ndarray:
         return np.diff(self.t)
 
 
-def read_recording(path: Path, robot: Robot, sensors: int) -> Recording:
+def read_recording(path: Path, robot: Robot, sensors: int, allow_large: bool = False) -> Recording:
     """Read a recording for a scenario with ``sensors`` sensors, whose ids are their indices 0..S-1
-    (the scenario's order); odometry increments are turned into wheel speeds with ``robot``."""
-    table, _ = read_table(path, ("t", *WHEELS, *ODOMETRY, *TRUTH), "a recording")
+    (the scenario's order); odometry increments are turned into wheel speeds with ``robot``, and wheel
+    speeds beyond ``robot``'s limits are refused."""
+    table, _ = read_table(path, ("t", *WHEELS, *ODOMETRY, *TRUTH), "a recording", allow_large=allow_large)
     cols = table.columns
     if "t" not in cols:
         raise CsvError(f"{path}: no column 't' (sample time, s)")
@@ -146,6 +213,7 @@ def read_recording(path: Path, robot: Robot, sensors: int) -> Recording:
         table.require_complete(ODOMETRY, slice(1, None))
         increments = np.column_stack([cols[c] for c in ODOMETRY])[1:]
         control, inputs = odometry_wheel_speeds(robot, increments, steps), "odometry"
+    _check_wheel_limits(path, control, robot, inputs)
     given = [c for c in TRUTH if c in cols]
     if given and len(given) < 3:
         raise CsvError(f"{path}: the true pose needs x, y and theta; only {', '.join(given)} given")
@@ -153,14 +221,24 @@ def read_recording(path: Path, robot: Robot, sensors: int) -> Recording:
     if given:
         table.require_complete(TRUTH)
         truth = np.column_stack([cols[c] for c in TRUTH])
-    ids = table.rss_ids
+    ids, prefix = table.rss_ids, table.prefix
     want = [str(j) for j in range(sensors)]
     if sorted(ids, key=lambda i: (len(i), i)) != want:
-        raise CsvError(f"{path}: rss columns {', '.join('rss_' + i for i in ids) or 'none'}; the scenario has "
-                       f"{sensors} sensors, named by their index: rss_0 .. rss_{sensors - 1}")  # fmt: skip
-    readings = np.column_stack([cols[f"rss_{j}"] for j in want])
-    readings[~np.isfinite(readings)] = np.nan
-    return Recording(path, t, control, readings, truth, inputs)
+        raise CsvError(f"{path}: reading columns {', '.join(prefix + i for i in ids) or 'none'}; the scenario has "
+                       f"{sensors} sensors, named by their index: {prefix}0 .. {prefix}{sensors - 1}")  # fmt: skip
+    readings = np.column_stack([cols[f"{prefix}{j}"] for j in want])
+    return Recording(path, t, control, readings, truth, inputs, table.unit)
+
+
+def _check_wheel_limits(path: Path, control: np.ndarray, robot: Robot, inputs: str) -> None:
+    """Wheel speeds the robot cannot turn are a wrong unit or a wrong robot, not a recording of it."""
+    beyond = np.abs(control) > np.asarray(robot.u_max) * (1 + 1e-9)
+    if np.any(beyond):
+        k, w = (int(v) for v in np.argwhere(beyond)[0])
+        row = k + 2 if inputs == "wheel speeds" else k + 3  # odometry row k+1 is the motion of step k
+        given = f"column {WHEELS[w]!r}" if inputs == "wheel speeds" else "the odometry increments need"
+        raise CsvError(f"{path}:{row}: {given} {control[k, w]:.6g} rad/s, beyond the robot's limit of "
+                       f"{robot.u_max[w]:g} rad/s (a wrong unit, or another robot than the scenario's?)")  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -170,8 +248,9 @@ class Sensors:
     heights: np.ndarray  # [S], m above the receiver's antenna
 
 
-def read_sensors(path: Path) -> Sensors:
-    table, texts = read_table(path, ("x", "y", "z"), "a sensors file", text_columns=("id",))
+def read_sensors(path: Path, allow_large: bool = False) -> Sensors:
+    table, texts = read_table(path, ("x", "y", "z"), "a sensors file", ("id",), readings=False,
+                              allow_large=allow_large)  # fmt: skip
     cols = table.columns
     missing = [c for c in ("x", "y") if c not in cols] + ([] if "id" in texts else ["id"])
     if missing:
@@ -189,7 +268,12 @@ def read_sensors(path: Path) -> Sensors:
     if np.any(z < 0):
         raise CsvError(f"{path}:{int(np.argmax(z < 0)) + 2}: column 'z' is negative; it is the sensor's height "
                        "above the receiver's antenna")  # fmt: skip
-    return Sensors(ids, np.column_stack([cols["x"], cols["y"]]), z)
+    xyz = np.column_stack([cols["x"], cols["y"], z])
+    _, first, count = np.unique(xyz, axis=0, return_index=True, return_counts=True)
+    if np.any(count > 1):
+        same = [ids[k] for k in np.flatnonzero((xyz == xyz[first[np.argmax(count > 1)]]).all(axis=1))]
+        raise CsvError(f"{path}: sensors {', '.join(same)} are at the same position: one sensor listed twice?")
+    return Sensors(ids, xyz[:, :2], z)
 
 
 @dataclass(frozen=True)
@@ -199,29 +283,35 @@ class Measurements:
     position: np.ndarray
     ids: list[str]
     rss: np.ndarray
+    unit: str = "dBm"  # of the readings
 
 
-def read_measurements(path: Path) -> Measurements:
-    table, _ = read_table(path, ("x", "y", "t", "theta", *WHEELS, *ODOMETRY), "a measurements file")
+def read_measurements(path: Path, allow_large: bool = False) -> Measurements:
+    table, _ = read_table(path, ("x", "y", "t", "theta", *WHEELS, *ODOMETRY), "a measurements file",
+                          allow_large=allow_large)  # fmt: skip
     if "x" not in table.columns or "y" not in table.columns:
         raise CsvError(f"{path}: no columns x, y (the receiver's position, m)")
     if not table.rss_ids:
-        raise CsvError(f"{path}: no rss_<id> column")
+        raise CsvError(f"{path}: no reading column (rss_<id> in dBm or mw_<id> in mW)")
     table.require_complete(["x", "y"])
-    rss = table.rss()
-    rss[~np.isfinite(rss)] = np.nan
-    return Measurements(np.column_stack([table.columns["x"], table.columns["y"]]), table.rss_ids, rss)
+    return Measurements(np.column_stack([table.columns["x"], table.columns["y"]]), table.rss_ids, table.rss(),
+                        table.unit)  # fmt: skip
 
 
 def _cell(v: float) -> str:
     return repr(float(v)) if math.isfinite(v) else ""
 
 
+def _prefix(unit: str) -> str:
+    return next(p for p, u in UNITS.items() if u == unit)
+
+
 def recording_csv(t: np.ndarray, control: np.ndarray, readings: np.ndarray, heard: np.ndarray,
-                  truth: np.ndarray | None) -> str:  # fmt: skip
-    """A run as a recording: wheel speeds (the last row's empty), readings where heard, the truth."""
+                  truth: np.ndarray | None, unit: str = "dBm") -> str:  # fmt: skip
+    """A run as a recording: wheel speeds (the last row's empty), readings (in ``unit``) where heard,
+    the truth."""
     S = readings.shape[1]
-    header = ["t", *WHEELS, *(f"rss_{j}" for j in range(S)), *(TRUTH if truth is not None else ())]
+    header = ["t", *WHEELS, *(f"{_prefix(unit)}{j}" for j in range(S)), *(TRUTH if truth is not None else ())]
     lines = [",".join(header)]
     for k in range(t.size):
         u = control[k] if k < control.shape[0] else (math.nan, math.nan)
@@ -231,9 +321,9 @@ def recording_csv(t: np.ndarray, control: np.ndarray, readings: np.ndarray, hear
     return "\n".join(lines) + "\n"
 
 
-def measurements_csv(position: np.ndarray, readings: np.ndarray, heard: np.ndarray) -> str:
+def measurements_csv(position: np.ndarray, readings: np.ndarray, heard: np.ndarray, unit: str = "dBm") -> str:
     S = readings.shape[1]
-    lines = [",".join(["x", "y", *(f"rss_{j}" for j in range(S))])]
+    lines = [",".join(["x", "y", *(f"{_prefix(unit)}{j}" for j in range(S))])]
     for p, z, h in zip(position, readings, heard, strict=True):
         lines.append(",".join(_cell(v) for v in (*p, *np.where(h, z, math.nan))))
     return "\n".join(lines) + "\n"

@@ -146,6 +146,22 @@ class SweepReport:
     metric: str = "E_nominal"  # of the paired comparisons
     paired: list[dict[str, Any]] | None = None  # stats.paired_comparisons: other axes, the axis' value, comparison
     provenance: dict[str, str] = field(default_factory=dict)  # sweep.json's (empty in older sweeps)
+    expected_points: int = 0  # the grid's size (0: not known)
+    running: str | None = None  # who holds the sweep's lock ("pid 123") while the sweep still runs
+
+    @property
+    def complete(self) -> bool:
+        """Every point of the grid has all its repetitions (a sweep stopped or still running has not)."""
+        return len(self.points) >= self.expected_points and all(p["runs"] >= self.seeds for p in self.points)
+
+    def progress(self) -> str:
+        """How far an incomplete sweep got: its runs against the grid's, and the runs of each point."""
+        done = sum(p["runs"] for p in self.points)
+        runs = ", ".join(str(p["runs"]) for p in self.points) or "none"
+        missing = self.expected_points - len(self.points)
+        absent = f", {missing} point(s) with no run yet" if missing > 0 else ""
+        return (f"{done:,} of {self.expected_points * self.seeds:,} runs ({self.seeds} per point; runs per point "
+                f"reported: {runs}{absent})")  # fmt: skip
 
     def paired_rows(self) -> list[dict[str, Any]]:
         """The paired comparisons as flat rows (the other axes, the compared value, every statistic)."""
@@ -161,6 +177,8 @@ class SweepReport:
             "points": [clean(p) for p in self.points],
             "critical_range": [clean(c) for c in self.critical],
             "provenance": self.provenance,
+            "complete": self.complete,
+            "running": self.running,
         }
         if self.baseline is not None:
             field, value = self.baseline
@@ -191,15 +209,29 @@ def sweep_report(
 ) -> SweepReport:
     """A sweep's report; with ``baseline`` = (axis, value), also the paired comparisons of the axis'
     other values with it on ``metric``, per combination of the other axes."""
-    stored = json.loads((path / "sweep.json").read_text())
-    definition = stored["definition"]
-    axes = [a["path"] for a in definition["axes"]]
+    try:
+        stored = json.loads((path / "sweep.json").read_text(encoding="utf-8"))
+        definition = stored["definition"]
+        axes = [a["path"] for a in definition["axes"]]
+        grid = math.prod(len(a["values"]) for a in definition["axes"])
+        seeds = int(definition["seeds"])
+    except (ValueError, KeyError, TypeError, AttributeError) as e:
+        what = f"no {e}" if isinstance(e, KeyError) else str(e).splitlines()[0]
+        raise ReportError(f"{path / 'sweep.json'}: not the definition of a sweep ({what})") from None
     results = path / "results.csv"
     if not results.exists():
         raise ReportError(f"{path}: the sweep has no results yet")
     if metric not in METRICS:
         raise ReportError(f"no metric {metric!r}: one of {', '.join(METRICS)}")
     rows, torn = read_results(results)
+    for line, r in enumerate(rows, start=2):
+        for m in METRICS:
+            try:
+                float(r[m] or "nan")
+            except ValueError:
+                raise ReportError(f"{results}:{line}: column {m!r}: {r[m]!r} is not a number") from None
+            except KeyError:
+                raise ReportError(f"{results}: no column {m!r}: not a results table of rfnoc") from None
     paired = None
     if baseline is not None:
         paired = _paired(path, rows, axes, baseline, metric)
@@ -225,8 +257,25 @@ def sweep_report(
         points.append(entry)
     critical = critical_ranges(points, axes, tolerance)
     timelines = _timelines(path, scenarios, points)
-    return SweepReport(path, axes, int(definition["seeds"]), points, critical, tolerance, torn, timelines, baseline,
-                       metric, paired, stored.get("provenance", {}))  # fmt: skip
+    return SweepReport(path, axes, seeds, points, critical, tolerance, torn, timelines, baseline, metric, paired,
+                       stored.get("provenance", {}), grid, _lock_holder(path))  # fmt: skip
+
+
+def _lock_holder(path: Path) -> str | None:
+    """Who holds the sweep directory's lock ("pid 123"), if a sweep is running in it now."""
+    import fcntl
+
+    from .sweeps.store import LOCK_NAME
+
+    try:
+        with open(path / LOCK_NAME) as f:
+            try:
+                fcntl.flock(f.fileno(), fcntl.LOCK_SH | fcntl.LOCK_NB)
+            except BlockingIOError:
+                return f.read().strip() or "another process"
+    except OSError:
+        pass
+    return None
 
 
 def _lazy_scenarios(definition: dict[str, Any]) -> Callable[[], dict[str, Any]]:

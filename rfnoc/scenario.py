@@ -39,8 +39,10 @@ _INT, _FLOAT = "tag:yaml.org,2002:int", "tag:yaml.org,2002:float"
 
 
 class YamlLoader(yaml.SafeLoader):
-    """PyYAML's safe loader with three YAML 1.1 traps closed: ``1e-3`` is a float (as in YAML 1.2),
-    ``1:00`` is not the sexagesimal number 60 but a string, and a key given twice is an error."""
+    """PyYAML's safe loader with the YAML 1.1 traps closed: numbers are decimal as a reader reads them
+    (``010`` is 10, not octal 8; ``0x10``, ``0b1``, ``1_0`` are refused, not 16, 1 and 10), ``1e-3`` is
+    a float (as in YAML 1.2), ``1:00`` is not the sexagesimal number 60 but a string, a key given twice
+    is an error, and aliases may not expand a document beyond :data:`MAX_NODES` nodes."""
 
     def construct_mapping(self, node: yaml.MappingNode, deep: bool = False) -> dict[Any, Any]:
         first: dict[Any, int] = {}
@@ -57,28 +59,56 @@ class YamlLoader(yaml.SafeLoader):
         return super().construct_mapping(node, deep)
 
 
-# The resolvers of SafeLoader, with int and float replaced by forms without sexagesimal (1:00).
+def _not_decimal(loader: yaml.SafeLoader, node: yaml.ScalarNode) -> Any:
+    raise yaml.constructor.ConstructorError(
+        None, None, f"{node.value!r} is not a decimal number (hexadecimal, octal, binary and digits grouped with _ "
+        "are not read as numbers); write it in decimal, or quote it if it is text", node.start_mark)  # fmt: skip
+
+
+# The resolvers of SafeLoader, with int and float replaced by decimal forms only.
 YamlLoader.yaml_implicit_resolvers = {
     first: [(tag, rx) for tag, rx in resolvers if tag not in (_INT, _FLOAT)]
     for first, resolvers in yaml.SafeLoader.yaml_implicit_resolvers.items()
 }
-YamlLoader.add_implicit_resolver(
-    _INT,
-    re.compile(r"^(?:[-+]?0b[0-1_]+|[-+]?0[0-7_]+|[-+]?(?:0|[1-9][0-9_]*)|[-+]?0x[0-9a-fA-F_]+)$"),
-    list("-+0123456789"),
-)
+YamlLoader.add_implicit_resolver(_INT, re.compile(r"^[-+]?[0-9]+$"), list("-+0123456789"))
+YamlLoader.add_constructor(_INT, lambda loader, node: int(str(node.value), 10))  # 010 is 10, not octal 8
 YamlLoader.add_implicit_resolver(
     _FLOAT,
     re.compile(
-        r"""^(?:[-+]?(?:[0-9][0-9_]*)\.[0-9_]*(?:[eE][-+]?[0-9]+)?
-        |[-+]?(?:[0-9][0-9_]*)(?:[eE][-+]?[0-9]+)
-        |\.[0-9_]+(?:[eE][-+]?[0-9]+)?
+        r"""^(?:[-+]?[0-9]+\.[0-9]*(?:[eE][-+]?[0-9]+)?
+        |[-+]?[0-9]+(?:[eE][-+]?[0-9]+)
+        |[-+]?\.[0-9]+(?:[eE][-+]?[0-9]+)?
         |[-+]?\.(?:inf|Inf|INF)
         |\.(?:nan|NaN|NAN))$""",
         re.X,
     ),
     list("-+0123456789."),
 )
+_NOT_DECIMAL = "tag:rfnoc,2026:not-decimal"
+YamlLoader.add_implicit_resolver(
+    _NOT_DECIMAL, re.compile(r"^[-+]?(?:0[xXoObB][0-9a-fA-F_]*|[0-9._]*_[0-9._]*(?:[eE][-+]?[0-9_]+)?)$"),
+    list("-+0123456789."),
+)  # fmt: skip
+YamlLoader.add_constructor(_NOT_DECIMAL, _not_decimal)
+MAX_NODES = 2_000_000  # a 1 MiB file holds fewer; beyond, aliases are expanding it (a "billion laughs")
+
+
+def _expanded_size(root: yaml.Node) -> int:
+    """The number of nodes of the document with every alias expanded, counted without expanding it."""
+    sizes: dict[int, int] = {}
+
+    def size(node: yaml.Node) -> int:
+        if id(node) in sizes:
+            return sizes[id(node)]
+        children: list[yaml.Node] = []
+        if isinstance(node, yaml.SequenceNode):
+            children = node.value
+        elif isinstance(node, yaml.MappingNode):
+            children = [n for pair in node.value for n in pair]
+        sizes[id(node)] = n = 1 + sum(size(c) for c in children)
+        return n
+
+    return size(root)
 
 
 def yaml_load(text: str) -> Any:
@@ -91,6 +121,8 @@ def _parse(text: str) -> tuple[Any, yaml.Node | None]:
     loader = YamlLoader(text)
     try:
         root = loader.get_single_node()
+        if root is not None and _expanded_size(root) > MAX_NODES:
+            raise yaml.YAMLError(f"aliases expand the document beyond {MAX_NODES:,} values: refused")
         return (loader.construct_document(root) if root is not None else None), root
     except RecursionError:
         raise yaml.YAMLError("nested too deeply") from None
@@ -527,7 +559,9 @@ class Scenario(_Strict):
     def override(self, changes: Mapping[str, Any]) -> Scenario:
         """A re-validated variant with dotted-path fields changed (``{"sensing.range": 3.0}``); a path
         that names no field, or a value that does not validate, is a :class:`ScenarioError` naming it."""
-        return override(self, dict(changes))
+        from .checks import mapping
+
+        return override(self, mapping(changes, "changes"))
 
     def model_copy(self, *, update: Mapping[str, Any] | None = None, deep: bool = False) -> Scenario:
         """pydantic's copy, re-validated: ``update`` replaces whole top-level sections (a partial

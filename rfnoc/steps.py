@@ -8,7 +8,6 @@ resume, so a file whose runs appear in a newer file is superseded and skipped wh
 
 from __future__ import annotations
 
-import os
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -17,6 +16,7 @@ from numpy.typing import NDArray
 
 from .core.consistency import POSE_DOF, band, inside
 from .core.metrics import StepErrors
+from .files import atomic_path
 
 Array = NDArray[np.float64]
 FIELDS = ("runs", "pos_sq", "nees", "nees_runs", "nees_in", "nis", "nis_dof", "nis_in", "nis_runs", "info_xx",
@@ -54,16 +54,10 @@ def write(path: Path, run_ids: list[str], by_point: dict[str, dict[str, Array]])
     written: these statistics are auxiliary, so a full disk is met where the results rows are
     appended, and the report says over how many runs its per-step statistics are."""
     arrays = {f"{pid}/{name}": v for pid, s in by_point.items() for name, v in s.items()}
-    tmp = path.with_name(path.name + ".tmp")
     try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        with open(tmp, "wb") as f:
+        with atomic_path(path, force=True) as part, open(part, "wb") as f:
             np.savez(f, run_ids=np.array(run_ids), **arrays)  # type: ignore[arg-type]
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except OSError:
-        tmp.unlink(missing_ok=True)
+    except (OSError, ValueError):
         return False
     return True
 

@@ -96,7 +96,7 @@ def test_quartic_fit_recovers_peak_and_range_in_mw():
     peak, rng_ = 2e-4, 4.0
     lin = np.where(d < rng_, peak * (1 - (d / rng_) ** 2) ** 2, 0.0) + rng.normal(0, 2e-6, d.size)
     heard = (d < rng_) & (lin > 0)
-    f = fit_quartic(d, np.where(heard, 10 * np.log10(np.where(heard, lin, 1.0)), np.nan))
+    f = fit_quartic(d, np.where(heard, lin, np.nan))
     assert f.peak == pytest.approx(peak, rel=0.01) and f.range == pytest.approx(rng_, rel=0.01)
     assert f.residual_std == pytest.approx(2e-6, rel=0.1)
 
@@ -210,7 +210,7 @@ def test_irregular_steps_are_predicted_over_each_gap(tmp_path):
     t = res.t[keep] + np.linspace(0, 0.03, keep.size) ** 2  # not on any grid
     control = res.control[keep[:-1]]
     (tmp_path / "irregular.csv").write_text(
-        recording_csv(t, control, res.readings[keep], res.heard[keep], res.truth[keep])
+        recording_csv(t, control, res.readings[keep], res.heard[keep], res.truth[keep], "mW")  # the quartic's unit
     )
     again = rfnoc.replay(tmp_path / "irregular.csv", scenario=sc, out=tmp_path)
     m = sc.model()
@@ -234,7 +234,7 @@ def test_irregular_steps_are_predicted_over_each_gap(tmp_path):
         ("t,uR,uL,rss_0\n0,1,1,\n0,1,1,\n", "must increase"),
         ("t,uR,uL,dx,dy,dtheta,rss_0\n0,1,1,0,0,0,\n1,1,1,0,0,0,\n", "one of the two"),
         ("t,uR,rss_0\n0,1,\n1,1,\n", "one of the two"),
-        ("t,uR,uL,rss_0\n0,1,x,\n1,1,1,\n", ":2: column 'uL': 'x' is not a number"),
+        ("t,uR,uL,rss_0\n0,1,x,\n1,1,1,\n", ":2: column 'uL': 'x' is not a decimal number"),
         ("t,uR,uL,rss_0,x,y\n0,1,1,,0,0\n1,1,1,,0,0\n", "needs x, y and theta"),
         ("t,uR,uL,rss_0,speed\n0,1,1,,3\n1,1,1,,3\n", "unknown column(s) 'speed'"),
         ("t,uR,uL,rss_0\n0,1,1\n", "3 fields where the header has 4"),

@@ -29,6 +29,12 @@ from scipy.special import expit, log_ndtr, ndtr
 Array = NDArray[np.float64]
 
 
+class CalibrationError(ValueError):
+    """A fit that is no result: a parameter on its optimiser's bound, a likelihood flat in some
+    direction (a singular information matrix), or data too thin to fit; the message names the
+    parameter and why."""
+
+
 @dataclass(frozen=True)
 class LogDistanceFit:
     """The fitted parameters (``stderr``: their standard errors from the observed information; the
@@ -159,9 +165,10 @@ def fit_log_distance(
     D, z_all = np.asarray(distance, dtype=float).ravel(), np.asarray(rss, dtype=float).ravel()
     heard = np.isfinite(z_all)
     if heard.sum() < 3 or np.ptp(D[heard]) <= 0:
-        raise ValueError(f"{int(heard.sum())} readings heard: a fit needs at least three, at two distances or more")
+        raise CalibrationError(f"{int(heard.sum())} readings heard: a fit needs at least three, at two distances or "
+                               "more")  # fmt: skip
     if np.any(D <= 0):
-        raise ValueError("a receiver position coincides with a sensor (distance 0, where the model has no mean)")
+        raise CalibrationError("a receiver position coincides with a sensor (distance 0, where the model has no mean)")
     x = -10.0 * np.log10(D / ref_distance)
     xh, z, xm = x[heard], z_all[heard], x[~heard]
     s = float(z.min())
@@ -213,6 +220,8 @@ def fit_log_distance(
     # Polish the core parameters (offsets held) with Nelder-Mead, robust on the likelihood's flat spots.
     polished = optimize.minimize(nll_core, res.x[:core], method="Nelder-Mead", bounds=bounds[:core],
                                  options={"xatol": 1e-9, "fatol": 1e-10, "maxiter": 6000})  # fmt: skip
+    _check_interior(polished.x[:4], bounds[:4], ("rss_at_ref", "exponent", "shadowing_std", "packet_loss"),
+                    ref_distance)  # fmt: skip
     if core > 4:
         s = float(polished.x[4])
     a, n, log_sigma, logit_q = polished.x[:4]
@@ -231,6 +240,27 @@ def fit_log_distance(
 
 
 MIN_HEARD_FOR_OFFSET = 5
+_HINT = {
+    "rss_at_ref": "the readings do not pin the level at ref_distance (is it far from the distances measured?)",
+    "exponent": "the readings do not pin how the power falls with distance (measured at too narrow a span of "
+    "distances, or the sensors' heights swamp the horizontal distances?)",
+    "shadowing_std": "the readings scatter about the fitted mean by nothing (constant readings?) or by thousands of dB",
+    "packet_loss": "every packet would be lost",
+}
+
+
+def _check_interior(theta: Array, bounds: list[tuple[float, float]], names: tuple[str, ...], d0: float) -> None:
+    """Refuse a fit with a parameter on its optimiser's bound: the bound, not the data, set it. (No packet
+    loss, q on its lower bound, is a real answer, not a failure.)"""
+    for name, v, (lo, hi) in zip(names, theta, bounds, strict=True):
+        tol = 1e-6 * (hi - lo)
+        at_low, at_high = v - lo < tol, hi - v < tol
+        if name == "packet_loss":
+            at_low = False
+        if at_low or at_high:
+            shown = {"shadowing_std": math.exp, "packet_loss": lambda x: float(expit(x))}.get(name, float)(v)
+            raise CalibrationError(f"the fit of {name} stopped on its bound ({shown:.6g}) at ref_distance {d0:g} m: "
+                                   f"{_HINT[name]}; not a result")  # fmt: skip
 
 
 def _standard_errors(nll: Callable[[Array], float], theta: Array, sigma: float, q: float) -> dict[str, float]:
@@ -244,24 +274,31 @@ def _standard_errors(nll: Callable[[Array], float], theta: Array, sigma: float, 
         full[free] = v
         return nll(full)
 
+    names = ["rss_at_ref", "exponent", "shadowing_std", "packet_loss"]
+    H = _hessian(sub, theta[free], h)
     try:
-        cov = np.linalg.inv(_hessian(sub, theta[free], h))
-        sd = np.sqrt(np.clip(np.diag(cov), 0.0, None))
+        variance = np.diag(np.linalg.inv(H)) if np.all(np.isfinite(H)) else np.full(len(free), np.nan)
     except np.linalg.LinAlgError:
-        sd = np.full(len(free), np.nan)
+        variance = np.full(len(free), np.nan)
+    bad = [names[free[i]] for i, v in enumerate(variance) if not (np.isfinite(v) and v > 0)]
+    if bad or np.any(np.linalg.eigvalsh(0.5 * (H + H.T)) <= 0):
+        which = ", ".join(bad) or "a combination of the parameters"
+        raise CalibrationError(f"the likelihood is flat in {which} (a singular information matrix): the data cannot "
+                               "pin it, so it has no standard error; not a result")  # fmt: skip
+    sd = np.sqrt(variance)
     sd_q = float(q * (1.0 - q) * sd[3]) if len(free) == 4 else 0.0
     return {"rss_at_ref": float(sd[0]), "exponent": float(sd[1]), "shadowing_std": float(sigma * sd[2]),
             "packet_loss": sd_q}  # fmt: skip
 
 
-def fit_quartic(distance: Array, rss: Array) -> QuarticFit:
-    """Fit the quartic to readings ``rss`` (dBm, NaN: not heard) at horizontal distances ``distance``,
-    by least squares in mW."""
-    d, z = np.asarray(distance, dtype=float).ravel(), np.asarray(rss, dtype=float).ravel()
+def fit_quartic(distance: Array, power: Array) -> QuarticFit:
+    """Fit the quartic to readings ``power`` (mW, NaN: not heard) at horizontal distances ``distance``,
+    by least squares."""
+    d, z = np.asarray(distance, dtype=float).ravel(), np.asarray(power, dtype=float).ravel()
     heard = np.isfinite(z)
     if heard.sum() < 3:
-        raise ValueError(f"{int(heard.sum())} readings heard: a fit needs at least three")
-    dh, lin = d[heard], 10.0 ** (z[heard] / 10.0)
+        raise CalibrationError(f"{int(heard.sum())} readings heard: a fit needs at least three")
+    dh, lin = d[heard], z[heard]
 
     def residual(p: Array) -> Array:
         peak, rng = p
@@ -270,5 +307,8 @@ def fit_quartic(distance: Array, rss: Array) -> QuarticFit:
     start = np.array([float(lin.max()), float(dh.max()) * 1.05])
     res = optimize.least_squares(residual, start, bounds=([0.0, 1e-6], [np.inf, np.inf]), x_scale=start)
     peak, rng = (float(v) for v in res.x)
+    if not (peak > 0 and rng > 1e-5 and math.isfinite(peak) and math.isfinite(rng)):
+        raise CalibrationError(f"the quartic's fit stopped at peak {peak:.3g} mW, range {rng:.3g} m: no quartic "
+                               "fits these readings; not a result")  # fmt: skip
     return QuarticFit(peak, rng, float(np.sqrt(np.mean(res.fun**2))), int(np.sum(dh >= rng)),
                       int(np.sum(d[~heard] < rng)))  # fmt: skip

@@ -33,6 +33,7 @@ from typing import Any
 from .. import __version__, budget
 from ..core.metrics import METRICS
 from ..experiment import Prepared
+from ..files import DiskFull, disk_full, raise_if_disk_full
 from ..plan_cache import PLAN_FIELDS
 from ..provenance import provenance
 from ..scenario import Scenario
@@ -63,14 +64,11 @@ from .grid import (
 from .store import (
     LOCK_NAME,
     DirectoryLock,
-    DiskFull,
     ResultsTable,
     _cell,
     columns,
     csv_lines,
-    disk_full,
     parse_cell,
-    raise_if_disk_full,
     read_results,
     write_atomic,
 )

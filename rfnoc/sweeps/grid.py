@@ -121,6 +121,7 @@ def expand(defn: SweepDefinition) -> list[Point]:
     for axis in defn.axes:
         set_path(json.loads(json.dumps(defn.scenario)), axis.path, None)  # the path exists
     points, bad = [], []
+    seen: dict[str, tuple[tuple[str, Any], ...]] = {}
     for combo in itertools.product(*(a.values for a in defn.axes)):
         coords = tuple(zip((a.path for a in defn.axes), combo, strict=True))
         data = json.loads(json.dumps(defn.scenario))
@@ -134,7 +135,12 @@ def expand(defn: SweepDefinition) -> list[Point]:
         resolved = sc.model_dump(mode="json")
         resolved.pop("seed")
         resolved.pop("description")  # free text: changes no result, so no run's identity
-        points.append(Point(coords, sc, _digest(resolved)[:12], plan_key(sc), _digest(_shared_part(resolved))[:16]))
+        point = Point(coords, sc, _digest(resolved)[:12], plan_key(sc), _digest(_shared_part(resolved))[:16])
+        if point.point_id in seen:  # e.g. 3 and 3.0: two values, one scenario, its runs counted twice
+            raise SweepError(f"{_coords_text(seen[point.point_id])} and {_coords_text(coords)} are the same point once "
+                             "validated; give each value once")  # fmt: skip
+        seen[point.point_id] = coords
+        points.append(point)
     if bad:
         raise SweepError(f"{len(bad)} grid point{'s are' if len(bad) > 1 else ' is'} invalid:\n" + "\n".join(bad))
     return points

@@ -4,7 +4,6 @@ torn last line), atomic writes, a full disk, and the directory's lock."""
 from __future__ import annotations
 
 import csv
-import errno
 import io
 import json
 import os
@@ -13,22 +12,10 @@ from pathlib import Path
 from typing import Any
 
 from ..core.metrics import METRICS
+from ..files import raise_if_disk_full, write_file
 from .grid import SweepDefinition, SweepError
 
 LOCK_NAME = ".lock"
-
-
-class DiskFull(Exception):
-    """The disk filled while the sweep wrote; what was written before is kept consistent."""
-
-
-def disk_full(e: OSError) -> bool:
-    return e.errno in (errno.ENOSPC, errno.EDQUOT)
-
-
-def raise_if_disk_full(e: OSError, what: str) -> None:
-    if disk_full(e):
-        raise DiskFull(f"no space left on the device holding {what}") from None
 
 
 def columns(defn: SweepDefinition) -> list[str]:
@@ -136,15 +123,9 @@ def _truncate(f: Any, size: int) -> None:
 
 def write_atomic(path: Path, text: str) -> None:
     """Replace ``path`` with ``text`` all at once; on a full disk the old file stays as it was."""
-    tmp = path.with_name(path.name + ".tmp")
     try:
-        with open(tmp, "w", encoding="utf-8") as f:
-            f.write(text)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
+        write_file(path, text, force=True)
     except OSError as e:
-        tmp.unlink(missing_ok=True)
         raise_if_disk_full(e, str(path))
         raise
 
