@@ -71,7 +71,8 @@ class Calibration:
         if model == "quartic":
             doc["noise"] = {"measurement": {"model": "gaussian", "mean": 0.0, "std": _g(self.quartic.residual_std)}}
         doc["sensors"] = {"positions": [[_g(x), _g(y)] for x, y in self.sensors.positions]}
-        order = ", ".join(f"{i} = rss_{j}" for j, i in enumerate(self.sensors.ids))
+        prefix = "mw_" if model == "quartic" else "rss_"  # the unit of each model's readings
+        order = ", ".join(f"{i} = {prefix}{j}" for j, i in enumerate(self.sensors.ids))
         head = (f"# rfnoc calibrate {self.measurements.name}: {model} fitted to {self.heard:,} readings "
                 f"heard and {self.missed:,} missed.\n# Sensors in the order of the sensors file "
                 f"(a recording names them by index: {order}).\n")  # fmt: skip

@@ -3,16 +3,19 @@ messages (worded with the flags) and exit codes."""
 
 from __future__ import annotations
 
+import functools
 import importlib
 import json
 import math
+import os
 import signal
 import stat
 import statistics
 import sys
 import threading
 import time
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Annotated, Any, NoReturn
 
@@ -48,6 +51,17 @@ app = typer.Typer(add_completion=True, no_args_is_help=True, help=USER_HELP, pre
 # Piped output (files, CI logs) is not cut to 80 columns: tables stay one line per row.
 out = Console(width=None if sys.stdout.isatty() else 160)
 err = Console(stderr=True)
+
+
+def _closed_pipe() -> None:
+    """stdout's reader closed the pipe (``rfnoc report ... | head``): it had enough, a clean exit (rich's
+    own exits 1). Later writes and the final flush go to /dev/null."""
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(devnull, sys.stdout.fileno())
+    raise SystemExit(0)
+
+
+out.on_broken_pipe = _closed_pipe  # type: ignore[method-assign]
 
 
 DEBUG = False
@@ -89,10 +103,13 @@ class Terminated(KeyboardInterrupt):
 
 
 def _on_sigterm(signum: int, frame: Any) -> None:
+    _SIGNALLED["terminate"] = True
     raise Terminated
 
 
-_SIGNALLED = {"interrupt": False, "said": False}  # a Ctrl-C arrived; its one line was printed
+# A Ctrl-C or a SIGTERM arrived; its one line was printed. (Raised inside a library's callback, e.g.
+# numba's while it compiles, the signal's exception may come out as another error: it is still a stop.)
+_SIGNALLED = {"interrupt": False, "terminate": False, "said": False}
 
 
 def _on_sigint(signum: int, frame: Any) -> None:
@@ -106,6 +123,36 @@ def interrupted(e: KeyboardInterrupt, what: str = "") -> NoReturn:
     err.print(f"{'terminated' if terminated else 'interrupted'}{': ' + what if what else ''}", highlight=False)
     _SIGNALLED["said"] = True
     raise typer.Exit(143 if terminated else 130)
+
+
+@contextmanager
+def library_errors() -> Iterator[None]:
+    """The errors every command may meet, past its own handling, as messages and exit codes: a target
+    that is not a regular file, a file that exists, a full disk, Ctrl-C and SIGTERM."""
+    try:
+        yield
+    except UnsafeTarget as e:
+        fail(str(e))
+    except FileExists as e:
+        fail(f"{e}; pass --force to overwrite it")
+    except DiskFull as e:
+        fail(str(e), code=1)
+    except KeyboardInterrupt as e:
+        interrupted(e)
+
+
+def command(name: str) -> Callable[[Callable[..., None]], Callable[..., None]]:
+    """``@app.command(name)`` with :func:`library_errors` around the command."""
+
+    def register(f: Callable[..., None]) -> Callable[..., None]:
+        @functools.wraps(f)
+        def handled(*args: Any, **kwargs: Any) -> None:
+            with library_errors():
+                f(*args, **kwargs)
+
+        return app.command(name)(handled)
+
+    return register
 
 
 def _number(text: str) -> float:
@@ -234,7 +281,7 @@ def summary_table(result: RunResult) -> Table:
     return table
 
 
-@app.command("run")
+@command("run")
 def run_command(
     scenario: Annotated[Path, typer.Argument(help="scenario YAML file")],
     seed: Annotated[
@@ -289,7 +336,7 @@ def run_command(
     out.print(summary_table(result))
 
 
-@app.command("replay")
+@command("replay")
 def replay_command(
     source: Annotated[Path, typer.Argument(help="a run log (.mcap) of rfnoc run or sweep, or a recording (.csv)")],
     scenario: Annotated[
@@ -359,7 +406,7 @@ def replay_command(
     out.print(summary_table(result))
 
 
-@app.command("export")
+@command("export")
 def export_command(
     log: Annotated[Path, typer.Argument(help="a run log (.mcap)")],
     csv: Annotated[
@@ -391,7 +438,7 @@ def export_command(
         out.print(str(p), highlight=False)
 
 
-@app.command("calibrate")
+@command("calibrate")
 def calibrate_command(
     measurements: Annotated[
         Path, typer.Argument(help="CSV: x, y (receiver, m) and rss_<id> (dBm) or mw_<id> (mW); empty: not heard")
@@ -498,7 +545,7 @@ def calibration_table(cal: Any) -> Table:
     return t
 
 
-@app.command("sweep")
+@command("sweep")
 def sweep_command(
     scenario: Annotated[Path, typer.Argument(help="scenario YAML file")],
     range_: Annotated[
@@ -637,7 +684,7 @@ def aggregate_table(result: Any, rows: list[dict[str, Any]]) -> Table:
     return table
 
 
-@app.command("report")
+@command("report")
 def report_command(
     paths: Annotated[list[Path], typer.Argument(help="run logs, directories of logs, or sweep directories")],
     format_: Annotated[str, typer.Option("--format", help="table, json or csv (json and csv to stdout)")] = "table",
@@ -924,7 +971,7 @@ def write_figures(
         listing.print(f"{animate} ({frames} frames)", highlight=False)
 
 
-@app.command("recover")
+@command("recover")
 def recover_command(
     part: Annotated[Path, typer.Argument(help="a log cut short, e.g. runs/NAME-seedN.mcap.1a2b3c4d.part")],
     out_path: Annotated[
@@ -953,7 +1000,7 @@ def recover_command(
                   highlight=False)  # fmt: skip
 
 
-@app.command("validate")
+@command("validate")
 def validate_command(
     scenario: Annotated[Path, typer.Argument(help="scenario YAML file")],
     set_: Annotated[
@@ -990,7 +1037,7 @@ def validate_command(
     err.print(f"{scenario}: valid", highlight=False)
 
 
-@app.command("schema")
+@command("schema")
 def schema_command() -> None:
     """Print the scenario file's JSON Schema (for editor completion and validation)."""
     from .scenario import Scenario
@@ -1016,9 +1063,9 @@ def main() -> None:
     except Exception as e:
         if DEBUG:
             raise
-        if _SIGNALLED["interrupt"]:  # e.g. an import cut short by Ctrl-C raises ImportError
-            err.print("interrupted")
-            sys.exit(130)
+        if _SIGNALLED["terminate"] or _SIGNALLED["interrupt"]:  # e.g. an import cut short by Ctrl-C: ImportError
+            err.print("terminated" if _SIGNALLED["terminate"] else "interrupted")
+            sys.exit(143 if _SIGNALLED["terminate"] else 130)
         if isinstance(e, (UnsafeTarget, FileExists)):
             force = "; pass --force to overwrite it" if isinstance(e, FileExists) else ""
             err.print(f"[bold red]error:[/] {escape(str(e))}{force}", highlight=False)
