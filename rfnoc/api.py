@@ -101,6 +101,7 @@ def read_log(path: str | Path) -> RunResult:
 def replay(
     log: str | Path, overrides: Mapping[str, Any] | None = None, out: str | Path | None = None, force: bool = False,
     *, scenario: Scenario | str | Path | None = None, sensitivity: float | None = None, seed: int | None = None,
+    allow_large: bool = False,
 ) -> RunResult:  # fmt: skip
     """Run an estimator over a logged run (its heard sets, readings and applied controls, open loop,
     scored against its truth): the log's own, or another through ``overrides`` such as
@@ -111,7 +112,8 @@ def replay(
     ``log`` may also be a recording, a ``.csv`` (:mod:`rfnoc.recordings`), replayed with the
     estimator of ``scenario`` (a Scenario or a scenario file; ``overrides`` applied to it), from
     ``seed`` (default the scenario's), with the threshold raised to ``sensitivity`` dBm if given.
-    Raises ``CsvError`` for a recording that does not fit its format or the scenario."""
+    Raises ``CsvError`` for a recording that does not fit its format or the scenario (``allow_large``
+    reads one beyond the 256 MiB cap)."""
     from .log import is_log
 
     source, changes = checks.path(log, "log"), checks.mapping(overrides, "overrides")
@@ -129,7 +131,7 @@ def replay(
             sc = _scenario(scenario)
         if changes:
             sc = sc.override(changes)
-        return replay_recording(source, sc, out_dir, force, sensitivity, seed)
+        return replay_recording(source, sc, out_dir, force, sensitivity, seed, checks.flag(allow_large, "allow_large"))
     if scenario is not None or sensitivity is not None or seed is not None:
         raise ValueError(f"{source}: a run log is replayed with its own scenario (change it with overrides); "
                          "scenario, sensitivity and seed are for recordings (.csv)")  # fmt: skip

@@ -4,7 +4,7 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any, Literal
 
@@ -161,14 +161,9 @@ def calibrate(
     distance = np.sqrt(horizontal**2 + s.heights**2)
     measured = np.zeros(len(s.ids), dtype=bool)
     measured[[s.ids.index(i) for i in m.ids]] = True  # a sensor without a column was not listened to
-    notes = []
-    never = [j for j in np.flatnonzero(measured) if not np.isfinite(rss[:, j]).any()]
-    if never:  # its misses would be put down to packet loss or censoring everywhere
-        measured[never] = False
-        notes.append(f"sensor(s) {', '.join(s.ids[j] for j in never)} never heard in {rss.shape[0]:,} readings: left "
-                     "out of the fits (switched off, or out of reach everywhere?)")  # fmt: skip
-    if not measured.any():
+    if not np.isfinite(rss).any():
         raise CalibrationError(f"{measurements}: no sensor was ever heard: nothing to fit")
+    notes = []
     where = str(measurements)
     power = to_unit(rss, m.unit, "mW", where)
     try:
@@ -176,20 +171,63 @@ def calibrate(
     except CsvError as e:
         dbm = None
         notes.append(f"log_distance not fitted: {str(e).removeprefix(where + ': ')} (the quartic's readings, in mW)")
-    try:
+
+    def fit(used: np.ndarray) -> Calibration:
         ld = None
         if dbm is not None:
             step = rounding_step(dbm) if quantization is None else quantization
-            index = np.broadcast_to(np.arange(len(s.ids)), rss.shape)[:, measured] if offsets else None
-            ld = fit_log_distance(distance[:, measured], dbm[:, measured], ref_distance, step, index)
-        qu = fit_quartic(horizontal[:, measured], power[:, measured])
-        cal = Calibration(measurements, s, ld, qu, distance[:, measured], horizontal[:, measured],
-                          (dbm if dbm is not None else power)[:, measured], measured, m.unit, tuple(notes))  # fmt: skip
-        for model in ("log_distance", "quartic") if ld is not None else ("quartic",):
+            index = np.broadcast_to(np.arange(len(s.ids)), rss.shape)[:, used] if offsets else None
+            ld = fit_log_distance(distance[:, used], dbm[:, used], ref_distance, step, index)
+        qu = fit_quartic(horizontal[:, used], power[:, used])
+        return Calibration(measurements, s, ld, qu, distance[:, used], horizontal[:, used],
+                           (dbm if dbm is not None else power)[:, used], used, m.unit, tuple(notes))  # fmt: skip
+
+    try:
+        cal = fit(measured)
+        silent = _silent(cal, distance, horizontal, np.isfinite(rss), measured)
+        if silent:  # their misses would be put down to packet loss (or a weak signal) everywhere
+            measured[silent] = False
+            notes.append(f"sensor(s) {', '.join(s.ids[j] for j in silent)} never heard in {rss.shape[0]:,} readings, "
+                         "where the fit expects them heard: left out of the fits (switched off?)")  # fmt: skip
+            cal = fit(measured)
+        for model in ("log_distance", "quartic") if cal.log_distance is not None else ("quartic",):
             _check_schema(cal.sensing_block(model))
+        if cal.log_distance is not None:
+            cal = replace(cal, notes=(*notes, *_outliers(cal)))
     except CalibrationError as e:
         raise CalibrationError(f"{measurements}: {e}") from None
     return cal
+
+
+def _silent(cal: Calibration, distance: np.ndarray, horizontal: np.ndarray, heard: np.ndarray,
+            measured: np.ndarray) -> list[int]:  # fmt: skip
+    """The sensors never heard although the fit gives hearing none of their readings a chance below
+    1e-3 (a sensor out of reach of every receiver position is never heard, and rightly kept)."""
+    f = cal.log_distance
+    silent = []
+    for j in np.flatnonzero(measured & ~heard.any(axis=0)):
+        p = f.detection_probability(distance[:, j]) if f is not None else (horizontal[:, j] < cal.quartic.range) * 1.0
+        if np.sum(np.log1p(-np.minimum(p, 1.0 - 1e-300))) < np.log(1e-3):
+            silent.append(int(j))
+    return silent
+
+
+OUTLIER_SIGMAS = 6.0
+
+
+def _outliers(cal: Calibration) -> list[str]:
+    """A note on heard readings far from the fitted mean: a chance of 2e-9 each under the model, so a few
+    are a wrong position, a wrong sensor id or a reflection, and they inflate sigma."""
+    f = cal.log_distance
+    assert f is not None
+    residual = cal.rss - f.mean(cal.distance, cal.reading_offsets())
+    far = np.abs(residual[np.isfinite(residual)]) > OUTLIER_SIGMAS * f.shadowing_std
+    if not far.any():
+        return []
+    return [
+        f"{int(far.sum()):,} reading(s) lie more than {OUTLIER_SIGMAS:g} sigma from the fitted mean (the largest "
+        f"{np.nanmax(np.abs(residual)):.1f} dB off): a wrong position or sensor id, or a reflection?"
+    ]
 
 
 def _check_schema(block: dict[str, Any]) -> None:

@@ -355,6 +355,7 @@ def replay_command(
         Path | None, typer.Option("--out", help="directory for the log \\[default: beside SOURCE]")
     ] = None,
     force: Annotated[bool, typer.Option(help="overwrite an existing log of the same name")] = False,
+    allow_large: Annotated[bool, typer.Option(help="a recording: read a CSV file larger than 256 MiB")] = False,
 ) -> None:
     """Run an estimator over a logged or recorded run's readings and controls, into a new log.
 
@@ -381,9 +382,11 @@ def replay_command(
             from .recordings import read_recording
 
             sc = read_scenario(scenario)[0].override(changes)
-            read_recording(source, sc.model().robot, sc.sensors.count())  # a bad file is refused before compiling
+            # a bad file is refused before compiling
+            read_recording(source, sc.model().robot, sc.sensors.count(), allow_large)
             compile_engine([sc.estimator.kind])
-            result = api.replay(source, None, out_dir, force, scenario=sc, sensitivity=sensitivity, seed=seed)
+            result = api.replay(source, None, out_dir, force, scenario=sc, sensitivity=sensitivity, seed=seed,
+                                allow_large=allow_large)  # fmt: skip
         else:
             kind = changes.get("estimator.kind")
             if kind is None:  # the log's own estimator

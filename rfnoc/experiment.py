@@ -360,7 +360,7 @@ def replay(source: Path, changes: dict[str, Any], out_dir: Path | None = None, f
 
 def replay_recording(
     source: Path, scenario: Scenario, out_dir: Path | None = None, force: bool = False,
-    sensitivity: float | None = None, seed: int | None = None,
+    sensitivity: float | None = None, seed: int | None = None, allow_large: bool = False,
 ) -> RunResult:  # fmt: skip
     """Run ``scenario``'s estimator over a recorded run (a CSV, :func:`rfnoc.recordings.read_recording`)
     from the scenario's estimator start, predicting over each of the recording's own steps; scored
@@ -385,7 +385,7 @@ def replay_recording(
         scenario = scenario.override({"sensing.sensitivity": sensitivity})
     model = scenario.model()
     S = model.sensing.positions.shape[0]
-    rec = read_recording(source, model.robot, S)
+    rec = read_recording(source, model.robot, S, allow_large)
     z = to_unit(rec.readings, rec.unit, reading_unit(scenario), str(source))
     if given is not None:  # below the receiver's own threshold nothing can be heard: a wrong scenario or file
         below = np.isfinite(z) & (z < given - 0.5 * scenario.sensing.quantization - 1e-9)

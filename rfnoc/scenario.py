@@ -274,8 +274,8 @@ class SensingConfig(_Strict):
     )
     sensitivity: float | None = Field(None, description="log_distance: dBm; a packet is heard above it")
     packet_loss: Annotated[float, Field(ge=0.0, lt=1.0)] = Field(0.0, description="log_distance: probability")
-    quantization: Annotated[float, Field(ge=0.0)] = Field(
-        0.0, description="log_distance: dB step of readings (0: none)"
+    quantization: Annotated[float, Field(ge=0.0, le=20.0)] = Field(
+        0.0, description="log_distance: dB step of readings (0: none; radios round to 1 or 2 dB)"
     )
     height: Annotated[float, Field(ge=0.0)] | list[Annotated[float, Field(ge=0.0)]] = Field(
         0.0, description="log_distance: sensor height above the antenna, m (one, or one per sensor)"

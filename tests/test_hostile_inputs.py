@@ -208,6 +208,9 @@ def test_a_sensor_never_heard_is_left_out_of_the_fit_with_a_note(tmp_path):
     assert cal.log_distance.packet_loss == pytest.approx(base.log_distance.packet_loss, abs=1e-9)
     out = calibrate_cli(m, s)
     assert out.exit_code == 0 and "note: sensor(s) 6 never heard" in out.stdout
+    s.write_text(s.read_text().replace("6,0.0,0.0,0.5", "6,900.0,900.0,0.5"))  # out of reach: rightly never heard
+    far = rfnoc.calibrate(m, s)
+    assert far.notes == () and far.log_distance.missed == base.log_distance.missed + 2000
 
 
 def test_a_recording_is_recognised_by_its_bytes_not_its_name(tmp_path, quartic_export):
