@@ -64,7 +64,7 @@ def run(
     ``.mcap`` path; ``force`` replaces an existing one, ``viz`` adds the Foxglove channels,
     ``scenario_file`` (name, bytes) is attached. ``overrides`` (dotted paths) are applied to the
     scenario and listed in the log's ``rfnoc.scenario`` record. The first run of an estimator kind
-    compiles its engine (about a minute, once per machine). Raises ``RiccatiFailure`` when the plan
+    compiles its engine (a minute or more, once per machine). Raises ``RiccatiFailure`` when the plan
     cannot be solved."""
     from .experiment import log_name
 
@@ -109,7 +109,8 @@ def replay(
     the log) and returns its RunResult. Raises ``ReplayError`` for changes that alter what was
     recorded (sensors, time grid).
 
-    ``log`` may also be a recording, a ``.csv`` (:mod:`rfnoc.recordings`), replayed with the
+    ``log`` may also be a recording, a CSV (:mod:`rfnoc.recordings`; a log is told by its MCAP bytes,
+    whatever the names say), replayed with the
     estimator of ``scenario`` (a Scenario or a scenario file; ``overrides`` applied to it), from
     ``seed`` (default the scenario's), with the threshold raised to ``sensitivity`` dBm if given.
     Raises ``CsvError`` for a recording that does not fit its format or the scenario (``allow_large``

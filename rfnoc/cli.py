@@ -240,17 +240,19 @@ def single_values(texts: list[str] | None) -> dict[str, Any]:
     return changes
 
 
-def compile_engine(kinds: Iterable[str] = ("ekf",)) -> None:
-    """Compile the engine's kernels for these estimator kinds now, saying so, if they are not in the
-    cache yet (cached ones load on first use)."""
+def compile_engine(kinds: Iterable[str] = ("ekf",), for_replay: bool = False) -> None:
+    """Compile the engine's closed loop (``for_replay``: its replay kernel) for these estimator kinds now,
+    saying so and how long it took, if they are not in the cache yet (cached ones load on first use)."""
     from . import engine
 
     for kind in sorted(set(kinds) & set(engine.KINDS), key=engine.KINDS.index):
-        if engine.needs_compile(kind):
+        if engine.needs_compile(kind, for_replay):
             where = engine.kernel_cache_dir() or "rfnoc/engine"
-            say = f"compiling the engine for the {kind.upper()} once, about a minute (cached in {where})"
-            err.print(say, highlight=False)
-            engine.warm_up(kind)
+            what = "replay of the" if for_replay else "engine for the"
+            err.print(f"compiling the {what} {kind.upper()} once (cached in {where}) ...", highlight=False)
+            start = time.perf_counter()
+            engine.warm_up(kind, for_replay)
+            err.print(f"compiled in {time.perf_counter() - start:.0f} s", highlight=False)
 
 
 def input_file(path: Path) -> None:
@@ -384,7 +386,7 @@ def replay_command(
             sc = read_scenario(scenario)[0].override(changes)
             # a bad file is refused before compiling
             read_recording(source, sc.model().robot, sc.sensors.count(), allow_large)
-            compile_engine([sc.estimator.kind])
+            compile_engine([sc.estimator.kind], for_replay=True)
             result = api.replay(source, None, out_dir, force, scenario=sc, sensitivity=sensitivity, seed=seed,
                                 allow_large=allow_large)  # fmt: skip
         else:
@@ -393,7 +395,7 @@ def replay_command(
                 meta = read_run(source).metadata.get("rfnoc.scenario", {})
                 kind = json.loads(meta.get("json", "{}")).get("estimator", {})
                 kind = kind.get("kind", "ekf") if isinstance(kind, dict) else "ekf"
-            compile_engine([str(kind)])
+            compile_engine([str(kind)], for_replay=True)
             result = api.replay(source, changes, out_dir, force)
     except ScenarioError as e:
         fail(str(e) if e.source else f"{scenario}: {e}")
@@ -484,8 +486,8 @@ def calibrate_command(
             if target is not None:
                 destination(target, force)  # refused now, not after the fit
         cal = api.calibrate(measurements, sensors, ref_distance, quantization, offsets, allow_large=allow_large)
-    except FileExists as e:
-        fail(f"{e}; pass --force to overwrite it")
+    except (FileExists, UnsafeTarget):
+        raise  # library_errors says it
     except (CsvError, ValueError) as e:
         fail(str(e))
     if out_path is not None and model == "log_distance" and cal.log_distance is None:
@@ -503,10 +505,6 @@ def calibrate_command(
 
             listing.print(str(figures.save(figures.calibration_figure(cal), figure, force)), highlight=False)
     except ImportError as e:
-        fail(str(e))
-    except FileExists as e:
-        fail(f"{e}; pass --force to overwrite it")
-    except UnsafeTarget as e:
         fail(str(e))
     except OSError as e:
         fail(f"cannot write the output: {_oserror(e)}", code=1 if disk_full(e) else 2)
@@ -939,11 +937,9 @@ def write_figures(
     taken = []
     for t in [*targets, *([animate] if animate else [])]:
         try:
-            destination(t, force)
+            destination(t, force)  # a target that is not a regular file: library_errors says it
         except FileExists:
             taken.append(t)
-        except UnsafeTarget as e:
-            fail(str(e))
     if taken:
         fail(f"{taken[0]} exists{f' (and {len(taken) - 1} more)' if len(taken) > 1 else ''}; pass --force to overwrite")
     if plot is not None:
@@ -1069,13 +1065,6 @@ def main() -> None:
         if _SIGNALLED["terminate"] or _SIGNALLED["interrupt"]:  # e.g. an import cut short by Ctrl-C: ImportError
             err.print("terminated" if _SIGNALLED["terminate"] else "interrupted")
             sys.exit(143 if _SIGNALLED["terminate"] else 130)
-        if isinstance(e, (UnsafeTarget, FileExists)):
-            force = "; pass --force to overwrite it" if isinstance(e, FileExists) else ""
-            err.print(f"[bold red]error:[/] {escape(str(e))}{force}", highlight=False)
-            sys.exit(2)
-        if isinstance(e, DiskFull):
-            err.print(f"[bold red]error:[/] {escape(str(e))}", highlight=False)
-            sys.exit(1)
         if isinstance(e, OSError):
             full = "no space left on the device: " if disk_full(e) else ""
             err.print(f"[bold red]error:[/] {full}{escape(_oserror(e))}",

@@ -108,10 +108,13 @@ def test_a_run_is_the_same_alone_and_in_any_batch():
 
 
 def test_the_engine_is_compiled_once_and_cached_by_source():
-    engine.warm_up()  # compiles (or loads) both kernels and marks the cache
+    engine.warm_up()  # compiles (or loads) the closed loop and marks the cache
     assert not engine.needs_compile()
+    engine.warm_up(for_replay=True)  # and the replay kernel, apart: run and sweep never need it
+    assert not engine.needs_compile(for_replay=True)
     where = engine.kernel_cache_dir()
     assert where is not None
     if not os.environ.get("NUMBA_CACHE_DIR"):
         assert where.name == f"engine-{engine.source_digest()}"
-    assert (where / ".compiled-ekf").exists() and any(where.rglob("*.nbi"))
+    assert (where / ".compiled-ekf").exists() and (where / ".compiled-ekf-replay").exists()
+    assert any(where.rglob("*.nbi"))

@@ -30,7 +30,8 @@ def short_run(tmp_path_factory):
     """A 10 s run of the paper's scenario (quartic, EKF), its log and its CSV export."""
     from rfnoc import engine
 
-    engine.warm_up("ekf")  # compiled (or loaded) here and marked in the cache, so that commands started here load it
+    for for_replay in (False, True):  # compiled (or loaded) here and marked, so that commands started here load it
+        engine.warm_up("ekf", for_replay)
     d = tmp_path_factory.mktemp("short")
     res = rfnoc.run(rfnoc.load(PAPER, {"time.horizon": 10.0}), out=d)
     files = {p.name.split(".")[-2]: p for p in rfnoc.export(res.path)}

@@ -64,17 +64,18 @@ def _kernel() -> Any:
 KINDS = ("ekf", "ukf", "pf")  # estimator.kind, in the order of the kernel's EKF, UKF, PF
 
 
-def _mark(kind: str) -> str:
-    return f".compiled-{kind}"
+def _mark(kind: str, for_replay: bool) -> str:
+    return f".compiled-{kind}{'-replay' if for_replay else ''}"
 
 
-def needs_compile(kind: str = "ekf") -> bool:
-    """Whether the kernels of estimator ``kind`` still need compiling (about a minute, once per kind):
-    :func:`warm_up` compiles them and leaves a mark in the cache directory."""
-    if _kernel.cache_info().currsize and all(f.signatures for f in _kernel().kernel.KERNELS[KINDS.index(kind)]):
+def needs_compile(kind: str = "ekf", for_replay: bool = False) -> bool:
+    """Whether the closed loop of estimator ``kind`` (``for_replay``: its replay kernel) still needs
+    compiling (a minute or more, once per kind): :func:`warm_up` compiles it and leaves a mark in the
+    cache directory."""
+    if _kernel.cache_info().currsize and _kernel().kernel.KERNELS[KINDS.index(kind)][int(for_replay)].signatures:
         return False
     where = kernel_cache_dir()
-    return where is None or not (where / _mark(kind)).exists()
+    return where is None or not (where / _mark(kind, for_replay)).exists()
 
 
 def numba_version() -> str:
@@ -266,20 +267,20 @@ def _sensing(k: Any, model: Model) -> tuple[Any, ...]:
     return (kind, det, float(d.width), float(d.miss), _f64(positions[:, 0]), _f64(positions[:, 1]), params)
 
 
-def _mark_compiled(kind: str) -> None:
+def _mark_compiled(kind: str, for_replay: bool) -> None:
     where = kernel_cache_dir()
     if where is not None:
         try:
             where.mkdir(parents=True, exist_ok=True)
-            (where / _mark(kind)).touch()
+            (where / _mark(kind, for_replay)).touch()
         except OSError:
             pass  # an unwritable cache only costs a compile next time
 
 
-def warm_up(kind: str = "ekf") -> None:
-    """Compile the kernels of estimator ``kind`` now, the closed loop's and replay's (or load them from
-    the cache), on a one-step, one-sensor problem: numba specialises on types, not sizes, so this
-    serves every later call."""
+def warm_up(kind: str = "ekf", for_replay: bool = False) -> None:
+    """Compile the closed loop of estimator ``kind`` now (``for_replay``: its replay kernel, which
+    ``run`` and ``sweep`` never need), or load it from the cache, on a one-step, one-sensor problem:
+    numba specialises on types, not sizes, so this serves every later call."""
     from ..core.kinematics import Robot
     from ..core.noise import NoiseModel
     from ..core.nominal import Nominal
@@ -291,11 +292,13 @@ def warm_up(kind: str = "ekf") -> None:
                   NoiseModel("gaussian", 0.0, 0.1), 0.1)  # fmt: skip
     plan = Plan(Nominal(z(2), z((2, 3)), z((2, 3)), z((1, 2))), Gains(z((2, 3, 3)), z((1, 2, 3))))
     start = EstimatorStart(z(3), np.eye(3))
-    compiling = needs_compile(kind)
+    compiling = needs_compile(kind, for_replay)
     one = np.zeros((2, 3))
     est = Estimator(kind, particles=10)  # type: ignore[arg-type]
-    simulate(model, plan, start, [np.random.SeedSequence(0)], record=True, estimator=est)  # record: a value
-    replay(model, start, est, np.random.SeedSequence(0), one, one, one, np.zeros((2, 1), dtype=bool),
-           np.zeros((2, 1)), np.zeros((1, 2)))  # fmt: skip
+    if for_replay:
+        replay(model, start, est, np.random.SeedSequence(0), one, one, one, np.zeros((2, 1), dtype=bool),
+               np.zeros((2, 1)), np.zeros((1, 2)))  # fmt: skip
+    else:
+        simulate(model, plan, start, [np.random.SeedSequence(0)], record=True, estimator=est)  # record: a value
     if compiling:
-        _mark_compiled(kind)
+        _mark_compiled(kind, for_replay)
