@@ -73,6 +73,15 @@ def test_a_fit_on_a_bound_or_outside_the_schema_is_an_error_not_a_result(tmp_pat
         rfnoc.calibrate(m, s, ref_distance=1e-300 if extra else 1.0)
 
 
+def test_a_quartic_on_its_bound_is_no_result():
+    from rfnoc.core.calibration import fit_quartic
+
+    with pytest.raises(CalibrationError, match="the quartic's fit stopped at peak"):
+        fit_quartic(np.array([1.0, 2.0, 3.0, 4.0]), np.array([-1.0, -2.0, -0.5, -0.1]))  # no positive power
+    f = fit_quartic(np.array([1.0, 2.0, 3.0, 3.5]), np.array([0.9, 0.6, 0.1, 0.02]))
+    assert 1.0 < f.peak < 1.2 and 3.6 < f.range < 3.9
+
+
 def test_a_good_fit_still_passes_its_checks(tmp_path):
     cal = rfnoc.calibrate(*radio_data(tmp_path, M=3000))
     f = cal.log_distance

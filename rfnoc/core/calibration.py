@@ -304,10 +304,10 @@ def fit_quartic(distance: Array, power: Array) -> QuarticFit:
         peak, rng = p
         return np.where(dh < rng, peak * (1.0 - (dh / rng) ** 2) ** 2, 0.0) - lin
 
-    start = np.array([float(lin.max()), float(dh.max()) * 1.05])
+    start = np.array([max(float(lin.max()), 1e-12), max(float(dh.max()) * 1.05, 1e-3)])  # inside the bounds
     res = optimize.least_squares(residual, start, bounds=([0.0, 1e-6], [np.inf, np.inf]), x_scale=start)
     peak, rng = (float(v) for v in res.x)
-    if not (peak > 0 and rng > 1e-5 and math.isfinite(peak) and math.isfinite(rng)):
+    if not (peak > 1e-6 * np.abs(lin).max() and rng > 1e-5 and math.isfinite(peak) and math.isfinite(rng)):
         raise CalibrationError(f"the quartic's fit stopped at peak {peak:.3g} mW, range {rng:.3g} m: no quartic "
                                "fits these readings; not a result")  # fmt: skip
     return QuarticFit(peak, rng, float(np.sqrt(np.mean(res.fun**2))), int(np.sum(dh >= rng)),
