@@ -292,7 +292,6 @@ def warm_up(kind: str = "ekf", for_replay: bool = False) -> None:
                   NoiseModel("gaussian", 0.0, 0.1), 0.1)  # fmt: skip
     plan = Plan(Nominal(z(2), z((2, 3)), z((2, 3)), z((1, 2))), Gains(z((2, 3, 3)), z((1, 2, 3))))
     start = EstimatorStart(z(3), np.eye(3))
-    compiling = needs_compile(kind, for_replay)
     one = np.zeros((2, 3))
     est = Estimator(kind, particles=10)  # type: ignore[arg-type]
     if for_replay:
@@ -300,5 +299,4 @@ def warm_up(kind: str = "ekf", for_replay: bool = False) -> None:
                np.zeros((2, 1)), np.zeros((1, 2)))  # fmt: skip
     else:
         simulate(model, plan, start, [np.random.SeedSequence(0)], record=True, estimator=est)  # record: a value
-    if compiling:
-        _mark_compiled(kind, for_replay)
+    _mark_compiled(kind, for_replay)  # in memory now, so in the disk cache too (compiled here, or loaded from it)
