@@ -13,7 +13,7 @@ import yaml
 
 from .core.calibration import CalibrationError, LogDistanceFit, QuarticFit, fit_log_distance, fit_quartic
 from .files import write_file
-from .recordings import CsvError, Sensors, read_measurements, read_sensors, to_unit
+from .recordings import CsvError, Sensors, prefix_of, read_measurements, read_sensors, to_unit
 
 
 @dataclass(frozen=True)
@@ -71,7 +71,7 @@ class Calibration:
         if model == "quartic":
             doc["noise"] = {"measurement": {"model": "gaussian", "mean": 0.0, "std": _g(self.quartic.residual_std)}}
         doc["sensors"] = {"positions": [[_g(x), _g(y)] for x, y in self.sensors.positions]}
-        prefix = "mw_" if model == "quartic" else "rss_"  # the unit of each model's readings
+        prefix = prefix_of("mW" if model == "quartic" else "dBm")  # the unit of each model's readings
         order = ", ".join(f"{i} = {prefix}{j}" for j, i in enumerate(self.sensors.ids))
         head = (f"# rfnoc calibrate {self.measurements.name}: {model} fitted to {self.heard:,} readings "
                 f"heard and {self.missed:,} missed.\n# Sensors in the order of the sensors file "
@@ -148,7 +148,7 @@ def calibrate(
         raise ValueError(f"quantization must be 0 (not rounded) or a step of at most {MAX_QUANTIZATION:g} dB, "
                          f"not {quantization!r}")  # fmt: skip
     m, s = read_measurements(measurements, allow_large), read_sensors(sensors, allow_large)
-    prefix = "rss_" if m.unit == "dBm" else "mw_"
+    prefix = prefix_of(m.unit)
     unknown = [i for i in m.ids if i not in s.ids]
     if unknown:
         raise CsvError(f"{measurements}: column(s) {', '.join(prefix + i for i in unknown)} name no sensor of "

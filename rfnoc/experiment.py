@@ -373,7 +373,7 @@ def replay_recording(
     import hashlib
 
     from .engine import replay as replay_run
-    from .recordings import CsvError, read_recording, to_unit
+    from .recordings import CsvError, prefix_of, read_recording, to_unit
 
     given = scenario.sensing.sensitivity
     if sensitivity is not None:
@@ -386,12 +386,12 @@ def replay_recording(
     model = scenario.model()
     S = model.sensing.positions.shape[0]
     rec = read_recording(source, model.robot, S, allow_large)
-    z = to_unit(rec.readings, rec.unit, reading_unit(scenario), str(source))
+    z = to_unit(rec.readings, rec.unit, model_unit(scenario), str(source))
     if given is not None:  # below the receiver's own threshold nothing can be heard: a wrong scenario or file
         below = np.isfinite(z) & (z < given - 0.5 * scenario.sensing.quantization - 1e-9)
         if np.any(below):
             k, j = (int(v) for v in np.argwhere(below)[0])
-            raise CsvError(f"{source}:{k + 2}: column {'rss_' if rec.unit == 'dBm' else 'mw_'}{j}: "
+            raise CsvError(f"{source}:{k + 2}: column {prefix_of(rec.unit)}{j}: "
                            f"{z[k, j]:g} dBm is below the scenario's sensitivity {given:g} dBm, where nothing is "
                            "heard: lower sensing.sensitivity, or check the file")  # fmt: skip
     heard = np.isfinite(z)
@@ -435,7 +435,7 @@ def replay_recording(
                      readings, rec.control)  # fmt: skip
 
 
-def reading_unit(scenario: Scenario) -> str:
+def model_unit(scenario: Scenario) -> str:
     """The unit of a sensing model's readings: the quartic's are a linear power (mW), a radio's dBm."""
     return "dBm" if scenario.sensing.model == "log_distance" else "mW"
 
@@ -459,7 +459,7 @@ def export_csv(source: Path, out_dir: Path | None = None, force: bool = False) -
     heights = np.broadcast_to(np.asarray(run.scenario.sensing.height, dtype=float), (sensors.shape[0],))
     scored = bool(np.all(np.isfinite(run.truth)))
     stem, where = source.name.removesuffix(".mcap"), out_dir or source.parent
-    unit = reading_unit(run.scenario)
+    unit = model_unit(run.scenario)
     files = {where / f"{stem}.recording.csv": recording_csv(run.t, run.control, run.readings, run.heard,
                                                             run.truth if scored else None, unit),
              where / f"{stem}.sensors.csv": sensors_csv(sensors, heights)}  # fmt: skip

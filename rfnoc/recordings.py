@@ -42,8 +42,14 @@ class CsvError(ValueError):
     """A CSV file that does not hold what its format says, naming the file, line and column."""
 
 
-def reading_unit(column: str) -> str | None:
+def column_unit(column: str) -> str | None:
+    """The unit of a reading column (``rss_3``: dBm), None for a column that holds no reading."""
     return next((unit for prefix, unit in UNITS.items() if column.startswith(prefix)), None)
+
+
+def prefix_of(unit: str) -> str:
+    """The column prefix of readings in ``unit`` (dBm: ``rss_``)."""
+    return next(p for p, u in UNITS.items() if u == unit)
 
 
 def to_unit(z: np.ndarray, unit: str, wanted: str, where: str) -> np.ndarray:
@@ -91,7 +97,7 @@ class Table:
 
     @property
     def prefix(self) -> str:
-        return _prefix(self.unit)
+        return prefix_of(self.unit)
 
     @property
     def rss_ids(self) -> list[str]:
@@ -121,7 +127,7 @@ def read_table(
     header = [h.strip() for h in next(reader, [])]
     if not header or header == [""]:
         raise CsvError(f"{path}: empty: {what} needs a header line")
-    is_reading = [readings and reading_unit(h) is not None for h in header]
+    is_reading = [readings and column_unit(h) is not None for h in header]
     known = {*allowed, *text_columns}
     unknown = [h for h, r in zip(header, is_reading, strict=True) if h not in known and not r]
     if unknown:
@@ -131,7 +137,7 @@ def read_table(
     twice = sorted({h for h in header if header.count(h) > 1})
     if twice:
         raise CsvError(f"{path}: column(s) {', '.join(map(repr, twice))} given twice")
-    units = sorted({str(reading_unit(h)) for h, r in zip(header, is_reading, strict=True) if r})
+    units = sorted({str(column_unit(h)) for h, r in zip(header, is_reading, strict=True) if r})
     if len(units) > 1:
         raise CsvError(f"{path}: readings in dBm (rss_<id>) and in mW (mw_<id>) at once; give one unit")
     unit = units[0] if units else "dBm"
@@ -302,16 +308,12 @@ def _cell(v: float) -> str:
     return repr(float(v)) if math.isfinite(v) else ""
 
 
-def _prefix(unit: str) -> str:
-    return next(p for p, u in UNITS.items() if u == unit)
-
-
 def recording_csv(t: np.ndarray, control: np.ndarray, readings: np.ndarray, heard: np.ndarray,
                   truth: np.ndarray | None, unit: str = "dBm") -> str:  # fmt: skip
     """A run as a recording: wheel speeds (the last row's empty), readings (in ``unit``) where heard,
     the truth."""
     S = readings.shape[1]
-    header = ["t", *WHEELS, *(f"{_prefix(unit)}{j}" for j in range(S)), *(TRUTH if truth is not None else ())]
+    header = ["t", *WHEELS, *(f"{prefix_of(unit)}{j}" for j in range(S)), *(TRUTH if truth is not None else ())]
     lines = [",".join(header)]
     for k in range(t.size):
         u = control[k] if k < control.shape[0] else (math.nan, math.nan)
@@ -323,7 +325,7 @@ def recording_csv(t: np.ndarray, control: np.ndarray, readings: np.ndarray, hear
 
 def measurements_csv(position: np.ndarray, readings: np.ndarray, heard: np.ndarray, unit: str = "dBm") -> str:
     S = readings.shape[1]
-    lines = [",".join(["x", "y", *(f"{_prefix(unit)}{j}" for j in range(S))])]
+    lines = [",".join(["x", "y", *(f"{prefix_of(unit)}{j}" for j in range(S))])]
     for p, z, h in zip(position, readings, heard, strict=True):
         lines.append(",".join(_cell(v) for v in (*p, *np.where(h, z, math.nan))))
     return "\n".join(lines) + "\n"
