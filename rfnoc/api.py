@@ -26,10 +26,10 @@ from . import checks
 from .experiment import RunResult, prepare, repetition_stream, run_logged, simulate_run
 from .provenance import provenance
 from .scenario import Scenario, load_scenario
-from .sweeps import Axis, Point, SweepDefinition, SweepError, aggregate, expand, plan_sweep, read_results
 
-if TYPE_CHECKING:  # calibration needs scipy.optimize and scipy.stats: loaded only when used
+if TYPE_CHECKING:  # loaded only when used: calibration needs scipy.optimize and scipy.stats, a run no sweep
     from .calibration import Calibration
+    from .sweeps import Point
 
 Progress = Callable[[int, int, Path], None]  # (runs done, runs in the sweep, its directory)
 
@@ -64,7 +64,7 @@ def run(
     ``.mcap`` path; ``force`` replaces an existing one, ``viz`` adds the Foxglove channels,
     ``scenario_file`` (name, bytes) is attached. ``overrides`` (dotted paths) are applied to the
     scenario and listed in the log's ``rfnoc.scenario`` record. The first run of an estimator kind
-    compiles its engine (a minute or more, once per machine). Raises ``RiccatiFailure`` when the plan
+    compiles its engine (tens of seconds, once per machine). Raises ``RiccatiFailure`` when the plan
     cannot be solved."""
     from .experiment import log_name
 
@@ -171,6 +171,8 @@ class Sweep:
     swept values typed as they were given (numbers as numbers, lists as lists)."""
 
     def __init__(self, directory: str | Path):
+        from .sweeps import SweepDefinition, SweepError
+
         self.directory = checks.path(directory, "directory")
         stored = self.directory / "sweep.json"
         if not self.directory.is_dir():
@@ -191,11 +193,15 @@ class Sweep:
 
     @property
     def points(self) -> list[Point]:
+        from .sweeps import expand
+
         return expand(self.definition)
 
     @property
     def results(self) -> list[dict[str, Any]]:
         """The rows of ``results.csv`` (none before the first chunk finished), typed."""
+        from .sweeps import SweepError, read_results
+
         if not self.directory.is_dir():
             raise SweepError(f"{self.directory}: the sweep's directory is gone")
         path = self.directory / "results.csv"
@@ -206,6 +212,8 @@ class Sweep:
     def aggregate(self) -> list[dict[str, Any]]:
         """Per grid point: runs, failed share, and mean and 95 % t half-width of each aggregated metric
         over the ok runs (``rfnoc.stats.summarize_group``)."""
+        from .sweeps import aggregate
+
         return aggregate(self.results, self.points)
 
     def compare(self, field: str, baseline: Any, metric: str = "E_nominal") -> list[dict[str, Any]]:
@@ -216,6 +224,7 @@ class Sweep:
         from .core.metrics import METRICS
         from .report import flat_rows
         from .stats import paired_comparisons
+        from .sweeps import SweepError
 
         if field not in self.axes:
             raise SweepError(f"{field} is not an axis of the sweep (axes: {', '.join(self.axes)})")
@@ -236,6 +245,8 @@ class Sweep:
 
     def point(self, point: str | int | Mapping[str, Any]) -> Point:
         """A grid point by its id, its index in grid order, or its coordinates ``{"sensing.range": 3}``."""
+        from .sweeps import SweepError
+
         points = self.points
         if isinstance(point, int):
             if not 0 <= point < len(points):
@@ -256,6 +267,8 @@ class Sweep:
 
     def run(self, point: str | int | Mapping[str, Any], rep: int, out: str | Path | None = None) -> RunResult:
         """Rerun one row with its full trace: the same numbers as its row in ``results``."""
+        from .sweeps import SweepError
+
         rep = checks.integer(rep, "rep")
         if not rep < self.definition.seeds:
             n = self.definition.seeds
@@ -271,7 +284,7 @@ def _typed(row: dict[str, str], axes: Sequence[str], path: Path, line: int) -> d
     """A results.csv row with its values typed: axes as JSON values, metrics as floats, rep and seed as ints;
     a cell that is not what its column holds is a SweepError naming the file, line and column."""
     from .core.metrics import METRICS
-    from .sweeps import parse_cell
+    from .sweeps import SweepError, parse_cell
 
     out: dict[str, Any] = dict(row)
     column = ""
@@ -322,7 +335,8 @@ def sweep(
     KeyboardInterrupt propagates."""
     from . import budget, executors
     from .engine import needs_compile, warm_up
-    from .sweeps import LOG_POLICIES, finish_sweep
+    from .engine.estimators import ESTIMATORS
+    from .sweeps import LOG_POLICIES, Axis, finish_sweep, plan_sweep
 
     scenario, seeds = _scenario(scenario), checks.integer(seeds, "seeds", 1)
     workers = checks.optional_integer(workers, "workers", 1) or os.cpu_count() or 1
@@ -334,8 +348,9 @@ def sweep(
     grid = [Axis(p, checks.values(v, f"axes[{p!r}]")) for p, v in checks.mapping(axes, "axes").items()]
     if executor == "local" and workers > 1:
         runs = int(np.prod([len(a.values) for a in grid])) * seeds
-        pf_swept = any(a.path == "estimator.kind" and "pf" in a.values for a in grid)
-        particles = scenario.estimator.particles if pf_swept else scenario.particles()
+        kinds = {str(v) for a in grid if a.path == "estimator.kind" for v in a.values}
+        swept = any(k in ESTIMATORS and ESTIMATORS[k].particles for k in kinds)
+        particles = scenario.estimator.particles if swept else scenario.particles()
         if budget.serial_is_faster(runs, scenario.time.steps, scenario.sensors.count(), particles):
             workers = 1  # starting worker processes would cost more than they save
         else:

@@ -17,24 +17,19 @@ import time
 from collections.abc import Callable, Iterable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Annotated, Any, NoReturn
+from typing import TYPE_CHECKING, Annotated, Any, NamedTuple, NoReturn
 
 import typer
-import yaml
 from rich.console import Console
 from rich.markup import escape
 from rich.table import Table
 
 from .budget import TooLarge
-from .core.metrics import METRICS, UNITS
-from .core.riccati import RiccatiFailure
-from .experiment import RunResult, prepare, write_failed_run
 from .files import DiskFull, FileExists, UnsafeTarget, destination, disk_full
-from .log import LogExists
-from .scenario import ScenarioError, read_scenario, yaml_load
-from .stats import AGGREGATED, RANGE_PATH
-from .sweeps import Axis, SweepError
-from .sweeps.grid import MAX_AXIS_VALUES
+
+if TYPE_CHECKING:  # the rest is imported by the commands that use it: `rfnoc --help` loads no numpy
+    from .experiment import RunResult
+    from .sweeps import Axis
 
 USER_HELP = """A differential-drive robot tracks a planned trajectory while it estimates its pose from the
 signal strength of RF sensors it hears only within a limited range: run that closed loop, sweep it
@@ -82,8 +77,7 @@ def _root(
 
 def _version(asked: bool) -> None:
     if asked:
-        from .provenance import provenance
-        from .report import made_by
+        from .provenance import made_by, provenance
 
         print(made_by(provenance([])))
         raise typer.Exit()
@@ -155,29 +149,37 @@ def command(name: str) -> Callable[[Callable[..., None]], Callable[..., None]]:
     return register
 
 
+class OptionError(ValueError):
+    """A flag's value that cannot be read (--range, --set): said as it is, exit 2."""
+
+
 def _number(text: str) -> float:
     try:
         value = float(text)
     except ValueError:
-        raise SweepError(f"--range: {text!r} is not a number") from None
+        raise OptionError(f"--range: {text!r} is not a number") from None
     if not math.isfinite(value):
-        raise SweepError(f"--range: {text!r} is not finite")
+        raise OptionError(f"--range: {text!r} is not finite")
     return value
 
 
 def parse_range(text: str) -> Axis:
     """``start:stop:step`` (stop included) or a comma list, for the sensing range."""
+    from .stats import RANGE_PATH
+    from .sweeps import Axis
+    from .sweeps.grid import MAX_AXIS_VALUES
+
     if not text.strip():
-        raise SweepError("--range is empty: give start:stop:step (e.g. 1:8:0.5) or a list (e.g. 2,3,4)")
+        raise OptionError("--range is empty: give start:stop:step (e.g. 1:8:0.5) or a list (e.g. 2,3,4)")
     if ":" in text:
         parts = text.split(":")
         if len(parts) != 3:
-            raise SweepError(f"--range {text!r}: write start:stop:step, e.g. 1:8:0.5")
+            raise OptionError(f"--range {text!r}: write start:stop:step, e.g. 1:8:0.5")
         start, stop, step = (_number(p) for p in parts)
         if step <= 0 or stop < start:
-            raise SweepError(f"--range {text!r}: need step > 0 and stop >= start")
+            raise OptionError(f"--range {text!r}: need step > 0 and stop >= start")
         if not (stop - start) / step < MAX_AXIS_VALUES:
-            raise SweepError(f"--range {text!r}: {(stop - start) / step + 1:.3g} values; an axis has at most 1e6")
+            raise OptionError(f"--range {text!r}: {(stop - start) / step + 1:.3g} values; an axis has at most 1e6")
         n = int(math.floor((stop - start) / step + 1e-9)) + 1
         values = [float(f"{start + i * step:.12g}") for i in range(n)]
     else:
@@ -204,39 +206,49 @@ def split_values(text: str, where: str = "") -> list[str]:
     out.append(cur)
     where = where or repr(text)
     if quote:
-        raise SweepError(f"{where}: a quote ({quote}) is not closed")
+        raise OptionError(f"{where}: a quote ({quote}) is not closed")
     if len(out) == 1 and not out[0].strip():
-        raise SweepError(f"{where}: no value given")
+        raise OptionError(f"{where}: no value given")
     if any(not v.strip() for v in out):
-        raise SweepError(f"{where}: an empty value between commas")
+        raise OptionError(f"{where}: an empty value between commas")
     return [v.strip() for v in out]
 
 
-def parse_set(text: str) -> Axis:
+class Setting(NamedTuple):
+    path: str
+    values: tuple[Any, ...]
+
+
+def parse_set(text: str) -> Setting:
     """``dotted.path=v1,v2,...``; each value is read as YAML (numbers, lists, strings), with the guards of
     a scenario file's YAML (decimal numbers, no alias expansion beyond a file's size)."""
+    import yaml
+
+    from .scenario import yaml_load
+
     path, sep, values = text.partition("=")
     if not sep or not path.strip():
-        raise SweepError(f"--set {text!r}: write FIELD=V1,V2,... e.g. noise.measurement.std=0.1,0.2")
+        raise OptionError(f"--set {text!r}: write FIELD=V1,V2,... e.g. noise.measurement.std=0.1,0.2")
     try:
         parsed = tuple(yaml_load(v) for v in split_values(values, f"--set {text!r}"))
     except yaml.YAMLError as e:
         problem = getattr(e, "problem", None) or str(e).splitlines()[0]
-        raise SweepError(f"--set {text!r}: a value is not valid YAML ({problem})") from None
-    return Axis(path.strip(), parsed)
+        raise OptionError(f"--set {text!r}: a value is not valid YAML ({problem})") from None
+    return Setting(path.strip(), parsed)
 
 
 def single_values(texts: list[str] | None) -> dict[str, Any]:
     """``--set path=value`` of run, replay and validate: the sweep's syntax, one value each, each field once."""
     changes: dict[str, Any] = {}
     for text in texts or []:
-        axis = parse_set(text)
-        if len(axis.values) != 1:
-            raise SweepError(f"--set {text!r}: give one value (a list of values is a sweep: rfnoc sweep --set)")
-        if axis.path in changes:
-            raise SweepError(f"--set {axis.path} is given twice ({changes[axis.path]!r} and {axis.values[0]!r}): "
-                             "give each field once")  # fmt: skip
-        changes[axis.path] = axis.values[0]
+        path, values = parse_set(text)
+        if len(values) != 1:
+            raise OptionError(f"--set {text!r}: give one value (a list of values is a sweep: rfnoc sweep --set)")
+        if path in changes:
+            raise OptionError(
+                f"--set {path} is given twice ({changes[path]!r} and {values[0]!r}): give each field once"
+            )
+        changes[path] = values[0]
     return changes
 
 
@@ -249,7 +261,8 @@ def compile_engine(kinds: Iterable[str] = ("ekf",), for_replay: bool = False) ->
         if engine.needs_compile(kind, for_replay):
             where = engine.kernel_cache_dir() or "rfnoc/engine"
             what = "replay of the" if for_replay else "engine for the"
-            err.print(f"compiling the {what} {kind.upper()} once (cached in {where}) ...", highlight=False)
+            name = kind.upper() if len(kind) <= 3 else kind.replace("_", " ")  # EKF, UKF, PF; dead reckoning
+            err.print(f"compiling the {what} {name} once (cached in {where}) ...", highlight=False)
             start = time.perf_counter()
             engine.warm_up(kind, for_replay)
             err.print(f"compiled in {time.perf_counter() - start:.0f} s", highlight=False)
@@ -272,6 +285,8 @@ def _oserror(e: OSError) -> str:
 
 
 def summary_table(result: RunResult) -> Table:
+    from .core.metrics import METRICS, UNITS
+
     name = result.path.name if result.path else result.scenario.name
     title = f"{name}  (status: {result.status}{': ' + result.reason if result.reason else ''})"
     table = Table(title=title)
@@ -303,6 +318,10 @@ def run_command(
 ) -> None:
     """Run the closed loop of SCENARIO once, write its MCAP log and print its metrics."""
     from . import api, budget
+    from .core.riccati import RiccatiFailure
+    from .experiment import prepare, write_failed_run
+    from .log import LogExists
+    from .scenario import ScenarioError, read_scenario
 
     try:
         base, text = read_scenario(scenario)
@@ -324,7 +343,7 @@ def run_command(
         if e.source is None:
             e = ScenarioError(e.message, str(scenario), e.field, e.line)
         fail(str(e))
-    except SweepError as e:
+    except OptionError as e:
         fail(str(e))
     except TooLarge as e:
         fail(f"{scenario}: {e}; {ALLOW_LARGE}")
@@ -366,8 +385,9 @@ def replay_command(
     t, uR, uL or dx, dy, dtheta, rss_0 .. rss_<S-1>, optionally x, y, theta (see the README)."""
     from . import api
     from .experiment import ReplayError
-    from .log import LogCorrupt, is_log, read_run
+    from .log import LogCorrupt, LogExists, is_log, read_run
     from .recordings import CsvError
+    from .scenario import ScenarioError, read_scenario
 
     input_file(source)
     recording = not is_log(source)  # by its first bytes, whatever its name (.csv, .txt)
@@ -399,7 +419,7 @@ def replay_command(
             result = api.replay(source, changes, out_dir, force)
     except ScenarioError as e:
         fail(str(e) if e.source else f"{scenario}: {e}")
-    except (SweepError, ReplayError, LogCorrupt, CsvError) as e:
+    except (OptionError, ReplayError, LogCorrupt, CsvError) as e:
         fail(str(e))
     except LogExists as e:
         fail(f"{e}; pass --force to overwrite it")
@@ -428,7 +448,7 @@ def export_command(
     to check both on a run whose model is known."""
     from . import api
     from .experiment import ReplayError
-    from .log import LogCorrupt
+    from .log import LogCorrupt, LogExists
 
     input_file(log)
     try:
@@ -575,7 +595,8 @@ def sweep_command(
 ) -> None:
     """Run SCENARIO over a grid of sensing ranges (and other fields) x SEEDS repetitions, in parallel."""
     from . import api
-    from .sweeps import LOG_POLICIES, SweepExists, check_axes
+    from .scenario import ScenarioError, read_scenario
+    from .sweeps import LOG_POLICIES, Axis, SweepError, SweepExists, check_axes
 
     if seeds < 1:
         fail("--seeds must be at least 1")
@@ -589,7 +610,9 @@ def sweep_command(
     progress = SweepProgress()
     try:
         sc, text = read_scenario(scenario)
-        axes: list[Axis] = ([parse_range(range_)] if range_ is not None else []) + [parse_set(t) for t in set_ or []]
+        axes: list[Axis] = ([parse_range(range_)] if range_ is not None else []) + [
+            Axis(*parse_set(t)) for t in set_ or []
+        ]
         check_axes(axes)  # here too: a field given twice would be lost in the mapping below
         kinds = {sc.estimator.kind, *(v for a in axes if a.path == "estimator.kind" for v in a.values)}
         compile_engine(str(k) for k in kinds)  # once, here, saying so, not in every worker
@@ -600,7 +623,7 @@ def sweep_command(
         )  # fmt: skip
     except SweepExists as e:
         fail(f"{e}: pass --resume to continue it, or another --out")
-    except (ScenarioError, SweepError) as e:
+    except (ScenarioError, SweepError, OptionError) as e:
         fail(str(e))
     except TooLarge as e:
         fail(f"this sweep is too large: {e}; {ALLOW_LARGE}")
@@ -669,7 +692,7 @@ SHORT = {"E_desired": "E_des", "E_nominal": "E_nom", "rmse_position": "RMSE_pos"
 def aggregate_table(result: Any, rows: list[dict[str, Any]]) -> Table:
     from rich import box
 
-    from .stats import aggregate
+    from .stats import AGGREGATED, aggregate
 
     axes, agg = result.axes, aggregate(rows, result.points)
     table = Table(
@@ -762,6 +785,8 @@ def report_command(
 
 
 def run_tables(runs: list[Any], compare: bool) -> list[Table]:
+    from .core.metrics import METRICS
+
     if not compare:
         tables = []
         for r in runs:
@@ -840,7 +865,7 @@ def sweep_tables(sr: Any) -> list[Table]:
         )
         captions.append(f"critical range{' (' + where + ')' if where else ''}: {span} ({rule}{emergent})")
     if sr.provenance:
-        from .report import made_by
+        from .provenance import made_by
 
         captions.append(f"made by {made_by(sr.provenance)}")
     track.caption = "\n".join(captions) or None
@@ -855,6 +880,10 @@ def sweep_tables(sr: Any) -> list[Table]:
 
 def baseline_of(text: str) -> tuple[str, Any]:
     """``--baseline FIELD=VALUE``, the value read as YAML (as in --set)."""
+    import yaml
+
+    from .scenario import yaml_load
+
     field, sep, value = text.partition("=")
     if not sep or not field.strip() or not value.strip():
         fail(f"--baseline {text!r}: write FIELD=VALUE, e.g. controller.feedback=estimate")
@@ -894,6 +923,8 @@ def paired_table(sr: Any) -> Table:
 def report_csv(runs: list[Any], sweeps: list[Any]) -> str:
     import csv
     import io
+
+    from .core.metrics import METRICS
 
     buf = io.StringIO()
     if runs:
@@ -980,7 +1011,7 @@ def recover_command(
 ) -> None:
     """Salvage the complete samples of a log that a crash cut short into a readable log."""
     from . import __version__
-    from .log import part_stem, recover
+    from .log import LogExists, part_stem, recover
 
     input_file(part)
     target = out_path or part.with_name(f"{part_stem(part)}.recovered.mcap")
@@ -1008,6 +1039,9 @@ def validate_command(
 ) -> None:
     """Check SCENARIO (schema, wheel limits, Riccati) and print it resolved, every default filled in."""
     from . import budget
+    from .core.riccati import RiccatiFailure
+    from .experiment import prepare
+    from .scenario import ScenarioError, read_scenario
 
     too_large = None
     try:
@@ -1024,7 +1058,7 @@ def validate_command(
             prepare(sc)
     except ScenarioError as e:
         fail(str(e) if e.source else f"{scenario}: {e}")
-    except SweepError as e:
+    except OptionError as e:
         fail(str(e))
     except RiccatiFailure as e:
         fail(f"{scenario}: valid, but the Riccati solve fails: {e}", code=1)

@@ -50,7 +50,7 @@ def _versions() -> dict[str, str]:
 def provenance(command: list[str] | None = None) -> dict[str, str]:
     """The provenance record (string values). ``command``: the command line (default: this
     process's ``sys.argv``)."""
-    from .core.noise import STREAM_VERSION
+    from .core import STREAM_VERSION
 
     argv = sys.argv if command is None else command
     return {
@@ -77,3 +77,12 @@ def differences(records: list[dict[str, str]]) -> dict[str, list[str]]:
         if len(values) > 1:
             out[key] = values
     return out
+
+
+def made_by(p: dict[str, str]) -> str:
+    """A provenance record in one line: rfnoc's version and commit, the libraries the numbers depend on."""
+    commit = (
+        f" git {p['git_commit'][:10]}{' (dirty)' if p.get('git_dirty') == 'true' else ''}" if "git_commit" in p else ""
+    )
+    return (f"rfnoc {p.get('rfnoc')}{commit}, Python {p.get('python')}, numpy {p.get('numpy')}, "
+            f"scipy {p.get('scipy')}, numba {p.get('numba')}, streams v{p.get('stream_version')}")  # fmt: skip

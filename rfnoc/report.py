@@ -22,6 +22,7 @@ import numpy as np
 
 from .core.metrics import METRICS, StepErrors, summarize
 from .log import RunLog, read_run
+from .provenance import made_by
 from .stats import RANGE_FIELDS, RANGE_PATH, Paired, critical_ranges, paired_comparisons, summarize_group
 from .sweeps import parse_cell, read_results
 
@@ -108,15 +109,6 @@ def run_report(path: Path) -> RunReport:
     if summary_meta.get("reason"):
         status += f": {summary_meta['reason']}"
     return RunReport(path, parameters, metrics, status, disagreements, prov)
-
-
-def made_by(p: dict[str, str]) -> str:
-    """A provenance record in one line: rfnoc's version and commit, the libraries the numbers depend on."""
-    commit = (
-        f" git {p['git_commit'][:10]}{' (dirty)' if p.get('git_dirty') == 'true' else ''}" if "git_commit" in p else ""
-    )
-    return (f"rfnoc {p.get('rfnoc')}{commit}, Python {p.get('python')}, numpy {p.get('numpy')}, "
-            f"scipy {p.get('scipy')}, numba {p.get('numba')}, streams v{p.get('stream_version')}")  # fmt: skip
 
 
 @dataclass(frozen=True)

@@ -542,7 +542,9 @@ class Scenario(_Strict):
 
     def particles(self) -> int:
         """The particle filter's particles, 0 for a Gaussian filter (what a run-step costs)."""
-        return self.estimator.particles if self.estimator.kind == "pf" else 0
+        from .engine.estimators import ESTIMATORS
+
+        return self.estimator.particles if ESTIMATORS[self.estimator.kind].particles else 0
 
     def controller_settings(self) -> Controller:
         c = self.controller

@@ -5,8 +5,11 @@ from pathlib import Path
 import pytest
 from hypothesis import settings
 
-# The plan cache of the tests (and of the processes they start) is their own, not the user's.
+# The plan cache of the tests (and of the processes they start) is their own, not the user's. The
+# compiled kernels are kept apart, across sessions (their directory is named by the digest of the
+# engine's source and numba's version, so an edit compiles afresh): each kind compiles at most once.
 os.environ["RFNOC_CACHE_DIR"] = tempfile.mkdtemp(prefix="rfnoc-test-cache-")
+os.environ.setdefault("NUMBA_CACHE_DIR", str(Path(tempfile.gettempdir()) / "rfnoc-test-kernels"))
 
 from rfnoc.experiment import Prepared, prepare
 from rfnoc.scenario import Scenario, load_scenario

@@ -115,6 +115,6 @@ def test_the_engine_is_compiled_once_and_cached_by_source():
     where = engine.kernel_cache_dir()
     assert where is not None
     if not os.environ.get("NUMBA_CACHE_DIR"):
-        assert where.name == f"engine-{engine.source_digest()}"
+        assert where.name == f"kernels-{engine.source_digest()}"
     assert (where / ".compiled-ekf").exists() and (where / ".compiled-ekf-replay").exists()
     assert any(where.rglob("*.nbi"))

@@ -18,9 +18,16 @@ from rfnoc.core.sensing import Detection, detection_probability
 from rfnoc.engine import _kernel, simulate
 from rfnoc.scenario import override
 
-K = _kernel()
-ukf, pf, ekf, gaussian = (pytest.importorskip(f"rfnoc.engine.{m}") for m in ("ukf", "pf", "ekf", "gaussian"))
+K = _kernel()  # numba told where its cache is, before the estimators' modules are imported
+from rfnoc.engine.estimators import ekf, gaussian, pf, ukf  # noqa: E402
+
 detection, sensing = K.detection, K.sensing
+
+
+def particles(n: int) -> tuple[bool, int, float, float]:
+    """The estimator settings ``est`` of n particles, without negative information, resampling or roughening."""
+    return False, n, 0.0, 0.0
+
 
 RNG = np.random.default_rng(11)
 A = RNG.normal(size=(3, 3))
@@ -87,11 +94,11 @@ def test_the_ekf_nis_is_the_innovation_quadratic_form():
     nu = z - pred
     x_ref, P_ref = kalman(b[:3].copy(), covariance(b), H, z - pred + H @ b[:3], var)
     f = sensing.Field(sx, sy, 0, math.sqrt(range2), range2, k, detection.HARD, 0.0, 0.0)
-    nis = ekf.update(b, f, z, ids, 3, 0.0, var)
+    nis = ekf.readings_update(b, f, z, ids, 3, 0.0, var)
     assert nis == pytest.approx(nu @ np.linalg.solve(S, nu), rel=1e-10)
     np.testing.assert_allclose(b[:3], x_ref, rtol=1e-12)
     np.testing.assert_allclose(covariance(b), P_ref, rtol=1e-10, atol=1e-14)
-    assert math.isnan(ekf.update(belief(), f, z, ids, 0, 0.0, var))
+    assert math.isnan(ekf.readings_update(belief(), f, z, ids, 0, 0.0, var))
 
 
 def test_the_particle_filter_converges_to_the_kalman_filter_on_a_linear_gaussian_update():
@@ -101,8 +108,8 @@ def test_the_particle_filter_converges_to_the_kalman_filter_on_a_linear_gaussian
     x_ref, P_ref = kalman(X0, P0 * 0.1, H, z, var)
     errs = []
     for n in (1_000, 100_000):
-        b = np.empty(pf.state_size(n))
-        pf.init(b, X0, P0 * 0.1, np.array(K.random.state_of(np.random.SeedSequence(n)), dtype=np.uint64))
+        b = np.empty(pf.size(particles(n)))
+        pf.init(b, X0, P0 * 0.1, np.array(K.random.state_of(np.random.SeedSequence(n)), dtype=np.uint64), particles(n))
         px = np.stack([b[:n], b[n : 2 * n], b[2 * n : 3 * n]], axis=1)
         w = np.exp(-0.5 * np.sum((z - px @ H.T) ** 2, axis=1) / var)
         b[3 * n : 4 * n] = w / w.sum()
@@ -116,12 +123,12 @@ def test_the_particle_filter_converges_to_the_kalman_filter_on_a_linear_gaussian
 def test_the_particle_filter_update_weights_by_the_readings_likelihood():
     n, sx, sy = 20_000, np.array([0.0]), np.array([0.0])
     f = sensing.Field(sx, sy, 0, 4.0, 16.0, 1 / 256, detection.HARD, 0.0, 0.0)
-    b = np.empty(pf.state_size(n))
+    b = np.empty(pf.size(particles(n)))
     st = np.array(K.random.state_of(np.random.SeedSequence(3)), dtype=np.uint64)
-    pf.init(b, np.array([1.0, 1.0, 0.0]), np.diag([0.3, 0.3, 0.01]), st)
+    pf.init(b, np.array([1.0, 1.0, 0.0]), np.diag([0.3, 0.3, 0.01]), st, particles(n))
     px, py = b[:n].copy(), b[n : 2 * n].copy()
     z = np.array([0.6])
-    nis, ess = pf.update(b, st, f, z, np.array([True]), np.array([0]), 1, 0.0, 0.04, False, 0.0, 0.0)
+    nis, ess = pf.update(b, st, f, z, np.array([True]), np.array([0]), 1, 0.0, 0.04, particles(n))
     d2 = px * px + py * py
     h = np.where(d2 <= 16, (d2 - 16) ** 2 / 256, 0.0)
     w = np.exp(-0.5 * (0.6 - h) ** 2 / 0.04)
@@ -327,13 +334,13 @@ def test_the_particle_weights_carry_the_heard_set_likelihood(miss):
     n = 5_000
     sx, sy = np.array([0.0, 3.0, -2.5, 30.0]), np.array([0.0, 1.0, 2.0, 30.0])
     f = sensing.Field(sx, sy, 0, 2.0, 4.0, 1 / 16, detection.HARD, 0.0, miss)
-    b = np.empty(pf.state_size(n))
+    b = np.empty(pf.size(particles(n)))
     st = np.array(K.random.state_of(np.random.SeedSequence(5)), dtype=np.uint64)
-    pf.init(b, np.array([0.5, 0.8, 0.0]), np.diag([2.0, 2.0, 0.01]), st)
+    pf.init(b, np.array([0.5, 0.8, 0.0]), np.diag([2.0, 2.0, 0.01]), st, particles(n))
     px, py = b[:n].copy(), b[n : 2 * n].copy()
     heard = np.array([True, False, False, False])
     z = np.array([0.3, 0.0, 0.0, 0.0])
-    pf.update(b, st, f, z, heard, np.array([0, 1, 2, 3]), 1, 0.0, 0.04, True, 0.0, 0.0)
+    pf.update(b, st, f, z, heard, np.array([0, 1, 2, 3]), 1, 0.0, 0.04, (True, n, 0.0, 0.0))
     d2 = (px[:, None] - sx) ** 2 + (py[:, None] - sy) ** 2
     pd = np.where(d2 <= 4.0, 1.0 - miss, 0.0)
     factor = np.where(heard, np.maximum(pd, detection.FLOOR), np.maximum(1 - pd, detection.FLOOR)).prod(axis=1)

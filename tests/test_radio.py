@@ -14,8 +14,10 @@ from rfnoc.engine import _kernel
 
 from .conftest import CONFIGS
 
-K = _kernel()
-sensing, log_distance = K.sensing, pytest.importorskip("rfnoc.engine.log_distance")
+K = _kernel()  # numba told where its cache is, before the engine's modules are imported
+from rfnoc.engine import log_distance  # noqa: E402
+
+sensing = K.sensing
 RADIO = {"sensing.model": "log_distance", "sensing.rss_at_ref": -40.0, "sensing.exponent": 2.5,
          "sensing.shadowing_std": 3.0, "sensing.sensitivity": -55.0}  # fmt: skip
 

@@ -19,7 +19,7 @@ from rfnoc.core.metrics import METRICS, summarize
 from rfnoc.experiment import prepare
 from rfnoc.log import read_run
 from rfnoc.scenario import load_scenario, validate_data
-from rfnoc.sweeps import batching
+from rfnoc.sweeps import Axis, batching
 
 from .conftest import CONFIGS
 
@@ -164,11 +164,11 @@ def test_the_plan_is_solved_once_per_distinct_plan(monkeypatch):
     real = batching.prepare
     monkeypatch.setattr(batching, "prepare", lambda sc, **kw: calls.append(sc) or real(sc, **kw))
     sc = load_scenario(PAPER)
-    axes = [parse_range("2:5:1"), parse_set("noise.measurement.std=0.1,0.2")]
+    axes = [parse_range("2:5:1"), Axis(*parse_set("noise.measurement.std=0.1,0.2"))]
     defn = sweep_mod.SweepDefinition(sc.model_dump(mode="json"), tuple(axes), 2, 1)
     sweep_mod.prepare_points(sweep_mod.expand(defn))
     assert len(calls) == 1  # 8 points, one nominal and Riccati solve
-    axes.append(parse_set("controller.riccati=continuous,discrete"))
+    axes.append(Axis(*parse_set("controller.riccati=continuous,discrete")))
     defn = sweep_mod.SweepDefinition(sc.model_dump(mode="json"), tuple(axes), 2, 1)
     calls.clear()
     sweep_mod.prepare_points(sweep_mod.expand(defn))

@@ -64,9 +64,10 @@ class EstimatorStart:
 
 @dataclass(frozen=True)
 class Estimator:
-    """Which estimator, and its settings (the scenario's ``estimator`` section; see the README)."""
+    """Which estimator, and its settings (the scenario's ``estimator`` section; see the README):
+    ``kind`` one of the engine's (``rfnoc.engine.estimators.ESTIMATORS``)."""
 
-    kind: Literal["ekf", "ukf", "pf"] = "ekf"
+    kind: str = "ekf"
     negative_information: bool = False
     particles: int = 1000
     resample_threshold: float = 0.5  # resample when the ESS falls below this share of the particles
@@ -112,6 +113,10 @@ class Outcome:
     trace: Trace | None
 
 
+class NotModelled(ValueError):
+    """A scenario this numpy engine (the test oracle) does not model: it is refused, never approximated."""
+
+
 def simulate(
     model: Model,
     plan: Plan,
@@ -119,13 +124,17 @@ def simulate(
     seeds: Sequence[np.random.SeedSequence],
     record: bool = False,
     controller: Controller | None = None,
+    estimator: Estimator | None = None,
 ) -> Outcome:
     """Run ``len(seeds)`` independent closed loops; run i draws only from ``seeds[i]``.
 
     Every operation is elementwise over the runs (no matrix product mixes them, and
     none changes kernel with the batch size), so a run's numbers are the same to the
-    bit alone or in a batch of any size.
+    bit alone or in a batch of any size. It models the EKF without negative information, the
+    quartic with the hard detection rule and a start at the nominal's; anything else raises
+    :class:`NotModelled`, naming it.
     """
+    refuse_unmodelled(model, start, estimator or Estimator())
     robot, sensing, dt = model.robot, model.sensing, model.dt
     controller = controller or Controller()
     nom, C = plan.nominal, plan.gains.C
@@ -187,6 +196,20 @@ def simulate(
 
     verdicts = err.status(rng[:, 0], dt, initial_spread(np.broadcast_to(np.asarray(start.covariance), (R, 3, 3))))
     return Outcome(err, [v[0] for v in verdicts], [v[1] for v in verdicts], tr if record else None)
+
+
+def refuse_unmodelled(model: Model, start: EstimatorStart, estimator: Estimator) -> None:
+    d = model.detection
+    unmodelled = [
+        (model.sensing.path_loss is not None, "the log-distance radio (sensing.model: log_distance)"),
+        (d.kind != "hard" or d.miss > 0, f"random hearing (detection {d.kind!r}, miss {d.miss})"),
+        (estimator.kind != "ekf", f"the estimator {estimator.kind!r} (only the EKF)"),
+        (estimator.negative_information, "negative information"),
+        (start.sample_truth, "a sampled initial truth (estimator.sample_initial_truth)"),
+    ]
+    what = [name for no, name in unmodelled if no]
+    if what:
+        raise NotModelled(f"the numpy engine (the test oracle) does not model {', '.join(what)}")
 
 
 def command(

@@ -15,8 +15,9 @@ from typing import Literal
 import numpy as np
 from numpy.typing import NDArray
 
+from . import STREAM_VERSION  # noqa: F401 - the layout below (its history: rfnoc.core)
+
 Array = NDArray[np.float64]
-STREAM_VERSION = 2  # the layout below; recorded in every log and sweep. 1: 2 + S normals per sample, in blocks
 # Consumers beside the truth's noise draw from named children of a run's SeedSequence (spawn key
 # extended by these numbers), so adding one never shifts another's numbers: which sensors are heard
 # when hearing is random, the estimator's own draws (particles), the true start when it is sampled.

@@ -2,9 +2,10 @@
 engine of :mod:`rfnoc.core.closed_loop` to the bit, several times faster.
 
 :func:`simulate` has the signature of the numpy engine's ``simulate`` and returns the same
-:class:`Outcome`. The kernel is compiled once and cached on disk (``RFNOC_CACHE_DIR``, default
-``~/.cache/rfnoc``, in ``engine-<digest of the engine's source>``; ``NUMBA_CACHE_DIR`` overrides),
-so a source change compiles afresh; :func:`needs_compile` says whether the next call will compile.
+:class:`Outcome`. Each estimator's kernel is compiled on its first use and cached on disk, in
+``kernels-<digest>`` under ``NUMBA_CACHE_DIR`` if set, else under ``RFNOC_CACHE_DIR`` (default
+``~/.cache/rfnoc``): the digest covers the engine's source and numba's version, so an edited step
+is never served stale; :func:`needs_compile` says whether the next call will compile.
 Importing this package does not import numba: the kernel is loaded on the first :func:`simulate`.
 """
 
@@ -24,6 +25,7 @@ from ..core.closed_loop import Controller, Estimator, EstimatorStart, Model, Out
 from ..core.kinematics import wrap_angle
 from ..core.metrics import StepErrors, initial_spread
 from ..core.noise import DETECTION, ESTIMATOR, INITIAL_TRUTH, SHADOWING, NoiseModel, child
+from .estimators import ESTIMATORS
 
 ENGINE_DIR = Path(__file__).parent
 
@@ -33,19 +35,20 @@ def source_digest() -> str:
     from importlib.metadata import version
 
     h = hashlib.sha256(version("numba").encode())
-    for f in sorted(ENGINE_DIR.glob("*.py")):
-        h.update(f.name.encode() + f.read_bytes())
+    for f in sorted(ENGINE_DIR.rglob("*.py")):
+        h.update(str(f.relative_to(ENGINE_DIR)).encode() + f.read_bytes())
     return h.hexdigest()[:16]
 
 
 def kernel_cache_dir() -> Path | None:
-    """Where the compiled kernel is kept (None: numba's own default, beside the source)."""
+    """Where the compiled kernels are kept (None: no cache directory, so numba's default beside the source)."""
     if os.environ.get("NUMBA_CACHE_DIR"):
-        return Path(os.environ["NUMBA_CACHE_DIR"])
-    from ..plan_cache import cache_dir
+        root: Path | None = Path(os.environ["NUMBA_CACHE_DIR"])
+    else:
+        from ..plan_cache import cache_dir
 
-    root = cache_dir()
-    return None if root is None else root / f"engine-{source_digest()}"  # the digest covers numba's version
+        root = cache_dir()
+    return None if root is None else root / f"kernels-{source_digest()}"
 
 
 @functools.cache
@@ -54,14 +57,14 @@ def _kernel() -> Any:
     import numba
 
     where = kernel_cache_dir()
-    if where is not None and not os.environ.get("NUMBA_CACHE_DIR"):
+    if where is not None:
         numba.config.CACHE_DIR = str(where)  # type: ignore[attr-defined]
     from . import detection, kernel, noise, random, sensing
 
     return SimpleNamespace(kernel=kernel, noise=noise, random=random, sensing=sensing, detection=detection)
 
 
-KINDS = ("ekf", "ukf", "pf")  # estimator.kind, in the order of the kernel's EKF, UKF, PF
+KINDS = tuple(ESTIMATORS)  # estimator.kind
 
 
 def _mark(kind: str, for_replay: bool) -> str:
@@ -70,9 +73,9 @@ def _mark(kind: str, for_replay: bool) -> str:
 
 def needs_compile(kind: str = "ekf", for_replay: bool = False) -> bool:
     """Whether the closed loop of estimator ``kind`` (``for_replay``: its replay kernel) still needs
-    compiling (a minute or more, once per kind): :func:`warm_up` compiles it and leaves a mark in the
+    compiling (tens of seconds, once per kind): :func:`warm_up` compiles it and leaves a mark in the
     cache directory."""
-    if _kernel.cache_info().currsize and _kernel().kernel.KERNELS[KINDS.index(kind)][int(for_replay)].signatures:
+    if _kernel.cache_info().currsize and _kernel().kernel.loops(kind)[int(for_replay)].signatures:
         return False
     where = kernel_cache_dir()
     return where is None or not (where / _mark(kind, for_replay)).exists()
@@ -130,7 +133,7 @@ def simulate(
     per_run = (rng, _per_run(sensing.peak, R), _per_run(a.mean, R), _per_run(a.scale, R), _per_run(zm.mean, R),
                _per_run(zm.scale, R))  # fmt: skip
     motion = (float(robot.wheel_radius), float(robot.wheel_base), _f64(robot.u_max), dt)
-    k.kernel.KERNELS[kind][0](
+    k.kernel.loops(kind)[0](
         _states(seeds, *_draws(model, estimator)), est, _sensing(k, model), _control(k, controller), per_run, motion,
         (_f64(nom.desired), _f64(nom.pose), _f64(nom.u), C), (_noise_kind(k, a), _noise_kind(k, zm)), x0, P0, t0,
         (err, ok, saturated), record,
@@ -170,7 +173,7 @@ def replay(
     scalars = (float(model.robot.wheel_radius), float(model.robot.wheel_base), float(sensing.range),
                float(sensing.peak), _noise_kind(k, a), float(a.mean), float(a.scale), _noise_kind(k, zm),
                float(zm.scale), float(zm.mean))  # fmt: skip
-    k.kernel.KERNELS[kind][1](
+    k.kernel.loops(kind)[1](
         _states([seed], *_draws(model, estimator))[0], est, _sensing(k, model), scalars,
         (_f64(desired), _f64(nominal)), x0[0], P0[0],
         (_f64(truth), np.array(heard, dtype=bool), _f64(readings), _f64(control), steps), (err, ok),
@@ -223,16 +226,16 @@ def _draws(model: Model, estimator: Estimator) -> tuple[bool, bool, bool]:
     """Whether a run draws from its detection stream (the kernel's ``detection.is_random``), from its
     estimator stream, and from its shadowing stream (log_distance)."""
     d, path_loss = model.detection, model.sensing.path_loss is not None
-    return not path_loss and (d.kind != "hard" or d.miss > 0), estimator.kind == "pf", path_loss
+    return not path_loss and (d.kind != "hard" or d.miss > 0), ESTIMATORS[estimator.kind].draws, path_loss
 
 
 def _noise_kind(k: Any, m: NoiseModel) -> int:
     return int(k.noise.BOUNDED if m.kind == "bounded" else k.noise.GAUSSIAN)
 
 
-def _settings(k: Any, e: Estimator) -> tuple[int, tuple[bool, int, float, float]]:
+def _settings(k: Any, e: Estimator) -> tuple[str, tuple[bool, int, float, float]]:
     """The estimator's kind (which kernels) and the kernels' ``est`` tuple."""
-    return KINDS.index(e.kind), (
+    return e.kind, (
         bool(e.negative_information),
         int(e.particles),
         float(e.resample_threshold),
@@ -293,7 +296,7 @@ def warm_up(kind: str = "ekf", for_replay: bool = False) -> None:
     plan = Plan(Nominal(z(2), z((2, 3)), z((2, 3)), z((1, 2))), Gains(z((2, 3, 3)), z((1, 2, 3))))
     start = EstimatorStart(z(3), np.eye(3))
     one = np.zeros((2, 3))
-    est = Estimator(kind, particles=10)  # type: ignore[arg-type]
+    est = Estimator(kind, particles=10)
     if for_replay:
         replay(model, start, est, np.random.SeedSequence(0), one, one, one, np.zeros((2, 1), dtype=bool),
                np.zeros((2, 1)), np.zeros((1, 2)))  # fmt: skip

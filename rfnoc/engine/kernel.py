@@ -1,13 +1,13 @@
 """The closed loop of one run, compiled: hear, update, record, control law, move, predict.
 
-One call simulates one run from its own PCG64 states and writes its row of the outputs. Each
-named step is a function of its own file (the sensing model in ``quartic`` and ``detection``,
-the estimators in ``ekf``, ``ukf``, ``pf`` and ``gaussian``, the control laws in ``neighbouring``
-and ``kanayama``, the noise in ``noise``, the motion in ``motion``), behind the seams of ``sensing``,
-of the ``estimator_*`` functions and of :func:`controller_command` below; the
-loop is written once, and :func:`replay` runs the same estimator steps over logged data.
-Adding an estimator means a file with ``init / update / predict / summary`` on a flat state
-array, one branch in each ``estimator_*`` function, and its pair of entry points in :data:`KERNELS`.
+:func:`loops` builds the loop and the replay of one estimator: the estimator's module (one file of
+:mod:`rfnoc.engine.estimators`, its steps behind the seam described there) is a constant of the
+compiled functions, so each kind's kernel holds only its own estimator, compiles on its own, and
+is cached on its own. The other steps are plain compiled functions of their own files (the sensing
+model in ``quartic``, ``log_distance`` and ``detection`` behind ``sensing``, the control laws in
+``neighbouring`` and ``kanayama``, the noise in ``noise``, the motion in ``motion``), which LLVM
+inlines where that pays. (numba's IR inlining, ``inline="always"``, copied every step into every
+call site: the EKF's kernel then took minutes to compile, and ran no faster.)
 
 Streams of a run (``states[i]``, four PCG64 states): 0 the truth's noise (layout of
 :mod:`rfnoc.core.noise`), 1 detection (one uniform per sensor whose P_d is not 0 or 1, when
@@ -18,77 +18,24 @@ packet loss, a uniform).
 
 from __future__ import annotations
 
+import functools
+import importlib
 import math
+from typing import Any
 
 import numpy as np
 
-from . import detection, ekf, gaussian, kanayama, log_distance, neighbouring, noise, pf, random, sensing, ukf
-from .jit import inlined, jit
+from . import detection, kanayama, log_distance, neighbouring, noise, random, sensing
+from .jit import jit
 from .motion import arc, wrap_angle
 from .sensing import Field
 
-EKF, UKF, PF = 0, 1, 2  # estimator kinds (estimator.kind in the scenario)
 NEIGHBOURING, KANAYAMA = 0, 1  # control laws (controller.law)
 GATE_SIGMAS = 8.0  # log_distance: a sensor whose mean RSS is this many stds below the sensitivity is out of reach
 ESTIMATE, TRUTH, NONE = 0, 1, 2  # what the law is fed (controller.feedback); NONE: u = u_o
 
 
-@inlined
-def estimator_init(kind, b, x0, P0, est_st):
-    if kind == PF:
-        pf.init(b, x0, P0, est_st)
-    else:
-        gaussian.init(b, x0, P0)
-
-
-@inlined
-def estimator_summary(kind, b, m):
-    if kind == PF:
-        pf.summary(b, m)
-    else:
-        gaussian.summary(b, m)
-
-
-@inlined
-def estimator_update(kind, negative, threshold, roughening, b, est_st, f, z, heard, heard_ids, count, z_mean, z_var):
-    """Update with what was heard; returns (NIS, ESS) (ESS: NaN but for the particle filter).
-
-    A Gaussian filter with negative information conditions on the heard set first, so that the
-    readings are linearised where the heard set allows the robot to be; its NIS is still that of
-    the readings against the prior (computed on a copy)."""
-    if kind == PF:
-        return pf.update(b, est_st, f, z, heard, heard_ids, count, z_mean, z_var, negative, threshold, roughening)
-    nis = np.nan
-    passes = 2 if negative and count > 0 else 1
-    for p in range(passes):  # one call site, so the update is compiled into the loop once
-        last = p == passes - 1
-        if last and negative:
-            gaussian.negative_information(b, f, heard)
-        r = gaussian_update(kind, b if last else b.copy(), f, z, heard_ids, count, z_mean, z_var)
-        if p == 0:
-            nis = r
-    return nis, np.nan
-
-
-@inlined
-def gaussian_update(kind, b, f, z, heard_ids, count, z_mean, z_var):
-    if kind == UKF:
-        return ukf.update(b, f, z, heard_ids, count, z_mean, z_var)
-    return ekf.update(b, f, z, heard_ids, count, z_mean, z_var)
-
-
-@inlined
-def estimator_predict(kind, b, est_st, r, l, uR, uL, dt, a_kind, a_mean, a_scale, q):  # noqa: E741
-    """Predict over a sample with the commanded input (uR, uL) and the actuator noise model."""
-    if kind == PF:
-        pf.predict(b, est_st, r, l, uR, uL, dt, a_kind, a_mean, a_scale)
-    elif kind == UKF:
-        ukf.predict(b, r, l, uR + a_mean, uL + a_mean, dt, q)
-    else:
-        ekf.predict(b, r, l, uR + a_mean, uL + a_mean, dt, q)
-
-
-@inlined
+@jit
 def controller_command(ctrl, k, m, tx, ty, tth, nominal, u_nom, C, r, l):  # noqa: E741
     """The law's raw wheel speeds at sample k, fed the estimate's pose m[:3] or the truth (or nothing)."""
     law, feedback, k_x, k_y, k_theta = ctrl
@@ -100,12 +47,7 @@ def controller_command(ctrl, k, m, tx, ty, tth, nominal, u_nom, C, r, l):  # noq
     return neighbouring.command(x, y, th, k, nominal, u_nom, C)
 
 
-@inlined
-def state_size(kind, particles):
-    return pf.state_size(particles) if kind == PF else gaussian.STATE_SIZE
-
-
-@inlined
+@jit
 def information_terms(f, j, d2, dx, dy, p):
     """A sensor's share of the readings' expected Fisher information at the truth (for the PCRB), times
     the readings' variance: P_d s^2 (dx^2, dx dy, dy^2), s the slope factor of the mean reading."""
@@ -116,7 +58,7 @@ def information_terms(f, j, d2, dx, dy, p):
     return w * dx * dx, w * dx * dy, w * dy * dy
 
 
-@inlined
+@jit
 def record_errors(i, k, tx, ty, tth, m, desired, nominal, count, nis, ess, info, err, ok):
     """Column k of the step errors (metrics.StepErrors) from the truth and the estimate's summary m;
     ``info``: the readings' expected Fisher information at the truth (xx, xy, yy)."""
@@ -140,7 +82,7 @@ def record_errors(i, k, tx, ty, tth, m, desired, nominal, count, nis, ess, info,
     ok[i, k] = pd
 
 
-@inlined
+@jit
 def record_pose(out, i, k, m, cov):
     for a in range(3):
         out[i, k, a] = m[a]
@@ -150,7 +92,7 @@ def record_pose(out, i, k, m, cov):
     cov[i, k, 1, 2] = cov[i, k, 2, 1] = m[7]
 
 
-@inlined
+@jit
 def field(sx, sy, model, range_, peak, det_kind, width, miss, pl):
     """The run's :class:`Field`; pl = (rss, 5 n, d0^2, shadowing std, sensitivity, loss, h^2 [S], known
     offsets [S], correlation distance, quantization, unknown offsets' std) (log_distance)."""
@@ -162,222 +104,190 @@ def field(sx, sy, model, range_, peak, det_kind, width, miss, pl):
                  sensitivity, loss, h2, level)  # fmt: skip
 
 
-@inlined
-def run(states, i, kind, est, sens, ctrl, range_, peak, motion, plan, a_kind, a_mean, a_scale, z_kind, z_mean,
-        z_scale, x0, P0, t0, out, record, tr):  # fmt: skip
-    """Simulate run ``i`` drawing from its PCG64 states (module docstring); write its row of
-    ``err [11, R, N+1]`` (rows: ``rfnoc.engine.ROWS``), ``ok``, ``saturated`` and, if ``record``, the trace. Each
-    sample: hear, update, record, then (k < N) the control law, move, predict. The parameters come
-    in tuples (est, sens, ctrl, motion, plan, out, tr: see :func:`run_batch`): a call of more than 30
-    arguments is compiled as a call with ``*args``, which numba cannot inline."""
-    negative, particles, threshold, roughening = est
-    model, det_kind, width, miss, sx, sy, pl = sens
-    r, l, u_max, dt = motion  # noqa: E741
-    desired, nominal, u_nom, C = plan
-    err, ok, saturated = out
-    tr_truth, tr_est, tr_cov, tr_prior, tr_prior_cov, tr_heard, tr_z, tr_u = tr
-    st, det_st, est_st, sh_st = states[0], states[1], states[2], states[3]
-    S, N = sx.shape[0], u_nom.shape[0]
-    f = field(sx, sy, model, range_, peak, det_kind, width, miss, pl)
-    range2 = f.range2
-    random_hearing = detection.is_random(det_kind, miss)
-    path_loss = model == sensing.LOG_DISTANCE
-    corr, quant, offset_std = pl[8], pl[9], pl[10]
-    inv_sigma = 1.0 / f.sigma if path_loss else 0.0
-    # log_distance: each sensor's shadowing, the path since it was last drawn (its correlation is
-    # exp(-path / corr), so a draw skipped while a sensor is out of reach is made up exactly later),
-    # its unknown offset, and the squared distance beyond which its mean RSS is GATE_SIGMAS
-    # shadowing stds below the sensitivity (heard with probability < 1e-15: not drawn, not heard)
-    psi, since, unknown, gate2 = np.zeros(S), np.full(S, np.inf), np.zeros(S), np.full(S, np.inf)
-    if path_loss:
-        for j in range(S):
-            if offset_std > 0.0:
-                unknown[j] = offset_std * random.standard_normal(sh_st)
-            gate2[j] = math.exp((f.level[j] + unknown[j] - f.sensitivity + GATE_SIGMAS * f.sigma) / f.a) - f.h2[j]
-    px, py = t0[0], t0[1]
-    u_var = noise.variance(a_kind, a_scale, 2)
-    b, m, mp = np.empty(state_size(kind, particles)), np.empty(9), np.empty(9)
-    estimator_init(kind, b, x0, P0, est_st)
-    z, work, mu_of = np.empty(S), np.empty(S), np.empty(S)
-    heard, heard_ids = np.empty(S, dtype=np.bool_), np.empty(S, dtype=np.int64)
-    tx, ty, tth = t0[0], t0[1], t0[2]
-    for k in range(N + 1):
-        # hear: the sensors the truth hears (within range, drawn from P_d, or the radio's packets), their readings
-        count = 0
-        j00 = j01 = j11 = 0.0
-        moved = math.hypot(tx - px, ty - py)
-        px, py = tx, ty
-        if path_loss:  # the mean RSS of every sensor in reach, for its packet and its P_d: a logarithm
-            for j in range(S):  # each, in a loop of their own, where they overlap
-                dx, dy = tx - sx[j], ty - sy[j]
-                d2 = dx * dx + dy * dy
-                mu_of[j] = sensing.mean(f, j, d2) if d2 <= gate2[j] else -np.inf
-        for j in range(S):
-            dx, dy = tx - sx[j], ty - sy[j]
-            d2 = dx * dx + dy * dy
-            if path_loss:  # heard when the packet's RSS clears the sensitivity and it is not lost
-                since[j] += moved
-                if d2 > gate2[j]:
-                    heard[j], z[j], p = False, 0.0, 0.0
+def loops(name: str) -> tuple[Any, Any]:
+    """The compiled closed loop and replay of estimator ``name`` (built once per kind and process)."""
+    return _loops(name)
+
+
+@functools.cache
+def _loops(name: str) -> tuple[Any, Any]:
+    estimator = importlib.import_module(f"{__package__}.estimators.{name}")
+
+    def run_batch(states, est, sens, ctrl, per_run, motion, plan, noise_kinds, x0s, P0s, t0s, out, record, tr):
+        """Simulate every run i of a batch from its own PCG64 states ``states[i]`` (module docstring)
+        and parameters ``[i]``; write its row of ``err [11, R, N+1]`` (rows: ``rfnoc.engine.ROWS``),
+        ``ok``, ``saturated`` and, if ``record``, the trace. Each sample: hear, update, record, then
+        (k < N) the control law, move, predict.
+
+        est = (negative, particles, threshold, roughening); sens = (model, det_kind, width, miss, sx,
+        sy, pl); ctrl = (law, feedback, k_x, k_y, k_theta) (Kanayama's gains); per_run = (range,
+        peak, a_mean, a_scale, z_mean, z_scale), arrays over the runs; motion = (r, l, u_max, dt);
+        plan = (desired, nominal, u_nom, C); noise_kinds = (a_kind, z_kind); out = (err, ok,
+        saturated); tr = (truth, estimate, covariance, prior, prior_covariance, heard, readings, control)."""
+        ranges, peaks, a_means, a_scales, z_means, z_scales = per_run
+        a_kind, z_kind = noise_kinds
+        model, det_kind, width, miss, sx, sy, pl = sens
+        r, l, u_max, dt = motion  # noqa: E741
+        desired, nominal, u_nom, C = plan
+        err, ok, saturated = out
+        tr_truth, tr_est, tr_cov, tr_prior, tr_prior_cov, tr_heard, tr_z, tr_u = tr
+        for i in range(states.shape[0]):
+            st, det_st, est_st, sh_st = states[i, 0], states[i, 1], states[i, 2], states[i, 3]
+            range_, a_mean, a_scale, z_mean, z_scale = ranges[i], a_means[i], a_scales[i], z_means[i], z_scales[i]
+            x0, P0, t0 = x0s[i], P0s[i], t0s[i]
+            S, N = sx.shape[0], u_nom.shape[0]
+            f = field(sx, sy, model, range_, peaks[i], det_kind, width, miss, pl)
+            range2 = f.range2
+            random_hearing = detection.is_random(det_kind, miss)
+            path_loss = model == sensing.LOG_DISTANCE
+            corr, quant, offset_std = pl[8], pl[9], pl[10]
+            inv_sigma = 1.0 / f.sigma if path_loss else 0.0
+            # log_distance: each sensor's shadowing, the path since it was last drawn (its correlation is
+            # exp(-path / corr), so a draw skipped while a sensor is out of reach is made up exactly later),
+            # its unknown offset, and the squared distance beyond which its mean RSS is GATE_SIGMAS
+            # shadowing stds below the sensitivity (heard with probability < 1e-15: not drawn, not heard)
+            psi, since, unknown, gate2 = np.zeros(S), np.full(S, np.inf), np.zeros(S), np.full(S, np.inf)
+            if path_loss:
+                for j in range(S):
+                    if offset_std > 0.0:
+                        unknown[j] = offset_std * random.standard_normal(sh_st)
+                    gate2[j] = (
+                        math.exp((f.level[j] + unknown[j] - f.sensitivity + GATE_SIGMAS * f.sigma) / f.a) - f.h2[j]
+                    )
+            px, py = t0[0], t0[1]
+            u_var = noise.variance(a_kind, a_scale, 2)
+            b, m, mp = np.empty(estimator.size(est)), np.empty(9), np.empty(9)
+            estimator.init(b, x0, P0, est_st, est)
+            z, work, mu_of = np.empty(S), np.empty(S), np.empty(S)
+            heard, heard_ids = np.empty(S, dtype=np.bool_), np.empty(S, dtype=np.int64)
+            tx, ty, tth = t0[0], t0[1], t0[2]
+            for k in range(N + 1):
+                # hear: the sensors the truth hears (in range, drawn from P_d, or the radio's packets), their readings
+                count = 0
+                j00 = j01 = j11 = 0.0
+                moved = math.hypot(tx - px, ty - py)
+                px, py = tx, ty
+                if path_loss:  # the mean RSS of every sensor in reach, for its packet and its P_d: a logarithm
+                    for j in range(S):  # each, in a loop of their own, where they overlap
+                        dx, dy = tx - sx[j], ty - sy[j]
+                        d2 = dx * dx + dy * dy
+                        mu_of[j] = sensing.mean(f, j, d2) if d2 <= gate2[j] else -np.inf
+                for j in range(S):
+                    dx, dy = tx - sx[j], ty - sy[j]
+                    d2 = dx * dx + dy * dy
+                    if path_loss:  # heard when the packet's RSS clears the sensitivity and it is not lost
+                        since[j] += moved
+                        if d2 > gate2[j]:
+                            heard[j], z[j], p = False, 0.0, 0.0
+                        else:
+                            g = random.standard_normal(sh_st)
+                            if corr > 0.0:  # since is inf before a first draw
+                                rho = math.exp(-since[j] / corr)
+                                psi[j] = rho * psi[j] + math.sqrt(1.0 - rho * rho) * f.sigma * g
+                            else:  # white: the same number, without a square root on the way to the packet
+                                psi[j] = f.sigma * g
+                            since[j] = 0.0
+                            rss = mu_of[j] + unknown[j] + psi[j]
+                            heard[j] = rss >= f.sensitivity and (f.loss == 0.0 or random.next_double(sh_st) >= f.loss)
+                            z[j] = (math.floor(rss / quant + 0.5) * quant if quant > 0.0 else rss) if heard[j] else 0.0
+                            p = log_distance.probability_of_bound(mu_of[j], f.sensitivity, inv_sigma, f.loss)
+                    elif random_hearing:
+                        p = sensing.probability(f, j, d2)
+                        heard[j] = p > 0.0 and (p >= 1.0 or random.next_double(det_st) < p)
+                    else:
+                        p = 1.0  # the hard rule: P_d is 1 wherever the quartic's slope is not 0
+                        heard[j] = sensing.heard(model, d2, range2)
+                    a, c, e = information_terms(f, j, d2, dx, dy, p) if p > 0.0 else (0.0, 0.0, 0.0)
+                    if a != 0.0 or e != 0.0:
+                        j00, j01, j11 = j00 + a, j01 + c, j11 + e
+                    if not path_loss:
+                        z[j] = sensing.mean(f, j, d2) if heard[j] else 0.0
+                    if heard[j]:
+                        heard_ids[count] = j
+                        count += 1
+                if path_loss:
+                    z_var = log_distance.reading_variance(f.sigma, quant)
                 else:
-                    g = random.standard_normal(sh_st)
-                    if corr > 0.0:  # since is inf before a first draw
-                        rho = math.exp(-since[j] / corr)
-                        psi[j] = rho * psi[j] + math.sqrt(1.0 - rho * rho) * f.sigma * g
-                    else:  # white: the same number, without a square root on the way to the packet
-                        psi[j] = f.sigma * g
-                    since[j] = 0.0
-                    rss = mu_of[j] + unknown[j] + psi[j]
-                    heard[j] = rss >= f.sensitivity and (f.loss == 0.0 or random.next_double(sh_st) >= f.loss)
-                    z[j] = (math.floor(rss / quant + 0.5) * quant if quant > 0.0 else rss) if heard[j] else 0.0
-                    p = log_distance.probability_of_bound(mu_of[j], f.sensitivity, inv_sigma, f.loss)
-            elif random_hearing:
-                p = sensing.probability(f, j, d2)
-                heard[j] = p > 0.0 and (p >= 1.0 or random.next_double(det_st) < p)
-            else:
-                p = 1.0  # the hard rule: P_d is 1 wherever the quartic's slope is not 0
-                heard[j] = sensing.heard(model, d2, range2)
-            a, c, e = information_terms(f, j, d2, dx, dy, p) if p > 0.0 else (0.0, 0.0, 0.0)
-            if a != 0.0 or e != 0.0:
-                j00, j01, j11 = j00 + a, j01 + c, j11 + e
-            if not path_loss:
-                z[j] = sensing.mean(f, j, d2) if heard[j] else 0.0
-            if heard[j]:
-                heard_ids[count] = j
-                count += 1
+                    noise.measurement(st, z_kind, z_mean, z_scale, heard_ids, count, work, z)
+                    z_var = noise.variance(z_kind, z_scale, count)
+                if record:
+                    estimator.summary(b, mp)
+                z_bias = 0.0 if path_loss else z_mean
+                nis, ess = estimator.update(b, est_st, f, z, heard, heard_ids, count, z_bias, z_var, est)
+                estimator.summary(b, m)
+                info = (j00 / z_var, j01 / z_var, j11 / z_var)
+                record_errors(i, k, tx, ty, tth, m, desired, nominal, count, nis, ess, info, err, ok)
+                if record:
+                    tr_truth[i, k, 0], tr_truth[i, k, 1], tr_truth[i, k, 2] = tx, ty, tth
+                    record_pose(tr_est, i, k, m, tr_cov)
+                    record_pose(tr_prior, i, k, mp, tr_prior_cov)
+                    for j in range(S):
+                        tr_heard[i, k, j], tr_z[i, k, j] = heard[j], z[j]
+                if k == N:
+                    break
+                # the control law, saturated: the paper's u = sat(u_o - C (q_hat - q_o)) by default
+                uR_raw, uL_raw = controller_command(ctrl, k, m, tx, ty, tth, nominal, u_nom, C, r, l)
+                uR = -u_max[0] if uR_raw < -u_max[0] else (u_max[0] if uR_raw > u_max[0] else uR_raw)
+                uL = -u_max[1] if uL_raw < -u_max[1] else (u_max[1] if uL_raw > u_max[1] else uL_raw)
+                saturated[i, k] = (abs(uR_raw) > u_max[0]) or (abs(uL_raw) > u_max[1])
+                # move the truth with noisy wheels; predict with the commanded input and the noise model
+                xiR, xiL = noise.actuator(st, a_kind, a_mean, a_scale)
+                tx, ty, tth = arc(r, l, tx, ty, tth, uR + xiR, uL + xiL, dt)
+                estimator.predict(b, est_st, r, l, uR, uL, dt, a_kind, a_mean, a_scale, u_var, est)
+                if record:
+                    tr_u[i, k, 0], tr_u[i, k, 1] = uR, uL
+
+    def replay(states, est, sens, scalars, plan, x0, P0, logged, out, tr):
+        """The estimator alone over one logged run (open loop): update with the logged heard set and
+        readings, score against the logged truth, predict with the logged controls over each step's own
+        dt (a recording's sample times need not be regular). est, sens: as for :func:`run_batch`;
+        scalars = (r, l, range, peak, a_kind, a_mean, a_scale, z_kind, z_scale, z_mean); plan =
+        (desired, nominal); logged = (truth, heard, readings, control, dt [N]); out = (err, ok); tr =
+        (estimate, covariance, prior, prior_covariance)."""
+        model, det_kind, width, miss, sx, sy, pl = sens
+        r, l, range_, peak, a_kind, a_mean, a_scale, z_kind, z_scale, z_mean = scalars  # noqa: E741
+        desired, nominal = plan
+        truth, heard_log, z_log, u_log, dts = logged
+        err, ok = out
+        tr_est, tr_cov, tr_prior, tr_prior_cov = tr
+        est_st = states[2]
+        S, N = sx.shape[0], u_log.shape[0]
+        f = field(sx, sy, model, range_, peak, det_kind, width, miss, pl)
+        path_loss = model == sensing.LOG_DISTANCE
         if path_loss:
-            z_var = log_distance.reading_variance(f.sigma, quant)
-        else:
-            noise.measurement(st, z_kind, z_mean, z_scale, heard_ids, count, work, z)
-            z_var = noise.variance(z_kind, z_scale, count)
-        if record:
-            estimator_summary(kind, b, mp)
-        nis, ess = estimator_update(kind, negative, threshold, roughening, b, est_st, f, z, heard, heard_ids, count,
-                                    0.0 if path_loss else z_mean, z_var)  # fmt: skip
-        estimator_summary(kind, b, m)
-        info = (j00 / z_var, j01 / z_var, j11 / z_var)
-        record_errors(i, k, tx, ty, tth, m, desired, nominal, count, nis, ess, info, err, ok)
-        if record:
-            tr_truth[i, k, 0], tr_truth[i, k, 1], tr_truth[i, k, 2] = tx, ty, tth
-            record_pose(tr_est, i, k, m, tr_cov)
-            record_pose(tr_prior, i, k, mp, tr_prior_cov)
+            z_mean = 0.0
+        u_var = noise.variance(a_kind, a_scale, 2)
+        b, m, mp = np.empty(estimator.size(est)), np.empty(9), np.empty(9)
+        estimator.init(b, x0, P0, est_st, est)
+        heard_ids = np.empty(S, dtype=np.int64)
+        for k in range(N + 1):
+            count = 0
             for j in range(S):
-                tr_heard[i, k, j], tr_z[i, k, j] = heard[j], z[j]
-        if k == N:
-            break
-        # the control law, saturated: the paper's u = sat(u_o - C (q_hat - q_o)) by default
-        uR_raw, uL_raw = controller_command(ctrl, k, m, tx, ty, tth, nominal, u_nom, C, r, l)
-        uR = -u_max[0] if uR_raw < -u_max[0] else (u_max[0] if uR_raw > u_max[0] else uR_raw)
-        uL = -u_max[1] if uL_raw < -u_max[1] else (u_max[1] if uL_raw > u_max[1] else uL_raw)
-        saturated[i, k] = (abs(uR_raw) > u_max[0]) or (abs(uL_raw) > u_max[1])
-        # move the truth with noisy wheels; predict with the commanded input and the noise model
-        xiR, xiL = noise.actuator(st, a_kind, a_mean, a_scale)
-        tx, ty, tth = arc(r, l, tx, ty, tth, uR + xiR, uL + xiL, dt)
-        estimator_predict(kind, b, est_st, r, l, uR, uL, dt, a_kind, a_mean, a_scale, u_var)
-        if record:
-            tr_u[i, k, 0], tr_u[i, k, 1] = uR, uL
+                if heard_log[k, j]:
+                    heard_ids[count] = j
+                    count += 1
+            z_var = (
+                log_distance.reading_variance(f.sigma, pl[9]) if path_loss else noise.variance(z_kind, z_scale, count)
+            )
+            estimator.summary(b, mp)
+            nis, ess = estimator.update(b, est_st, f, z_log[k], heard_log[k], heard_ids, count, z_mean, z_var,
+                                        est)  # fmt: skip
+            estimator.summary(b, m)
+            j00 = j01 = j11 = 0.0
+            for j in range(S):
+                dx, dy = truth[k, 0] - sx[j], truth[k, 1] - sy[j]
+                d2 = dx * dx + dy * dy
+                a, c, e = information_terms(f, j, d2, dx, dy, sensing.probability_of_bound(f, j, d2))
+                j00, j01, j11 = j00 + a, j01 + c, j11 + e
+            info = (j00 / z_var, j01 / z_var, j11 / z_var)
+            record_errors(0, k, truth[k, 0], truth[k, 1], truth[k, 2], m, desired, nominal, count, nis, ess, info,
+                          err, ok)  # fmt: skip
+            record_pose(tr_est, 0, k, m, tr_cov)
+            record_pose(tr_prior, 0, k, mp, tr_prior_cov)
+            if k < N:
+                estimator.predict(
+                    b, est_st, r, l, u_log[k, 0], u_log[k, 1], dts[k], a_kind, a_mean, a_scale, u_var, est
+                )
 
-
-@inlined
-def run_batch(states, kind, est, sens, ctrl, per_run, motion, plan, noise_kinds, x0, P0, t0, out, record, tr):
-    """:func:`run` for every run i of a batch: its own states ``states[i]`` and parameters ``[i]``.
-
-    est = (negative, particles, threshold, roughening); sens = (model, det_kind, width, miss, sx, sy);
-    ctrl = (law, feedback, k_x, k_y, k_theta) (Kanayama's gains);
-    per_run = (range, peak, a_mean, a_scale, z_mean, z_scale), arrays over the runs; motion = (r, l,
-    u_max, dt); plan = (desired, nominal, u_nom, C); noise_kinds = (a_kind, z_kind); out = (err, ok,
-    saturated); tr = (truth, estimate, covariance, prior, prior_covariance, heard, readings, control)."""
-    range_, peak, a_mean, a_scale, z_mean, z_scale = per_run
-    a_kind, z_kind = noise_kinds
-    for i in range(states.shape[0]):
-        run(states[i], i, kind, est, sens, ctrl, range_[i], peak[i], motion, plan, a_kind, a_mean[i], a_scale[i],
-            z_kind, z_mean[i], z_scale[i], x0[i], P0[i], t0[i], out, record, tr)  # fmt: skip
-
-
-@inlined
-def replay(states, kind, est, sens, scalars, plan, x0, P0, logged, out, tr):
-    """The estimator alone over one logged run (open loop): update with the logged heard set and
-    readings, score against the logged truth, predict with the logged controls over each step's own
-    dt (a recording's sample times need not be regular). est, sens: as for :func:`run_batch`;
-    scalars = (r, l, range, peak, a_kind, a_mean, a_scale, z_kind, z_scale, z_mean); plan =
-    (desired, nominal); logged = (truth, heard, readings, control, dt [N]); out = (err, ok); tr =
-    (estimate, covariance, prior, prior_covariance)."""
-    negative, particles, threshold, roughening = est
-    model, det_kind, width, miss, sx, sy, pl = sens
-    r, l, range_, peak, a_kind, a_mean, a_scale, z_kind, z_scale, z_mean = scalars  # noqa: E741
-    desired, nominal = plan
-    truth, heard_log, z_log, u_log, dts = logged
-    err, ok = out
-    tr_est, tr_cov, tr_prior, tr_prior_cov = tr
-    est_st = states[2]
-    S, N = sx.shape[0], u_log.shape[0]
-    f = field(sx, sy, model, range_, peak, det_kind, width, miss, pl)
-    path_loss = model == sensing.LOG_DISTANCE
-    if path_loss:
-        z_mean = 0.0
-    u_var = noise.variance(a_kind, a_scale, 2)
-    b, m, mp = np.empty(state_size(kind, particles)), np.empty(9), np.empty(9)
-    estimator_init(kind, b, x0, P0, est_st)
-    heard_ids = np.empty(S, dtype=np.int64)
-    for k in range(N + 1):
-        count = 0
-        for j in range(S):
-            if heard_log[k, j]:
-                heard_ids[count] = j
-                count += 1
-        z_var = log_distance.reading_variance(f.sigma, pl[9]) if path_loss else noise.variance(z_kind, z_scale, count)
-        estimator_summary(kind, b, mp)
-        nis, ess = estimator_update(kind, negative, threshold, roughening, b, est_st, f, z_log[k], heard_log[k],
-                                    heard_ids, count, z_mean, z_var)  # fmt: skip
-        estimator_summary(kind, b, m)
-        j00 = j01 = j11 = 0.0
-        for j in range(S):
-            dx, dy = truth[k, 0] - sx[j], truth[k, 1] - sy[j]
-            d2 = dx * dx + dy * dy
-            a, c, e = information_terms(f, j, d2, dx, dy, sensing.probability_of_bound(f, j, d2))
-            j00, j01, j11 = j00 + a, j01 + c, j11 + e
-        info = (j00 / z_var, j01 / z_var, j11 / z_var)
-        record_errors(0, k, truth[k, 0], truth[k, 1], truth[k, 2], m, desired, nominal, count, nis, ess, info,
-                      err, ok)  # fmt: skip
-        record_pose(tr_est, 0, k, m, tr_cov)
-        record_pose(tr_prior, 0, k, mp, tr_prior_cov)
-        if k < N:
-            estimator_predict(kind, b, est_st, r, l, u_log[k, 0], u_log[k, 1], dts[k], a_kind, a_mean, a_scale, u_var)
-
-
-# The compiled entry points, one pair per estimator kind: with the kind a constant, numba prunes the
-# other estimators' branches, so each loop holds only its own estimator (with all three in one loop,
-# the EKF's ran 1.35 times slower), and each kind compiles and is cached on its own.
-
-
-@jit
-def run_batch_ekf(states, est, sens, ctrl, per_run, motion, plan, noise_kinds, x0, P0, t0, out, record, tr):
-    run_batch(states, EKF, est, sens, ctrl, per_run, motion, plan, noise_kinds, x0, P0, t0, out, record, tr)
-
-
-@jit
-def replay_ekf(states, est, sens, scalars, plan, x0, P0, logged, out, tr):
-    replay(states, EKF, est, sens, scalars, plan, x0, P0, logged, out, tr)
-
-
-@jit
-def run_batch_ukf(states, est, sens, ctrl, per_run, motion, plan, noise_kinds, x0, P0, t0, out, record, tr):
-    run_batch(states, UKF, est, sens, ctrl, per_run, motion, plan, noise_kinds, x0, P0, t0, out, record, tr)
-
-
-@jit
-def replay_ukf(states, est, sens, scalars, plan, x0, P0, logged, out, tr):
-    replay(states, UKF, est, sens, scalars, plan, x0, P0, logged, out, tr)
-
-
-@jit
-def run_batch_pf(states, est, sens, ctrl, per_run, motion, plan, noise_kinds, x0, P0, t0, out, record, tr):
-    run_batch(states, PF, est, sens, ctrl, per_run, motion, plan, noise_kinds, x0, P0, t0, out, record, tr)
-
-
-@jit
-def replay_pf(states, est, sens, scalars, plan, x0, P0, logged, out, tr):
-    replay(states, PF, est, sens, scalars, plan, x0, P0, logged, out, tr)
-
-
-KERNELS = {EKF: (run_batch_ekf, replay_ekf), UKF: (run_batch_ukf, replay_ukf), PF: (run_batch_pf, replay_pf)}
+    run_batch.__qualname__, replay.__qualname__ = f"run_batch_{name}", f"replay_{name}"  # their own cache files
+    return jit(run_batch), jit(replay)

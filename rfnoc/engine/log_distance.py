@@ -12,9 +12,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.special import ndtr
 
-from .jit import inlined
+from .jit import jit
 
 LN10 = math.log(10.0)
 SQRT2 = math.sqrt(2.0)
@@ -25,31 +24,32 @@ SQRT2 = math.sqrt(2.0)
 # in reach at every step. Phi(-9) = 1e-19: 0 and 1 beyond.
 STEP, LOW, KNOTS, KNOTS_PER_UNIT = 1.0 / 64.0, -9.0, 18 * 64 + 1, 64.0
 _Z = LOW + STEP * np.arange(KNOTS)
-PHI, PDF = ndtr(_Z), np.exp(-0.5 * _Z * _Z) / math.sqrt(2.0 * math.pi)
+PHI = np.array([0.5 * math.erfc(-z / SQRT2) for z in _Z])  # libm's erfc: no scipy.special to import for a run
+PDF = np.exp(-0.5 * _Z * _Z) / math.sqrt(2.0 * math.pi)
 
 
-@inlined
+@jit
 def mean(level: float, a: float, h2: float, d2: float) -> float:
     return level - a * math.log(d2 + h2)
 
 
-@inlined
+@jit
 def slope(a: float, h2: float, d2: float) -> float:
     return -2.0 * a / (d2 + h2)
 
 
-@inlined
+@jit
 def reading_variance(sigma: float, quantization: float) -> float:
     """What the estimators take for a reading's variance: the shadowing's, and rounding's q^2 / 12."""
     return sigma * sigma + quantization * quantization / 12.0
 
 
-@inlined
+@jit
 def probability(mean_rss: float, sensitivity: float, sigma: float, loss: float) -> float:
     return (1.0 - loss) * 0.5 * math.erfc(-(mean_rss - sensitivity) / (sigma * SQRT2))
 
 
-@inlined
+@jit
 def normal_cdf(z: float) -> float:
     """Phi(z) by cubic Hermite interpolation of the table (within 2e-10)."""
     if z <= LOW:
@@ -65,7 +65,7 @@ def normal_cdf(z: float) -> float:
             + (3.0 * u2 - 2.0 * u3) * PHI[i + 1] + (u3 - u2) * STEP * PDF[i + 1])  # fmt: skip
 
 
-@inlined
+@jit
 def probability_of_bound(mean_rss: float, sensitivity: float, inv_sigma: float, loss: float) -> float:
     """P_d for the bound's expected information: :func:`probability` with Phi from the table (and
     the shadowing std's reciprocal: a division per sensor per step costs too)."""

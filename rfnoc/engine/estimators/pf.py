@@ -17,19 +17,19 @@ import math
 
 import numpy as np
 
-from . import detection, linalg, noise, random, sensing
-from .jit import inlined, jit
-from .motion import arc, wrap_angle
-from .sensing import Field
-
-
-@inlined
-def state_size(particles: int) -> int:
-    return 7 * particles
+from .. import detection, linalg, noise, random, sensing
+from ..jit import jit
+from ..motion import arc, wrap_angle
+from ..sensing import Field
 
 
 @jit
-def init(b: np.ndarray, x0: np.ndarray, P0: np.ndarray, st: np.ndarray) -> None:
+def size(est) -> int:
+    return 7 * est[1]
+
+
+@jit
+def init(b: np.ndarray, x0: np.ndarray, P0: np.ndarray, st: np.ndarray, est) -> None:
     n = b.shape[0] // 7
     L = np.empty((3, 3))
     for i in range(3):
@@ -46,7 +46,7 @@ def init(b: np.ndarray, x0: np.ndarray, P0: np.ndarray, st: np.ndarray) -> None:
         b[3 * n + i] = 1.0 / n
 
 
-@inlined
+@jit
 def _near_wrap(d: float) -> float:
     """The difference of two angles in [-pi, pi), wrapped into [-pi, pi] with a branch (no modulo)."""
     if d > math.pi:
@@ -56,7 +56,7 @@ def _near_wrap(d: float) -> float:
     return d
 
 
-@inlined
+@jit
 def _heading_mean(b: np.ndarray, n: int, weighted: bool) -> float:
     """The (weighted) mean of the headings' residuals about the first particle's, added to it and wrapped:
     the mean on the circle for any cloud narrower than a half turn, without a sine per particle."""
@@ -93,11 +93,12 @@ def summary(b: np.ndarray, out: np.ndarray) -> None:
 @jit
 def update(
     b: np.ndarray, st: np.ndarray, f: Field, z: np.ndarray, heard: np.ndarray, heard_ids: np.ndarray, count: int,
-    z_mean: float, z_var: float, negative: bool, threshold: float, roughening: float,
+    z_mean: float, z_var: float, est,
 ):  # fmt: skip
     """Weight by the likelihood (module docstring), resample if needed; returns (NIS, ESS). The NIS
     is of the readings against the prior cloud's predicted readings: mean z_hat and covariance
     S = Cov(h) + var I over the prior weights."""
+    negative, _, threshold, roughening = est
     n = b.shape[0] // 7
     S = f.sx.shape[0]
     zhat = np.zeros(count)
@@ -208,7 +209,7 @@ def resample(b: np.ndarray, st: np.ndarray, n: int, roughening: float) -> None:
 
 @jit
 def predict(b: np.ndarray, st: np.ndarray, r: float, l: float, uR: float, uL: float, dt: float,  # noqa: E741
-            a_kind: int, a_mean: float, a_scale: float) -> None:  # fmt: skip
+            a_kind: int, a_mean: float, a_scale: float, q: float, est) -> None:  # fmt: skip
     """Move every particle with its own wheel-noise draw added to the commanded input."""
     n = b.shape[0] // 7
     for i in range(n):

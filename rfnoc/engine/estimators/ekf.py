@@ -1,22 +1,40 @@
-"""The EKF of :mod:`rfnoc.core.ekf`, compiled, on one run's state (the layout of :mod:`.gaussian`).
-
-An estimator of this engine is a file like this one: ``update`` (with the heard sensors,
-asking the sensing model for mean and slope, returning the NIS of the readings against the
-prior) and ``predict`` (through the motion with its Jacobians) on a flat state array; see
-:mod:`rfnoc.engine.kernel` for where they plug in.
-"""
+"""The EKF of :mod:`rfnoc.core.ekf`, compiled, on one run's state (the layout of :mod:`.gaussian`):
+``readings_update`` with the heard sensors' readings (asking the sensing model for mean and slope),
+``propagate`` through the exact arc with its Jacobians."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from . import sensing
-from .jit import inlined
-from .motion import arc_with_jacobians, wrap_angle
+from .. import sensing
+from ..jit import jit
+from ..motion import arc_with_jacobians, wrap_angle
+from .gaussian import init, negative_information, size, summary
+
+__all__ = ["init", "predict", "size", "summary", "update"]
 
 
-@inlined
-def update(
+@jit
+def update(b, st, f, z, heard, heard_ids, count, z_mean, z_var, est):
+    """The seam's update (:mod:`rfnoc.engine.estimators`). With negative information the belief is
+    conditioned on the heard set first, so the readings are linearised where it allows the robot to
+    be; the NIS is still that of the readings against the prior (on a copy)."""
+    if not est[0]:
+        return readings_update(b, f, z, heard_ids, count, z_mean, z_var), np.nan
+    nis = readings_update(b.copy(), f, z, heard_ids, count, z_mean, z_var) if count > 0 else np.nan
+    negative_information(b, f, heard)
+    readings_update(b, f, z, heard_ids, count, z_mean, z_var)
+    return nis, np.nan
+
+
+@jit
+def predict(b, st, r, l, uR, uL, dt, a_kind, a_mean, a_scale, q, est):  # noqa: E741
+    """The seam's predict: the commanded input plus the wheel noise's mean, its variance q."""
+    propagate(b, r, l, uR + a_mean, uL + a_mean, dt, q)
+
+
+@jit
+def readings_update(
     b: np.ndarray, f: sensing.Field, z: np.ndarray, heard_ids: np.ndarray, count: int, z_mean: float, z_var: float
 ) -> float:
     """Joseph-form update with the ``count`` heard sensors ``heard_ids[:count]`` (2x2 algebra in the
@@ -76,8 +94,8 @@ def update(
     return w * nn - (g0 * (K0[0] * g0 + K0[1] * g1) + g1 * (K1[0] * g0 + K1[1] * g1))
 
 
-@inlined
-def predict(b: np.ndarray, r: float, l: float, uR: float, uL: float, dt: float, q: float) -> None:  # noqa: E741
+@jit
+def propagate(b: np.ndarray, r: float, l: float, uR: float, uL: float, dt: float, q: float) -> None:  # noqa: E741
     """Through the exact arc: P+ = A P A' + q B B' (A the identity but for its theta column)."""
     x, y, th, a02, a12, bxR, byR, bxL, byL, bt = arc_with_jacobians(r, l, b[0], b[1], b[2], uR, uL, dt)
     p00, p01, p02, p11, p12, p22 = b[3], b[4], b[5], b[6], b[7], b[8]

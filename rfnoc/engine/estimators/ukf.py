@@ -13,10 +13,13 @@ import math
 
 import numpy as np
 
-from . import linalg, sensing
-from .jit import jit
-from .motion import arc, arc_with_jacobians, wrap_angle
-from .sensing import Field
+from .. import linalg, sensing
+from ..jit import jit
+from ..motion import arc, arc_with_jacobians, wrap_angle
+from ..sensing import Field
+from .gaussian import init, negative_information, size, summary
+
+__all__ = ["init", "predict", "size", "summary", "update"]
 
 POINTS = 7
 SPREAD = math.sqrt(3.0)  # sqrt(n + lambda)
@@ -91,8 +94,25 @@ def correct(b: np.ndarray, X: np.ndarray, Z: np.ndarray, target: np.ndarray, cou
 
 
 @jit
-def update(b: np.ndarray, f: Field, z: np.ndarray, heard_ids: np.ndarray, count: int, z_mean: float,
-           z_var: float) -> float:  # fmt: skip
+def update(b, st, f, z, heard, heard_ids, count, z_mean, z_var, est):
+    """The seam's update (:mod:`rfnoc.engine.estimators`); negative information as in :func:`.ekf.update`."""
+    if not est[0]:
+        return readings_update(b, f, z, heard_ids, count, z_mean, z_var), np.nan
+    nis = readings_update(b.copy(), f, z, heard_ids, count, z_mean, z_var) if count > 0 else np.nan
+    negative_information(b, f, heard)
+    readings_update(b, f, z, heard_ids, count, z_mean, z_var)
+    return nis, np.nan
+
+
+@jit
+def predict(b, st, r, l, uR, uL, dt, a_kind, a_mean, a_scale, q, est):  # noqa: E741
+    """The seam's predict: the commanded input plus the wheel noise's mean, its variance q."""
+    propagate(b, r, l, uR + a_mean, uL + a_mean, dt, q)
+
+
+@jit
+def readings_update(b: np.ndarray, f: Field, z: np.ndarray, heard_ids: np.ndarray, count: int, z_mean: float,
+                    z_var: float) -> float:  # fmt: skip
     """Update with the readings of the heard sensors; NaN (and no change) when nothing is heard."""
     if count == 0:
         return np.nan
@@ -113,7 +133,7 @@ def update(b: np.ndarray, f: Field, z: np.ndarray, heard_ids: np.ndarray, count:
 
 
 @jit
-def predict(b: np.ndarray, r: float, l: float, uR: float, uL: float, dt: float, q: float) -> None:  # noqa: E741
+def propagate(b: np.ndarray, r: float, l: float, uR: float, uL: float, dt: float, q: float) -> None:  # noqa: E741
     X = np.empty((POINTS, 3))
     if not sigma_points(b, X):
         for d in range(9):
