@@ -452,7 +452,9 @@ class ControllerConfig(_Strict):
 
 
 class EstimatorConfig(_Strict):
-    kind: Literal["ekf", "ukf", "pf"] = Field("ekf", description="extended or unscented Kalman, or particle filter")
+    kind: Literal["ekf", "ukf", "pf", "dead_reckoning"] = Field(
+        "ekf", description="extended or unscented Kalman, particle filter, or dead reckoning (never updated)"
+    )
     negative_information: bool = Field(False, description="use the heard / not-heard state of every sensor")
     initial_estimate: Pose = Field(description="q_hat(0)")
     initial_covariance: Matrix = Field(description="P(0), 3 diagonal entries or 3x3 (m^2, rad^2)")

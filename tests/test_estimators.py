@@ -355,7 +355,7 @@ def test_the_particle_weights_carry_the_heard_set_likelihood(miss):
         ({"sensing.detection": {"model": "logistic"}}, "sensing.detection", "logistic detection needs 'width'"),
         ({"sensing.detection": {"model": "hard", "width": 0.3}}, "sensing.detection", "hard detection takes no"),
         ({"sensing.detection": {"model": "hard", "miss": 1.0}}, "sensing.detection.miss", "less than 1"),
-        ({"estimator.kind": "kalman"}, "estimator.kind", "'ekf', 'ukf' or 'pf'"),
+        ({"estimator.kind": "kalman"}, "estimator.kind", "'ekf', 'ukf', 'pf' or 'dead_reckoning'"),
         ({"estimator.particles": 5}, "estimator.particles", "greater than or equal to 10"),
         ({"estimator.resample_threshold": 0.0}, "estimator.resample_threshold", "greater than 0"),
     ],

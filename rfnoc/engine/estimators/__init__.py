@@ -36,4 +36,5 @@ ESTIMATORS = {
     "ekf": Kind(),
     "ukf": Kind(),
     "pf": Kind(draws=True, particles=True),
+    "dead_reckoning": Kind(),
 }
