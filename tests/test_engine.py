@@ -118,3 +118,21 @@ def test_the_engine_is_compiled_once_and_cached_by_source():
         assert where.name == f"kernels-{engine.source_digest()}"
     assert (where / ".compiled-ekf").exists() and (where / ".compiled-ekf-replay").exists()
     assert any(where.rglob("*.nbi"))
+
+
+@pytest.mark.parametrize(
+    "changes, named",
+    [
+        ({"sensing__model": "log_distance", "sensing__rss_at_ref": -40.0, "sensing__exponent": 2.5,
+          "sensing__shadowing_std": 3.0, "sensing__sensitivity": -55.0}, "log-distance radio"),
+        ({"sensing__detection": {"model": "logistic", "width": 0.3}}, "random hearing"),
+        ({"sensing__detection": {"model": "hard", "miss": 0.1}}, "random hearing"),
+        ({"estimator__kind": "ukf"}, "the estimator 'ukf'"),
+        ({"estimator__negative_information": True}, "negative information"),
+        ({"estimator__sample_initial_truth": True}, "sampled initial truth"),
+    ],
+)  # fmt: skip
+def test_the_oracle_refuses_what_it_does_not_model(changes, named):
+    p = variant("paper", **changes)
+    with pytest.raises(closed_loop.NotModelled, match=named):
+        closed_loop.simulate(p.model, p.plan, p.start, SEEDS[:1], estimator=p.estimator, controller=p.controller)
