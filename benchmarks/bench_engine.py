@@ -126,7 +126,11 @@ def measure(tree: Tree, rows: tuple[str, ...], quick: bool) -> dict[str, float |
         tree.run()
         got["warm run (s)"] = min(tree.run() for _ in range(repeat))
     if "version" in rows:
-        got["rfnoc --version (s)"] = min(tree.rfnoc("--version") for _ in range(repeat + 2))
+        try:
+            got["rfnoc --version (s)"] = min(tree.rfnoc("--version") for _ in range(repeat + 2))
+        except subprocess.CalledProcessError:  # the landed engine's CLI had no --version
+            got["rfnoc --version (s)"] = None
+        got["rfnoc --help (s)"] = min(tree.rfnoc("--help") for _ in range(repeat + 2))
         typer = [sys.executable, "-c", "import typer"]
         got["  floor: import typer (s)"] = min(seconds(typer, tree.env, tree.path) for _ in range(repeat + 2))
     if "engine" in rows:

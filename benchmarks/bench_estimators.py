@@ -4,7 +4,8 @@
 
 1. ``rfnoc sweep configs/paper.yaml --range 2,3,4 --set estimator.kind=ekf,ukf,pf
    --set estimator.negative_information=false,true --seeds 200``: diverged share, median run RMSE
-   (position), the readings-only PCRB, consistency; and the bound figure for the README.
+   (position), the readings-only PCRB, consistency; and the bound figure for the README. Then the
+   same for dead reckoning (``estimator.kind=dead_reckoning``), the baseline without the radio.
 2. The PF with the initial estimate 2.8 m off (P(0) = diag(4, 4, 0.01)) at 2 m.
 3. Cost: runs/s of the EKF and of the PF (1,000 particles, negative information) on 2 workers, and
    per run-step, from the sweeps' wall time. Not a test.
@@ -66,6 +67,7 @@ def main() -> None:
         print(f"| {p['sensing.range']:g} m | {p['estimator.kind']} | {p['estimator.negative_information']} "
               f"| {p['diverged']:.1%} | {p['failed']:.1%} | {p['rmse_position_median']:.3f} | {p['pcrb_position']:.3f} "
               f"| {p['nees_avg_in_band']:.0%} | {p['nis_mean']:.2f} |")  # fmt: skip
+    dead_reckoning(tmp / "dr", a.seeds, a.workers)
     a.figure.parent.mkdir(parents=True, exist_ok=True)
     subprocess.run([RFNOC, "report", str(tmp / "grid"), "--plot", str(tmp / "fig")], check=True, capture_output=True)
     shutil.copy(tmp / "fig" / "grid-bound.png", a.figure)
@@ -89,6 +91,15 @@ def main() -> None:
     print("(the EKF's 400 runs take a fraction of a second: the sweep's start-up dominates its figure)")
     in_process()
     shutil.rmtree(tmp)
+
+
+def dead_reckoning(out: Path, seeds: int, workers: int) -> None:
+    """The rows of dead reckoning, the baseline without the radio, in the table's format."""
+    sweep(out, seeds, workers, "--range", "2,3,4", "--set", "estimator.kind=dead_reckoning")
+    for p in sorted(points(out), key=lambda p: -p["sensing.range"]):
+        print(f"| {p['sensing.range']:g} m | dead_reckoning | no | {p['diverged']:.1%} | {p['failed']:.1%} "
+              f"| {p['rmse_position_median']:.3f} | {p['pcrb_position']:.3f} | {p['nees_avg_in_band']:.0%} "
+              f"| {p['nis_mean']:.2f} |")  # fmt: skip
 
 
 def in_process(runs: int = 100) -> None:

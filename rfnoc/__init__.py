@@ -17,11 +17,12 @@ sensing model to RSS measurements, ``rfnoc.export(log)`` writes a run as CSV;
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
-
 __version__ = "0.1.0"
 
+TYPE_CHECKING = False  # not typing's: importing typing would be most of `import rfnoc` (and of Ctrl-C's window)
 if TYPE_CHECKING:
+    from typing import Any
+
     from .api import Sweep, calibrate, export, load, open_sweep, read_log, replay, run, sweep  # noqa: F401
     from .experiment import RunResult  # noqa: F401
     from .scenario import Scenario, ScenarioError  # noqa: F401

@@ -94,11 +94,14 @@ def test_the_ekf_nis_is_the_innovation_quadratic_form():
     nu = z - pred
     x_ref, P_ref = kalman(b[:3].copy(), covariance(b), H, z - pred + H @ b[:3], var)
     f = sensing.Field(sx, sy, 0, math.sqrt(range2), range2, k, detection.HARD, 0.0, 0.0)
-    nis = ekf.readings_update(b, f, z, ids, 3, 0.0, var)
+    prior = b.copy()
+    assert ekf.readings_update(b, f, z, ids, 3, 0.0, var, False) == pytest.approx(nu @ np.linalg.solve(S, nu))
+    assert np.array_equal(b, prior)  # the NIS alone: the belief untouched
+    nis = ekf.readings_update(b, f, z, ids, 3, 0.0, var, True)
     assert nis == pytest.approx(nu @ np.linalg.solve(S, nu), rel=1e-10)
     np.testing.assert_allclose(b[:3], x_ref, rtol=1e-12)
     np.testing.assert_allclose(covariance(b), P_ref, rtol=1e-10, atol=1e-14)
-    assert math.isnan(ekf.readings_update(belief(), f, z, ids, 0, 0.0, var))
+    assert math.isnan(ekf.readings_update(belief(), f, z, ids, 0, 0.0, var, True))
 
 
 def test_the_particle_filter_converges_to_the_kalman_filter_on_a_linear_gaussian_update():

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 
-from .jit import jit
+from .jit import step
 
 HARD, LOGISTIC = 0, 1  # sensing.detection.model in the scenario
 # The filters' floor on P_d and 1 - P_d: their model allows one mistaken detection in a million,
@@ -19,7 +19,7 @@ HARD, LOGISTIC = 0, 1  # sensing.detection.model in the scenario
 FLOOR = 1e-6
 
 
-@jit
+@step
 def probability(kind: int, d2: float, range_: float, range2: float, width: float, miss: float) -> float:
     if kind == HARD:
         p = 1.0 if d2 <= range2 else 0.0
@@ -28,17 +28,17 @@ def probability(kind: int, d2: float, range_: float, range2: float, width: float
     return (1.0 - miss) * p
 
 
-@jit
+@step
 def is_random(kind: int, miss: float) -> bool:
     """Whether hearing needs a draw (else a sensor is heard exactly when within range)."""
     return kind != HARD or miss > 0.0
 
 
-@jit
+@step
 def log_heard(p: float) -> float:
     return math.log(max(p, FLOOR))
 
 
-@jit
+@step
 def log_not_heard(p: float) -> float:
     return math.log(max(1.0 - p, FLOOR))

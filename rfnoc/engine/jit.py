@@ -5,3 +5,10 @@ from numba import njit
 # cache: compiled once, kept on disk; error_model numpy: x / 0 gives inf or nan as in numpy, never an
 # exception; no fastmath, so no reordering or FMA contraction: the numpy engine's numbers to the bit.
 jit = njit(cache=True, error_model="numpy")
+# A step that allocates nothing (nor calls what does) borrows its arrays without reference counting.
+# Each count is an atomic operation, and numba cannot prune those across the calls and loops of the
+# closed loop: with every step counting, they took 28 % of an EKF run.
+step = njit(cache=True, error_model="numpy", _nrt=False)  # type: ignore[call-overload]  # numba's private flag
+# IR-inlined into its callers, where a benchmark shows the gain: the normal draws (a call each
+# otherwise, 8 % of an EKF run).
+inlined_step = njit(cache=True, error_model="numpy", _nrt=False, inline="always")  # type: ignore[call-overload]

@@ -10,11 +10,11 @@ from __future__ import annotations
 
 import math
 
-from .jit import jit
+from .jit import step
 from .motion import wrap_angle
 
 
-@jit
+@step
 def command(x, y, th, k, nominal, u_nom, r, l, k_x, k_y, k_theta):  # noqa: E741
     """Raw wheel speeds (uR, uL) at sample k for the pose (x, y, th) fed to the law."""
     dx, dy = nominal[k, 0] - x, nominal[k, 1] - y

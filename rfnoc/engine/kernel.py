@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 
 from . import detection, kanayama, log_distance, neighbouring, noise, random, sensing
-from .jit import jit
+from .jit import jit, step
 from .motion import arc, wrap_angle
 from .sensing import Field
 
@@ -35,7 +35,7 @@ GATE_SIGMAS = 8.0  # log_distance: a sensor whose mean RSS is this many stds bel
 ESTIMATE, TRUTH, NONE = 0, 1, 2  # what the law is fed (controller.feedback); NONE: u = u_o
 
 
-@jit
+@step
 def controller_command(ctrl, k, m, tx, ty, tth, nominal, u_nom, C, r, l):  # noqa: E741
     """The law's raw wheel speeds at sample k, fed the estimate's pose m[:3] or the truth (or nothing)."""
     law, feedback, k_x, k_y, k_theta = ctrl
@@ -47,7 +47,7 @@ def controller_command(ctrl, k, m, tx, ty, tth, nominal, u_nom, C, r, l):  # noq
     return neighbouring.command(x, y, th, k, nominal, u_nom, C)
 
 
-@jit
+@step
 def information_terms(f, j, d2, dx, dy, p):
     """A sensor's share of the readings' expected Fisher information at the truth (for the PCRB), times
     the readings' variance: P_d s^2 (dx^2, dx dy, dy^2), s the slope factor of the mean reading."""
@@ -58,7 +58,7 @@ def information_terms(f, j, d2, dx, dy, p):
     return w * dx * dx, w * dx * dy, w * dy * dy
 
 
-@jit
+@step
 def record_errors(i, k, tx, ty, tth, m, desired, nominal, count, nis, ess, info, err, ok):
     """Column k of the step errors (metrics.StepErrors) from the truth and the estimate's summary m;
     ``info``: the readings' expected Fisher information at the truth (xx, xy, yy)."""
@@ -82,7 +82,7 @@ def record_errors(i, k, tx, ty, tth, m, desired, nominal, count, nis, ess, info,
     ok[i, k] = pd
 
 
-@jit
+@step
 def record_pose(out, i, k, m, cov):
     for a in range(3):
         out[i, k, a] = m[a]
@@ -165,8 +165,10 @@ def _loops(name: str) -> tuple[Any, Any]:
                 # hear: the sensors the truth hears (in range, drawn from P_d, or the radio's packets), their readings
                 count = 0
                 j00 = j01 = j11 = 0.0
-                moved = math.hypot(tx - px, ty - py)
-                px, py = tx, ty
+                moved = 0.0
+                if path_loss:  # the path since the last sample, for the shadowing's correlation
+                    moved = math.hypot(tx - px, ty - py)
+                    px, py = tx, ty
                 if path_loss:  # the mean RSS of every sensor in reach, for its packet and its P_d: a logarithm
                     for j in range(S):  # each, in a loop of their own, where they overlap
                         dx, dy = tx - sx[j], ty - sy[j]
@@ -195,8 +197,8 @@ def _loops(name: str) -> tuple[Any, Any]:
                         p = sensing.probability(f, j, d2)
                         heard[j] = p > 0.0 and (p >= 1.0 or random.next_double(det_st) < p)
                     else:
-                        p = 1.0  # the hard rule: P_d is 1 wherever the quartic's slope is not 0
                         heard[j] = sensing.heard(model, d2, range2)
+                        p = 1.0 if heard[j] else 0.0  # the hard rule's P_d (the slope is 0 beyond the range)
                     a, c, e = information_terms(f, j, d2, dx, dy, p) if p > 0.0 else (0.0, 0.0, 0.0)
                     if a != 0.0 or e != 0.0:
                         j00, j01, j11 = j00 + a, j01 + c, j11 + e

@@ -6,10 +6,10 @@ import math
 
 import numpy as np
 
-from .jit import jit
+from .jit import step
 
 
-@jit
+@step
 def cholesky(A: np.ndarray, n: int) -> bool:
     """Overwrite the lower triangle of A[:n, :n] with its Cholesky factor; False if not positive definite."""
     for j in range(n):
@@ -27,7 +27,7 @@ def cholesky(A: np.ndarray, n: int) -> bool:
     return True
 
 
-@jit
+@step
 def forward_solve(L: np.ndarray, v: np.ndarray, n: int) -> None:
     """v[:n] <- L^-1 v[:n] for the lower-triangular L[:n, :n]."""
     for i in range(n):

@@ -13,7 +13,7 @@ import math
 
 import numpy as np
 
-from .jit import jit
+from .jit import step
 
 LN10 = math.log(10.0)
 SQRT2 = math.sqrt(2.0)
@@ -28,28 +28,28 @@ PHI = np.array([0.5 * math.erfc(-z / SQRT2) for z in _Z])  # libm's erfc: no sci
 PDF = np.exp(-0.5 * _Z * _Z) / math.sqrt(2.0 * math.pi)
 
 
-@jit
+@step
 def mean(level: float, a: float, h2: float, d2: float) -> float:
     return level - a * math.log(d2 + h2)
 
 
-@jit
+@step
 def slope(a: float, h2: float, d2: float) -> float:
     return -2.0 * a / (d2 + h2)
 
 
-@jit
+@step
 def reading_variance(sigma: float, quantization: float) -> float:
     """What the estimators take for a reading's variance: the shadowing's, and rounding's q^2 / 12."""
     return sigma * sigma + quantization * quantization / 12.0
 
 
-@jit
+@step
 def probability(mean_rss: float, sensitivity: float, sigma: float, loss: float) -> float:
     return (1.0 - loss) * 0.5 * math.erfc(-(mean_rss - sensitivity) / (sigma * SQRT2))
 
 
-@jit
+@step
 def normal_cdf(z: float) -> float:
     """Phi(z) by cubic Hermite interpolation of the table (within 2e-10)."""
     if z <= LOW:
@@ -65,7 +65,7 @@ def normal_cdf(z: float) -> float:
             + (3.0 * u2 - 2.0 * u3) * PHI[i + 1] + (u3 - u2) * STEP * PDF[i + 1])  # fmt: skip
 
 
-@jit
+@step
 def probability_of_bound(mean_rss: float, sensitivity: float, inv_sigma: float, loss: float) -> float:
     """P_d for the bound's expected information: :func:`probability` with Phi from the table (and
     the shadowing std's reciprocal: a division per sensor per step costs too)."""

@@ -8,14 +8,14 @@ from __future__ import annotations
 
 import math
 
-from .jit import jit
+from .jit import step
 
 PI = math.pi
 TWO_PI = 2.0 * math.pi
 EPS = 2.220446049250313e-16  # np.finfo(float).eps, numpy's sinc at 0
 
 
-@jit
+@step
 def wrap_angle(a: float) -> float:
     """np.mod(a + pi, 2 pi) - pi: Python's % has numpy's sign rule for floats. An angle already in
     [-pi, pi) skips the % (np.mod of a value in [0, 2 pi) is that value): numba's is a call."""
@@ -25,7 +25,7 @@ def wrap_angle(a: float) -> float:
     return (b % TWO_PI) - PI
 
 
-@jit
+@step
 def sinc_of(half: float) -> float:
     """np.sinc(half / pi), written as numpy computes it."""
     y = PI * (half / PI)
@@ -34,7 +34,7 @@ def sinc_of(half: float) -> float:
     return math.sin(y) / y
 
 
-@jit
+@step
 def arc(r: float, l: float, x: float, y: float, th: float, uR: float, uL: float, dt: float):  # noqa: E741
     """Pose after dt at constant wheel speeds (kinematics.arc)."""
     v, w = 0.5 * r * (uR + uL), (r / l) * (uR - uL)
@@ -44,7 +44,7 @@ def arc(r: float, l: float, x: float, y: float, th: float, uR: float, uL: float,
     return x + step * math.cos(heading), y + step * math.sin(heading), wrap_angle(th + w * dt)
 
 
-@jit
+@step
 def arc_with_jacobians(r: float, l: float, x: float, y: float, th: float, uR: float, uL: float, dt: float):  # noqa: E741
     """kinematics.arc_with_jacobians: the pose and (a02, a12, bxR, byR, bxL, byL, bt)."""
     v, w = 0.5 * r * (uR + uL), (r / l) * (uR - uL)

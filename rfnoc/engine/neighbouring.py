@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
-from .jit import jit
+from .jit import step
 from .motion import wrap_angle
 
 
-@jit
+@step
 def command(x, y, th, k, nominal, u_nom, C):
     """Raw wheel speeds (uR, uL) at sample k for the pose (x, y, th) fed to the law."""
     e0, e1, e2 = x - nominal[k, 0], y - nominal[k, 1], wrap_angle(th - nominal[k, 2])

@@ -9,12 +9,12 @@ import math
 import numpy as np
 
 from . import random
-from .jit import jit
+from .jit import step
 
 GAUSSIAN, BOUNDED = 0, 1
 
 
-@jit
+@step
 def actuator(st, kind: int, mean: float, scale: float):
     """Wheel noise (xi_R, xi_L): two standard normals, and for the ball a uniform for its radius."""
     n0, n1 = random.standard_normal(st), random.standard_normal(st)
@@ -26,7 +26,7 @@ def actuator(st, kind: int, mean: float, scale: float):
     return mean + k * (n0 / norm), mean + k * (n1 / norm)
 
 
-@jit
+@step
 def measurement(st, kind: int, mean: float, scale: float, heard_ids: np.ndarray, count: int, work: np.ndarray,
                 out: np.ndarray) -> None:  # fmt: skip
     """Add the reading noise of the ``count`` heard sensors ``heard_ids[:count]`` (ascending) to ``out``:
@@ -48,7 +48,7 @@ def measurement(st, kind: int, mean: float, scale: float, heard_ids: np.ndarray,
         out[heard_ids[a]] += mean + sc * work[a]
 
 
-@jit
+@step
 def variance(kind: int, scale: float, dim: int) -> float:
     """Per-component variance of a dim-dimensional draw (ball: radius^2 / (dim + 2))."""
     s2 = scale * scale

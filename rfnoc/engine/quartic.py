@@ -6,22 +6,22 @@ the mean reading there, and the slope factor c of its gradient, d rho / d(x, y) 
 
 from __future__ import annotations
 
-from .jit import jit
+from .jit import step
 
 
-@jit
+@step
 def heard(d2: float, range2: float) -> bool:
     return d2 <= range2
 
 
-@jit
+@step
 def mean(d2: float, range2: float, k: float) -> float:
     if d2 <= range2:
         return k * ((d2 - range2) * (d2 - range2))
     return 0.0
 
 
-@jit
+@step
 def slope(d2: float, range2: float, k: float) -> float:
     if d2 <= range2:
         return 4.0 * k * (d2 - range2)

@@ -14,7 +14,7 @@ from numba import types
 from numba.extending import intrinsic
 from numba.np.random._constants import fi_double, ki_double, wi_double, ziggurat_nor_inv_r, ziggurat_nor_r
 
-from .jit import jit
+from .jit import inlined_step, step
 
 _MASK = (1 << 64) - 1
 MULTIPLIER = (2549297995355413924 << 64) + 4865540595714422341  # PCG_DEFAULT_MULTIPLIER_128
@@ -47,7 +47,7 @@ def _lcg128(typingctx, s_hi, s_lo, i_hi, i_lo):
     return sig, codegen
 
 
-@jit
+@step
 def next_uint64(st):
     """state = state * multiplier + inc (mod 2^128), then the XSL-RR output of the new state."""
     hi, lo = _lcg128(st[0], st[1], st[2], st[3])
@@ -56,12 +56,12 @@ def next_uint64(st):
     return (x >> rot) | (x << ((_64 - rot) & _63))
 
 
-@jit
+@step
 def next_double(st):
     return float(np.int64(next_uint64(st) >> np.uint64(11))) * (1.0 / 9007199254740992.0)  # signed: one instruction
 
 
-@jit
+@inlined_step
 def standard_normal(st):
     """numpy's random_standard_normal: the 256-layer ziggurat."""
     while True:

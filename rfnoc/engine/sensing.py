@@ -13,7 +13,7 @@ from typing import NamedTuple
 import numpy as np
 
 from . import detection, log_distance, quartic
-from .jit import jit
+from .jit import step
 
 QUARTIC, LOG_DISTANCE = 0, 1  # sensing.model in the scenario (quartic: the paper's)
 _EMPTY = np.zeros(0)
@@ -41,13 +41,13 @@ class Field(NamedTuple):
     level: np.ndarray = _EMPTY  # rss + offset_j (the known one) + a ln d0^2
 
 
-@jit
+@step
 def heard(kind: int, d2: float, range2: float) -> bool:
     """Whether a sensor at squared distance d2 is heard under the quartic's hard rule (d <= range)."""
     return quartic.heard(d2, range2)
 
 
-@jit
+@step
 def mean(f: Field, j: int, d2: float) -> float:
     """The mean reading of sensor j at squared distance d2."""
     if f.model == LOG_DISTANCE:
@@ -55,7 +55,7 @@ def mean(f: Field, j: int, d2: float) -> float:
     return quartic.mean(d2, f.range2, f.k)
 
 
-@jit
+@step
 def slope(f: Field, j: int, d2: float) -> float:
     """c in d mean / d(x, y) = c (x - x_j, y - y_j)."""
     if f.model == LOG_DISTANCE:
@@ -63,7 +63,7 @@ def slope(f: Field, j: int, d2: float) -> float:
     return quartic.slope(d2, f.range2, f.k)
 
 
-@jit
+@step
 def probability(f: Field, j: int, d2: float) -> float:
     """P_d: the probability that sensor j at squared distance d2 is heard."""
     if f.model == LOG_DISTANCE:
@@ -71,7 +71,7 @@ def probability(f: Field, j: int, d2: float) -> float:
     return detection.probability(f.detection, d2, f.range_, f.range2, f.width, f.miss)
 
 
-@jit
+@step
 def probability_of_bound(f: Field, j: int, d2: float) -> float:
     """P_d as the bound's expected information weighs it: log_distance's Phi from a table (within
     2e-10, see log_distance.normal_cdf), the quartic's exact."""
@@ -80,7 +80,7 @@ def probability_of_bound(f: Field, j: int, d2: float) -> float:
     return probability(f, j, d2)
 
 
-@jit
+@step
 def log_heard_state(f: Field, j: int, d2: float, heard: bool) -> float:
     """log of the heard state's likelihood beside the readings'. Quartic: P_d or 1 - P_d (hearing is
     drawn apart from the reading). log_distance: a heard packet's RSS is its reading, censored at the
@@ -92,7 +92,7 @@ def log_heard_state(f: Field, j: int, d2: float, heard: bool) -> float:
     return detection.log_heard(p) if heard else detection.log_not_heard(p)
 
 
-@jit
+@step
 def rim(f: Field, j: int) -> tuple[float, float]:
     """log_distance: sensor j's horizontal 50 % distance r and the width e of the probit in distance
     its edge is, Phi((r - d) / e), linearised at the rim (ln D about D50, D about d = r)."""

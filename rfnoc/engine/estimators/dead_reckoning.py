@@ -9,13 +9,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..jit import jit
+from ..jit import step
 from .ekf import predict
 from .gaussian import init, size, summary
 
 __all__ = ["init", "predict", "size", "summary", "update"]
 
 
-@jit
+@step
 def update(b, st, f, z, heard, heard_ids, count, z_mean, z_var, est):
     return np.nan, np.nan

@@ -7,40 +7,48 @@ from __future__ import annotations
 import numpy as np
 
 from .. import sensing
-from ..jit import jit
+from ..jit import step
 from ..motion import arc_with_jacobians, wrap_angle
 from .gaussian import init, negative_information, size, summary
 
 __all__ = ["init", "predict", "size", "summary", "update"]
 
 
-@jit
+@step
 def update(b, st, f, z, heard, heard_ids, count, z_mean, z_var, est):
     """The seam's update (:mod:`rfnoc.engine.estimators`). With negative information the belief is
     conditioned on the heard set first, so the readings are linearised where it allows the robot to
     be; the NIS is still that of the readings against the prior (on a copy)."""
     if not est[0]:
-        return readings_update(b, f, z, heard_ids, count, z_mean, z_var), np.nan
-    nis = readings_update(b.copy(), f, z, heard_ids, count, z_mean, z_var) if count > 0 else np.nan
+        return readings_update(b, f, z, heard_ids, count, z_mean, z_var, True), np.nan
+    nis = readings_update(b, f, z, heard_ids, count, z_mean, z_var, False)
     negative_information(b, f, heard)
-    readings_update(b, f, z, heard_ids, count, z_mean, z_var)
+    readings_update(b, f, z, heard_ids, count, z_mean, z_var, True)
     return nis, np.nan
 
 
-@jit
+@step
 def predict(b, st, r, l, uR, uL, dt, a_kind, a_mean, a_scale, q, est):  # noqa: E741
     """The seam's predict: the commanded input plus the wheel noise's mean, its variance q."""
     propagate(b, r, l, uR + a_mean, uL + a_mean, dt, q)
 
 
-@jit
+@step
 def readings_update(
-    b: np.ndarray, f: sensing.Field, z: np.ndarray, heard_ids: np.ndarray, count: int, z_mean: float, z_var: float
+    b: np.ndarray,
+    f: sensing.Field,
+    z: np.ndarray,
+    heard_ids: np.ndarray,
+    count: int,
+    z_mean: float,
+    z_var: float,
+    apply: bool,
 ) -> float:
     """Joseph-form update with the ``count`` heard sensors ``heard_ids[:count]`` (2x2 algebra in the
     information of the heard set), their sums taken in ascending order. Returns the NIS
     nu' S^-1 nu (S = H P H' + var I) by the matrix inversion lemma, w nu'nu - g' Kp g: the first
-    two rows of Kp are P_pp (I + Lam P_pp)^-1 = (P_pp^-1 + Lam)^-1. NaN when nothing is heard."""
+    two rows of Kp are P_pp (I + Lam P_pp)^-1 = (P_pp^-1 + Lam)^-1. NaN when nothing is heard.
+    Not ``apply``: the NIS alone, the belief left as it is."""
     bx, by, sx, sy = b[0], b[1], f.sx, f.sy
     s00 = s01 = s11 = s0 = s1 = nn = 0.0
     for a in range(count):
@@ -85,16 +93,17 @@ def readings_update(
     j11 = U1[0] * T1[0] + U1[1] * T1[1] + 0.0 + K1[0] * G1[0] + K1[1] * G1[1]
     j12 = U1[0] * T2[0] + U1[1] * T2[1] + U1[2] + K1[0] * G2[0] + K1[1] * G2[1]
     j22 = U2[0] * T2[0] + U2[1] * T2[1] + U2[2] + K2[0] * G2[0] + K2[1] * G2[1]
-    b[0] = bx + K0[0] * g0 + K0[1] * g1
-    b[1] = by + K1[0] * g0 + K1[1] * g1
-    b[2] = wrap_angle(b[2] + K2[0] * g0 + K2[1] * g1)
-    b[3], b[4], b[5], b[6], b[7], b[8] = j00, j01, j02, j11, j12, j22
+    if apply:  # else the NIS alone (against this prior)
+        b[0] = bx + K0[0] * g0 + K0[1] * g1
+        b[1] = by + K1[0] * g0 + K1[1] * g1
+        b[2] = wrap_angle(b[2] + K2[0] * g0 + K2[1] * g1)
+        b[3], b[4], b[5], b[6], b[7], b[8] = j00, j01, j02, j11, j12, j22
     if count == 0:
         return np.nan
     return w * nn - (g0 * (K0[0] * g0 + K0[1] * g1) + g1 * (K1[0] * g0 + K1[1] * g1))
 
 
-@jit
+@step
 def propagate(b: np.ndarray, r: float, l: float, uR: float, uL: float, dt: float, q: float) -> None:  # noqa: E741
     """Through the exact arc: P+ = A P A' + q B B' (A the identity but for its theta column)."""
     x, y, th, a02, a12, bxR, byR, bxL, byL, bt = arc_with_jacobians(r, l, b[0], b[1], b[2], uR, uL, dt)

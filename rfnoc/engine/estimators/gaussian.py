@@ -28,7 +28,7 @@ import math
 import numpy as np
 
 from .. import detection, sensing
-from ..jit import jit
+from ..jit import step
 from ..motion import wrap_angle
 from ..sensing import Field
 
@@ -40,25 +40,25 @@ LOGISTIC_AS_PROBIT = 1.702  # logistic(t) ~ Phi(t / 1.702), within 0.01 everywhe
 _SQRT2, _SQRT2PI = math.sqrt(2.0), math.sqrt(2.0 * math.pi)
 
 
-@jit
+@step
 def size(est) -> int:
     return STATE_SIZE
 
 
-@jit
+@step
 def init(b: np.ndarray, x0: np.ndarray, P0: np.ndarray, st: np.ndarray, est) -> None:
     b[0], b[1], b[2] = x0[0], x0[1], x0[2]
     b[3], b[4], b[5], b[6], b[7], b[8] = P0[0, 0], P0[0, 1], P0[0, 2], P0[1, 1], P0[1, 2], P0[2, 2]
 
 
-@jit
+@step
 def summary(b: np.ndarray, out: np.ndarray) -> None:
     """Mean (3) and the 6 upper entries of the covariance."""
     for i in range(9):
         out[i] = b[i]
 
 
-@jit
+@step
 def condition_on_position(b: np.ndarray, hx: float, hy: float, shift: float, shrink: float) -> None:
     """Condition on a scalar h'p (h = (hx, hy, 0)) whose mean moves by ``shift`` and whose variance
     s2 = h' P h becomes s2 - shrink: x += P h shift / s2, P -= P h h' P shrink / s2^2."""
@@ -75,7 +75,7 @@ def condition_on_position(b: np.ndarray, hx: float, hy: float, shift: float, shr
     b[6], b[7], b[8] = p11 - f * c1 * c1, p12 - f * c1 * c2, p22 - f * c2 * c2
 
 
-@jit
+@step
 def probit_moments(mu: float, s2: float, edge: float, e: float, sign: float, miss: float):
     """Mean and variance of d ~ N(mu, s2) times the likelihood L(d): for ``sign = -1`` (heard)
     Phi((edge - d) / e), for ``sign = +1`` (not heard) miss + (1 - miss) Phi((d - edge) / e)."""
@@ -93,7 +93,7 @@ def probit_moments(mu: float, s2: float, edge: float, e: float, sign: float, mis
     return m, second - m * m
 
 
-@jit
+@step
 def negative_information(b: np.ndarray, f: Field, heard: np.ndarray) -> None:
     """Condition the belief on every sensor's heard / not-heard state (module docstring). With the
     log-distance model a heard packet's state adds nothing to its reading (censoring), and a miss
