@@ -105,11 +105,12 @@ class Tree:
     def has(self, kind: str) -> bool:
         return f'"{kind}"' in (self.path / "rfnoc" / "scenario.py").read_text()
 
-    def throughput(self, runs: int, *overrides: str) -> float:
-        script = [sys.executable, "-c", THROUGHPUT, str(self.path / "configs" / "paper.yaml"), str(runs), *overrides]
+    def throughput(self, runs: int, *overrides: str, config: str = "paper.yaml") -> float | None:
+        """Runs/s of the engine alone on one core (None: the tree cannot run it)."""
+        script = [sys.executable, "-c", THROUGHPUT, str(self.path / "configs" / config), str(runs), *overrides]
         env = {**self.env, "NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"}
-        done = subprocess.run(script, check=True, capture_output=True, text=True, env=env, cwd=self.path)
-        return float(done.stdout.split()[-1])
+        done = subprocess.run(script, capture_output=True, text=True, env=env, cwd=self.path)
+        return float(done.stdout.split()[-1]) if done.returncode == 0 else None
 
 
 def measure(tree: Tree, rows: tuple[str, ...], quick: bool) -> dict[str, float | None]:
@@ -138,12 +139,7 @@ def measure(tree: Tree, rows: tuple[str, ...], quick: bool) -> dict[str, float |
     if "pf" in rows:
         got["engine, PF 1,000 particles (runs/s)"] = tree.throughput(20 if quick else 100, "estimator.kind=pf")
     if "radio" in rows:
-        ok = (tree.path / "configs" / "radio.yaml").exists()
-        got["engine, log-distance radio (runs/s)"] = None
-        if ok:
-            radio = [sys.executable, "-c", THROUGHPUT, str(tree.path / "configs" / "radio.yaml"), "1000"]
-            done = subprocess.run(radio, check=True, capture_output=True, text=True, env=tree.env, cwd=tree.path)
-            got["engine, log-distance radio (runs/s)"] = float(done.stdout.split()[-1])
+        got["engine, log-distance radio (runs/s)"] = tree.throughput(200 if quick else 1000, config="radio.yaml")
     if "sweep" in rows:
         seeds = 2000 if quick else 10000
         cmd = ["sweep", str(tree.path / "configs" / "paper.yaml"), "--range", "4", "--seeds", str(seeds),

@@ -99,7 +99,7 @@ def dead_reckoning(out: Path, seeds: int, workers: int) -> None:
     for p in sorted(points(out), key=lambda p: -p["sensing.range"]):
         print(f"| {p['sensing.range']:g} m | dead_reckoning | no | {p['diverged']:.1%} | {p['failed']:.1%} "
               f"| {p['rmse_position_median']:.3f} | {p['pcrb_position']:.3f} | {p['nees_avg_in_band']:.0%} "
-              f"| {p['nis_mean']:.2f} |")  # fmt: skip
+              "| — (no readings used) |")  # fmt: skip
 
 
 def in_process(runs: int = 100) -> None:

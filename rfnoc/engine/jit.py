@@ -9,6 +9,6 @@ jit = njit(cache=True, error_model="numpy")
 # Each count is an atomic operation, and numba cannot prune those across the calls and loops of the
 # closed loop: with every step counting, they took 28 % of an EKF run.
 step = njit(cache=True, error_model="numpy", _nrt=False)  # type: ignore[call-overload]  # numba's private flag
-# IR-inlined into its callers, where a benchmark shows the gain: the normal draws (a call each
-# otherwise, 8 % of an EKF run).
+# IR-inlined into its callers, where a profile shows the gain: the normal draws (a call each
+# otherwise, 8 % of an EKF run) and the wheel noise (11 % of a particle filter's, one call per particle).
 inlined_step = njit(cache=True, error_model="numpy", _nrt=False, inline="always")  # type: ignore[call-overload]

@@ -9,12 +9,12 @@ import math
 import numpy as np
 
 from . import random
-from .jit import step
+from .jit import inlined_step, step
 
 GAUSSIAN, BOUNDED = 0, 1
 
 
-@step
+@inlined_step
 def actuator(st, kind: int, mean: float, scale: float):
     """Wheel noise (xi_R, xi_L): two standard normals, and for the ball a uniform for its radius."""
     n0, n1 = random.standard_normal(st), random.standard_normal(st)
