@@ -285,11 +285,15 @@ def alive(pid: int) -> bool:
 
 
 def start_sweep(out, *extra):
+    import signal
     import subprocess
 
     cmd = [RFNOC, "sweep", PAPER, "--out", str(out), "--range", "2:6:1", "--seeds", "2000", "--workers", "2",
            "--chunk", "50", "--logs", "none", *extra]  # fmt: skip
-    return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    # Ctrl-C's default disposition, as from a terminal: a background job inherits it ignored, and the
+    # interpreter then leaves it so until rfnoc's handler is installed (a Ctrl-C in the imports is lost)
+    return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))  # fmt: skip
 
 
 def wait_for_rows(out, proc, rows=2):

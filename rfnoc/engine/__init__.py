@@ -129,7 +129,7 @@ def simulate(
     )  # fmt: skip
     k = _kernel()
     a, zm = model.actuator_noise, model.measurement_noise
-    kind, est = _settings(k, estimator)
+    kind, est = _settings(estimator)
     per_run = (rng, _per_run(sensing.peak, R), _per_run(a.mean, R), _per_run(a.scale, R), _per_run(zm.mean, R),
                _per_run(zm.scale, R))  # fmt: skip
     motion = (float(robot.wheel_radius), float(robot.wheel_base), _f64(robot.u_max), dt)
@@ -168,7 +168,7 @@ def replay(
                control[None], np.empty((1, N1, 3)), np.empty((1, N1, 3, 3)))  # fmt: skip
     k = _kernel()
     a, zm = model.actuator_noise, model.measurement_noise
-    kind, est = _settings(k, estimator)
+    kind, est = _settings(estimator)
     steps = np.full(N1 - 1, float(model.dt)) if dt is None else _f64(dt)
     scalars = (float(model.robot.wheel_radius), float(model.robot.wheel_base), float(sensing.range),
                float(sensing.peak), _noise_kind(k, a), float(a.mean), float(a.scale), _noise_kind(k, zm),
@@ -233,7 +233,7 @@ def _noise_kind(k: Any, m: NoiseModel) -> int:
     return int(k.noise.BOUNDED if m.kind == "bounded" else k.noise.GAUSSIAN)
 
 
-def _settings(k: Any, e: Estimator) -> tuple[str, tuple[bool, int, float, float]]:
+def _settings(e: Estimator) -> tuple[str, tuple[bool, int, float, float]]:
     """The estimator's kind (which kernels) and the kernels' ``est`` tuple."""
     return e.kind, (
         bool(e.negative_information),

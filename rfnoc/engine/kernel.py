@@ -104,13 +104,9 @@ def field(sx, sy, model, range_, peak, det_kind, width, miss, pl):
                  sensitivity, loss, h2, level)  # fmt: skip
 
 
+@functools.cache
 def loops(name: str) -> tuple[Any, Any]:
     """The compiled closed loop and replay of estimator ``name`` (built once per kind and process)."""
-    return _loops(name)
-
-
-@functools.cache
-def _loops(name: str) -> tuple[Any, Any]:
     estimator = importlib.import_module(f"{__package__}.estimators.{name}")
 
     def run_batch(states, est, sens, ctrl, per_run, motion, plan, noise_kinds, x0s, P0s, t0s, out, record, tr):
