@@ -165,7 +165,11 @@ def main() -> None:
     ap.add_argument("--quick", action="store_true", help="fewer runs and repeats")
     args = ap.parse_args()
     trees = [Tree(c, tree_of(c)) for c in args.against] + [Tree("now", ROOT)]
-    results = [measure(t, tuple(args.only), args.quick) for t in trees]
+    try:
+        results = [measure(t, tuple(args.only), args.quick) for t in trees]
+    finally:
+        for t in trees[:-1]:
+            subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", str(t.path)], check=False)
     cpu = next((line.split(":")[1].strip() for line in open("/proc/cpuinfo") if line.startswith("model name")), "?")
     print(f"# {platform.node()}: {cpu}, {os.cpu_count()} cores, python {platform.python_version()}")
     print(f"| {'':42s} | " + " | ".join(f"{t.name:>9s}" for t in trees) + " | " + " | ".join(
