@@ -18,7 +18,7 @@ __all__ = ["init", "predict", "size", "summary", "update"]
 def update(b, st, f, z, heard, heard_ids, count, z_mean, z_var, est):
     """The seam's update (:mod:`rfnoc.engine.estimators`). With negative information the belief is
     conditioned on the heard set first, so the readings are linearised where it allows the robot to
-    be; the NIS is still that of the readings against the prior (on a copy)."""
+    be; the NIS is still that of the readings against the prior (computed first, the belief untouched)."""
     if not est[0]:
         return readings_update(b, f, z, heard_ids, count, z_mean, z_var, True), np.nan
     nis = readings_update(b, f, z, heard_ids, count, z_mean, z_var, False)
