@@ -4,6 +4,11 @@ import sys
 
 
 def main() -> None:
+    if sys.argv[1:] == ["--version"]:  # said without loading the command line (typer, rich): a tenth of a second
+        from rfnoc.provenance import made_by, provenance
+
+        print(made_by(provenance([])))
+        return
     try:
         from rfnoc.cli import main as cli_main
     except KeyboardInterrupt:  # Ctrl-C while the CLI's modules load: no traceback

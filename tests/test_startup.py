@@ -46,3 +46,13 @@ def test_a_warm_run_loads_neither_the_statistics_nor_the_sweep_layer(tmp_path):
     assert "numba" in loaded and "rfnoc.engine.kernel" in loaded  # it ran the engine
     assert not loaded & (NOT_FOR_A_RUN | NOR_THESE)
     assert not {m for m in loaded if m.split(".")[0] in {"matplotlib", "pandas", "dask"}}
+
+
+def test_the_version_is_said_without_the_command_line_and_as_the_command_line_says_it():
+    """`rfnoc --version` alone is answered before typer and rich load; with another flag it goes through typer."""
+    code = "import sys, rfnoc.__main__ as m; sys.argv = ['rfnoc', '--version']; m.main(); print('typer' in sys.modules)"
+    fast = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True).stdout.split("\n")
+    assert fast[1] == "False"
+    typer = subprocess.run([sys.executable, "-m", "rfnoc", "--debug", "--version"], check=True, capture_output=True,
+                           text=True).stdout  # fmt: skip
+    assert fast[0] == typer.strip() and fast[0].startswith("rfnoc ")
