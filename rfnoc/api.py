@@ -207,7 +207,7 @@ class Sweep:
         path = self.directory / "results.csv"
         if not path.exists():
             return []
-        return [_typed(r, self.axes, path, k + 2) for k, r in enumerate(read_results(path)[0])]
+        return _typed(read_results(path)[0], self.axes, path)
 
     def aggregate(self) -> list[dict[str, Any]]:
         """Per grid point: runs, failed share, and mean and 95 % t half-width of each aggregated metric
@@ -280,25 +280,35 @@ def _same(a: Any, b: Any) -> bool:
     return bool(a == b) or json.dumps(a) == json.dumps(b)
 
 
-def _typed(row: dict[str, str], axes: Sequence[str], path: Path, line: int) -> dict[str, Any]:
-    """A results.csv row with its values typed: axes as JSON values, metrics as floats, rep and seed as ints;
+def _typed(rows: list[dict[str, str]], axes: Sequence[str], path: Path) -> list[dict[str, Any]]:
+    """results.csv rows with their values typed: axes as JSON values, metrics as floats, rep and seed as ints;
     a cell that is not what its column holds is a SweepError naming the file, line and column."""
     from .core.metrics import METRICS
     from .sweeps import SweepError, parse_cell
 
-    out: dict[str, Any] = dict(row)
-    column = ""
+    scalars: dict[str, Any] = {}  # an axis takes a few values: each parsed once (lists anew: rows own them)
+    nan, out, line, column = float("nan"), [], 1, ""
     try:
-        for column in axes:
-            out[column] = parse_cell(row[column])
-        for column in ("rep", "seed"):
-            out[column] = int(row[column])
-        for column in METRICS:
-            out[column] = float(row[column]) if row[column] != "" else float("nan")
+        for line, row in enumerate(rows, start=2):  # noqa: B007 - the error names the line
+            typed: dict[str, Any] = dict(row)
+            for column in axes:
+                text = row[column]
+                value = scalars.get(text)
+                if value is None:
+                    value = parse_cell(text)
+                    if not isinstance(value, (list, dict)):
+                        scalars[text] = value
+                typed[column] = value
+            for column in ("rep", "seed"):
+                typed[column] = int(row[column])
+            for column in METRICS:
+                text = row[column]
+                typed[column] = float(text) if text else nan
+            out.append(typed)
     except KeyError:
         raise SweepError(f"{path}: no column {column!r}: not the results table of this sweep") from None
     except ValueError:
-        raise SweepError(f"{path}:{line}: column {column!r}: {row[column]!r} is not a number") from None
+        raise SweepError(f"{path}:{line}: column {column!r}: {rows[line - 2][column]!r} is not a number") from None
     return out
 
 

@@ -594,6 +594,10 @@ def sweep_command(
     allow_large: Annotated[bool, typer.Option(help=ALLOW_LARGE_HELP)] = False,
 ) -> None:
     """Run SCENARIO over a grid of sensing ranges (and other fields) x SEEDS repetitions, in parallel."""
+    if executor == "local" and workers != 1:
+        from .executors import start_local_workers
+
+        start_local_workers()  # the workers' start-up (2 s: numpy, numba, the kernel) overlaps the loading below
     from . import api
     from .scenario import ScenarioError, read_scenario
     from .sweeps import LOG_POLICIES, Axis, SweepError, SweepExists, check_axes

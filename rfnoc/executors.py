@@ -20,13 +20,14 @@ from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import rfnoc
 
-from .sweeps import Chunk, error_rows, raise_if_disk_full, run_chunk
+if TYPE_CHECKING:  # imported where used, so that the command line can start the workers before it loads them
+    from .sweeps import Chunk
 
-OnDone = Callable[[Chunk, str], None]  # a chunk and its results.csv lines
+OnDone = Callable[["Chunk", str], None]  # a chunk and its results.csv lines
 ATTEMPTS = 3  # a chunk whose worker dies this many times is reported as failed
 BLAS_THREADS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
 
@@ -40,6 +41,8 @@ def pin_blas_threads() -> None:
 
 
 def _safe_run(chunk: Chunk) -> str:
+    from .sweeps import error_rows, raise_if_disk_full, run_chunk
+
     try:
         return run_chunk(chunk)
     except OSError as e:
@@ -146,6 +149,8 @@ def start_local_workers() -> None:
 
 def run_local(chunks: Sequence[Chunk], on_done: OnDone, workers: int) -> None:
     """A process pool; if a worker dies the pool is rebuilt and unfinished chunks resubmitted."""
+    from .sweeps import error_rows
+
     ctx = _context()
     attempts = {c.key: 0 for c in chunks}
     pending = list(chunks)
@@ -221,6 +226,8 @@ def run_dask(chunks: Sequence[Chunk], on_done: OnDone, workers: int, scheduler: 
         from dask.distributed import Client, LocalCluster, as_completed
     except ImportError:
         raise RuntimeError("the dask executor needs the extra: pip install 'rfnoc[dask]'") from None
+    from .sweeps import error_rows
+
     pin_blas_threads()
     cluster = None
     if scheduler is None:
