@@ -410,6 +410,20 @@ class NominalConfig(_Strict):
 
 
 def _spd(value: Matrix, n: int, name: str) -> list[list[float]]:
+    # A diagonal matrix (as entries or written out, as a resolved scenario holds it) without numpy:
+    # its entries are its eigenvalues. (A sweep validates a scenario per grid point.)
+    diagonal: list[list[float]] = []
+    if len(value) == n and all(type(v) is float for v in value):
+        diagonal = [[v if i == j else 0.0 for j in range(n)] for i, v in enumerate(value)]  # type: ignore[misc]
+    elif len(value) == n and all(type(row) is list and len(row) == n and all(type(v) is float for v in row)
+                                 and all(v == 0.0 for j, v in enumerate(row) if j != i)
+                                 for i, row in enumerate(value)):  # fmt: skip
+        diagonal = [list(row) for row in value]  # type: ignore[arg-type]
+    if diagonal:
+        smallest = min(diagonal[i][i] for i in range(n))
+        if smallest <= 0:
+            raise ValueError(f"{name} is not positive definite (smallest eigenvalue {smallest:.3g})")
+        return diagonal
     M = np.diag(value) if np.ndim(value) == 1 else np.asarray(value, dtype=float)
     if M.shape != (n, n):
         raise ValueError(f"{name} must be {n} diagonal entries or a {n}x{n} matrix, got shape {np.shape(value)}")

@@ -416,3 +416,21 @@ def test_a_particle_filter_log_of_a_repetition_replays_onto_itself(tmp_path):
     res = rfnoc.run(sc, rep=3, out=tmp_path)
     again = rfnoc.replay(res.path, out=tmp_path / "again")
     assert np.array_equal(again.estimate, res.estimate)  # the stream is in the log: no --rep needed
+
+
+@pytest.mark.parametrize("field", ["controller.Q", "estimator.initial_covariance"])
+def test_a_diagonal_matrix_is_checked_without_numpy_as_numpy_checks_it(field):
+    """The fast path for diagonal weights (entries, or written out as a resolved scenario holds them) gives
+    the matrix and the error numpy's eigenvalues give."""
+    from rfnoc.scenario import _spd
+
+    for entries in ([1.0, 2.0, 0.5], [1.0, -1.0, 0.01], [3.0, 0.0, 1.0]):
+        written = np.diag(entries).tolist()
+        for value in (entries, written, [[1.0, 1e-3, 0.0], [1e-3, entries[1], 0.0], [0.0, 0.0, entries[2]]]):
+            M = np.asarray(value if np.ndim(value) == 2 else np.diag(value), dtype=float)
+            if np.linalg.eigvalsh(M).min() > 0:
+                assert _spd(value, 3, field) == M.tolist()
+            else:
+                with pytest.raises(ValueError, match=rf"{field} is not positive definite \(smallest eigenvalue "
+                                                     rf"{np.linalg.eigvalsh(M).min():.3g}\)"):  # fmt: skip
+                    _spd(value, 3, field)

@@ -122,9 +122,10 @@ def expand(defn: SweepDefinition) -> list[Point]:
         set_path(json.loads(json.dumps(defn.scenario)), axis.path, None)  # the path exists
     points, bad = [], []
     seen: dict[str, tuple[tuple[str, Any], ...]] = {}
+    base = json.dumps(defn.scenario)  # each point's scenario starts as a fresh copy of it
     for combo in itertools.product(*(a.values for a in defn.axes)):
         coords = tuple(zip((a.path for a in defn.axes), combo, strict=True))
-        data = json.loads(json.dumps(defn.scenario))
+        data = json.loads(base)
         for path, value in coords:
             set_path(data, path, value)
         try:
@@ -162,12 +163,13 @@ PER_RUN_FIELDS = (
 
 
 def _shared_part(resolved: dict[str, Any]) -> dict[str, Any]:
-    """What runs of one batch must share: all but :data:`PER_RUN_FIELDS`."""
-    shared = json.loads(json.dumps(resolved))
+    """What runs of one batch must share: all but :data:`PER_RUN_FIELDS` (the dicts on their paths copied)."""
+    shared = dict(resolved)
     for path in PER_RUN_FIELDS:
         *parents, leaf = path.split(".")
         node = shared
         for key in parents:
+            node[key] = dict(node[key])
             node = node[key]
         node[leaf] = None
     return shared
