@@ -95,3 +95,15 @@ def test_wrap_angle_range():
 def test_saturate_clips_each_wheel_to_its_own_limit():
     out = saturate(ROBOT, np.array([[12.0, -9.0], [-11.0, 7.9], [1.0, 2.0]]))
     assert np.array_equal(out, [[10.0, -8.0], [-10.0, 7.9], [1.0, 2.0]])
+
+
+def test_the_particles_sinc_by_its_series_is_numpys_to_an_ulp_or_two():
+    """The particle filter's motion (motion.arc_of_particle) takes sinc from its Taylor series below 0.5."""
+    from rfnoc.engine.motion import arc, arc_of_particle, sinc_series
+
+    half = np.concatenate([np.linspace(-0.6, 0.6, 20001), [0.0, 1e-300, -1e-8, 0.4999999, 0.5, -0.5, 3.0]])
+    got = np.array([sinc_series(h) for h in half])
+    np.testing.assert_allclose(got, np.sinc(half / np.pi), rtol=3e-16, atol=0)
+    for uR, uL in ((3.0, 2.0), (-1.0, 4.0), (2.0, 2.0), (40.0, -40.0)):
+        pose = arc_of_particle(0.0825, 0.3, -6.0, -2.0, 0.3, uR, uL, 0.1)
+        np.testing.assert_allclose(pose, arc(0.0825, 0.3, -6.0, -2.0, 0.3, uR, uL, 0.1), rtol=1e-15, atol=1e-15)

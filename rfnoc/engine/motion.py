@@ -34,6 +34,32 @@ def sinc_of(half: float) -> float:
     return math.sin(y) / y
 
 
+# 1 / (2k + 1)!, k = 1..7: beyond, x^16 / 17! < 2e-20 for |x| < 0.5.
+_SINC = tuple((-1.0) ** k / math.factorial(2 * k + 1) for k in range(1, 8))
+
+
+@step
+def sinc_series(half: float) -> float:
+    """sin(half) / half by its Taylor series where |half| < 0.5, within an ulp or two of :func:`sinc_of`
+    without a call to sin; :func:`sinc_of` beyond."""
+    if not abs(half) < 0.5:
+        return sinc_of(half)
+    c1, c2, c3, c4, c5, c6, c7 = _SINC
+    x2 = half * half
+    return 1.0 + x2 * (c1 + x2 * (c2 + x2 * (c3 + x2 * (c4 + x2 * (c5 + x2 * (c6 + x2 * c7))))))
+
+
+@step
+def arc_of_particle(r: float, l: float, x: float, y: float, th: float, uR: float, uL: float, dt: float):  # noqa: E741
+    """:func:`arc` with :func:`sinc_series`: within an ulp or two of it, for a particle filter, which moves
+    each particle every step and needs no bit-for-bit agreement with the numpy engine (8 % of its run)."""
+    v, w = 0.5 * r * (uR + uL), (r / l) * (uR - uL)
+    half = 0.5 * w * dt
+    step = v * dt * sinc_series(half)
+    heading = th + half
+    return x + step * math.cos(heading), y + step * math.sin(heading), wrap_angle(th + w * dt)
+
+
 @step
 def arc(r: float, l: float, x: float, y: float, th: float, uR: float, uL: float, dt: float):  # noqa: E741
     """Pose after dt at constant wheel speeds (kinematics.arc)."""

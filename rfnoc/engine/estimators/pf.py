@@ -1,7 +1,8 @@
 """The particle filter, compiled: a bootstrap (sampling importance resampling) filter on one run.
 
-State ``b[7 n]`` for n particles: x[n], y[n], theta[n], weights[n], then room for 3 n to resample
-into. Particles start from N(q_hat(0), P(0)); predict moves each one on the exact arc with its
+State ``b[8 n]`` for n particles: x[n], y[n], theta[n], weights[n], their logarithms[n] (carried, so
+that an update takes no logarithm per particle), then room for 3 n to resample into. Particles
+start from N(q_hat(0), P(0)); predict moves each one on the exact arc (to an ulp) with its
 own draw of the wheel noise (the scenario's actuator model); update weights them by the readings'
 likelihood, N(z_j; rho(d_j), var) over the heard sensors, and with negative information also by
 the heard-set likelihood of every sensor, P_d(d_j) if heard and 1 - P_d(d_j) if not (each
@@ -19,18 +20,18 @@ import numpy as np
 
 from .. import detection, linalg, noise, random, sensing
 from ..jit import jit
-from ..motion import arc, wrap_angle
+from ..motion import arc_of_particle, wrap_angle
 from ..sensing import Field
 
 
 @jit
 def size(est) -> int:
-    return 7 * est[1]
+    return 8 * est[1]
 
 
 @jit
 def init(b: np.ndarray, x0: np.ndarray, P0: np.ndarray, st: np.ndarray, est) -> None:
-    n = b.shape[0] // 7
+    n = b.shape[0] // 8
     L = np.empty((3, 3))
     for i in range(3):
         for c in range(3):
@@ -44,6 +45,7 @@ def init(b: np.ndarray, x0: np.ndarray, P0: np.ndarray, st: np.ndarray, est) -> 
         b[n + i] = x0[1] + L[1, 0] * n0 + L[1, 1] * n1
         b[2 * n + i] = wrap_angle(x0[2] + L[2, 0] * n0 + L[2, 1] * n1 + L[2, 2] * n2)
         b[3 * n + i] = 1.0 / n
+        b[4 * n + i] = -math.log(n)
 
 
 @jit
@@ -69,7 +71,7 @@ def _heading_mean(b: np.ndarray, n: int, weighted: bool) -> float:
 @jit
 def summary(b: np.ndarray, out: np.ndarray) -> None:
     """The weighted mean (heading: see :func:`_heading_mean`) and covariance (heading residuals wrapped)."""
-    n = b.shape[0] // 7
+    n = b.shape[0] // 8
     mx = my = 0.0
     for i in range(n):
         mx += b[3 * n + i] * b[i]
@@ -99,12 +101,12 @@ def update(
     is of the readings against the prior cloud's predicted readings: mean z_hat and covariance
     S = Cov(h) + var I over the prior weights."""
     negative, _, threshold, roughening = est
-    n = b.shape[0] // 7
+    n = b.shape[0] // 8
     S = f.sx.shape[0]
     zhat = np.zeros(count)
     E2 = np.zeros((count, count))
     h = np.empty(count)
-    logw = b[4 * n : 5 * n]  # scratch
+    logw = b[4 * n : 5 * n]
     half_w = 0.5 / z_var
     top = -np.inf
     hard = f.model == sensing.QUARTIC and f.detection == detection.HARD  # P_d is 1 - miss or 0: four log factors
@@ -144,7 +146,7 @@ def update(
             for j in range(S):
                 dx, dy = px - f.sx[j], py - f.sy[j]
                 ll += sensing.log_heard_state(f, j, dx * dx + dy * dy, heard[j])
-        logw[i] = (math.log(w) if w > 0.0 else -np.inf) + ll
+        logw[i] += ll
         if logw[i] > top:
             top = logw[i]
     nis = np.nan
@@ -165,10 +167,11 @@ def update(
     for i in range(n):
         b[3 * n + i] = math.exp(logw[i] - top)
         total += b[3 * n + i]
-    sq = 0.0
+    sq, shift = 0.0, top + math.log(total)
     for i in range(n):
         b[3 * n + i] /= total
         sq += b[3 * n + i] * b[3 * n + i]
+        logw[i] -= shift  # normalised as the weights are
     ess = 1.0 / sq
     if ess < threshold * n:
         resample(b, st, n, roughening)
@@ -195,9 +198,11 @@ def resample(b: np.ndarray, st: np.ndarray, n: int, roughening: float) -> None:
         while target > cum and i < n - 1:
             i += 1
             cum += b[3 * n + i]
-        b[4 * n + m], b[5 * n + m], b[6 * n + m] = b[i], b[n + i], b[2 * n + i]
+        b[5 * n + m], b[6 * n + m], b[7 * n + m] = b[i], b[n + i], b[2 * n + i]
+    equal = -math.log(n)
     for m in range(n):
-        b[m], b[n + m], b[2 * n + m], b[3 * n + m] = b[4 * n + m], b[5 * n + m], b[6 * n + m], 1.0 / n
+        b[m], b[n + m], b[2 * n + m] = b[5 * n + m], b[6 * n + m], b[7 * n + m]
+        b[3 * n + m], b[4 * n + m] = 1.0 / n, equal
     if roughening <= 0.0:
         return
     k = roughening * n ** (-1.0 / 3.0)
@@ -211,7 +216,7 @@ def resample(b: np.ndarray, st: np.ndarray, n: int, roughening: float) -> None:
 def predict(b: np.ndarray, st: np.ndarray, r: float, l: float, uR: float, uL: float, dt: float,  # noqa: E741
             a_kind: int, a_mean: float, a_scale: float, q: float, est) -> None:  # fmt: skip
     """Move every particle with its own wheel-noise draw added to the commanded input."""
-    n = b.shape[0] // 7
+    n = b.shape[0] // 8
     for i in range(n):
         xiR, xiL = noise.actuator(st, a_kind, a_mean, a_scale)
-        b[i], b[n + i], b[2 * n + i] = arc(r, l, b[i], b[n + i], b[2 * n + i], uR + xiR, uL + xiL, dt)
+        b[i], b[n + i], b[2 * n + i] = arc_of_particle(r, l, b[i], b[n + i], b[2 * n + i], uR + xiR, uL + xiL, dt)
