@@ -369,8 +369,8 @@ def sweep(
     plan = plan_sweep(scenario, scenario_text, grid, seeds, scenario.seed if seed is None else seed, directory, logs,
                       resume, workers, chunk, viz, allow_large)  # fmt: skip
     try:
-        if plan.chunks:
-            for kind in sorted({pt.scenario.estimator.kind for pt in plan.points}):
+        if plan.done < plan.total:
+            for kind in plan.kinds:
                 if needs_compile(kind):
                     warm_up(kind)  # once, here, not in every worker
         done = plan.done
@@ -384,7 +384,7 @@ def sweep(
             if progress:
                 progress(done, plan.total, plan.out_dir)
 
-        if plan.chunks:
+        if plan.done < plan.total:
             if executor == "dask":
                 executors.run_dask(plan.chunks, on_done, workers, scheduler)
             elif workers == 1:

@@ -16,7 +16,7 @@ import signal
 import site
 import sys
 import threading
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
@@ -29,6 +29,7 @@ if TYPE_CHECKING:  # imported where used, so that the command line can start the
 
 OnDone = Callable[["Chunk", str], None]  # a chunk and its results.csv lines
 ATTEMPTS = 3  # a chunk whose worker dies this many times is reported as failed
+AHEAD = 2  # chunks submitted per worker: one running, one waiting, so that no worker waits for the next
 BLAS_THREADS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
 
 
@@ -52,7 +53,7 @@ def _safe_run(chunk: Chunk) -> str:
         return error_rows(chunk, f"{type(e).__name__}: {e}")
 
 
-def run_serial(chunks: Sequence[Chunk], on_done: OnDone) -> None:
+def run_serial(chunks: Iterable[Chunk], on_done: OnDone) -> None:
     for c in chunks:
         on_done(c, _safe_run(c))
 
@@ -147,15 +148,17 @@ def start_local_workers() -> None:
             pass  # _worker_environment starts the forkserver
 
 
-def run_local(chunks: Sequence[Chunk], on_done: OnDone, workers: int) -> None:
-    """A process pool; if a worker dies the pool is rebuilt and unfinished chunks resubmitted."""
+def run_local(chunks: Iterable[Chunk], on_done: OnDone, workers: int) -> None:
+    """A process pool, kept a few chunks ahead of its workers (a streamed grid makes its chunks as they are
+    taken); if a worker dies the pool is rebuilt and its unfinished chunks resubmitted."""
     from .sweeps import error_rows
 
     ctx = _context()
-    attempts = {c.key: 0 for c in chunks}
-    pending = list(chunks)
+    source = iter(chunks)
+    attempts: dict[str, int] = {}
+    again: list[Chunk] = []  # chunks of a pool that broke
     probed = False
-    while pending:
+    while True:
         futures: dict[Future[str], Chunk] = {}
         with _deferred_signals():  # a Ctrl-C while workers start takes effect once they have started
             with _worker_environment():
@@ -165,29 +168,37 @@ def run_local(chunks: Sequence[Chunk], on_done: OnDone, workers: int) -> None:
                 if not probed:
                     _probe(pool)
                     probed = True
-                for c in pending:
-                    attempts[c.key] += 1
-                    futures[pool.submit(_safe_run, c)] = c
             except BaseException:
                 pool.shutdown(wait=True, cancel_futures=True)
                 raise
-        pending = []
+        broken = False
         try:
-            while futures:
+            while True:
+                while not broken and len(futures) < AHEAD * workers:
+                    c = again.pop() if again else next(source, None)
+                    if c is None:
+                        break
+                    attempts[c.key] = attempts.get(c.key, 0) + 1
+                    futures[pool.submit(_safe_run, c)] = c
+                if not futures:
+                    break
                 done, _ = wait(futures, return_when=FIRST_COMPLETED)
                 for f in done:
                     c = futures.pop(f)
                     try:
                         rows = f.result()
                     except BrokenProcessPool:
+                        broken = True
                         if attempts[c.key] >= ATTEMPTS:
                             on_done(c, error_rows(c, f"{_death(pool)}, {ATTEMPTS} times"))
                         else:
-                            pending.append(c)
+                            again.append(c)
                         continue
                     on_done(c, rows)
         finally:
-            pool.shutdown(wait=not pending, cancel_futures=True)
+            pool.shutdown(wait=not broken, cancel_futures=True)
+        if not broken:
+            return
 
 
 def _probe(pool: ProcessPoolExecutor) -> None:
@@ -216,11 +227,12 @@ def _deferred_signals() -> Iterator[None]:
             signal.raise_signal(caught[0])
 
 
-def run_dask(chunks: Sequence[Chunk], on_done: OnDone, workers: int, scheduler: str | None) -> None:
+def run_dask(chunks: Iterable[Chunk], on_done: OnDone, workers: int, scheduler: str | None) -> None:
     """Dask distributed: the scheduler at ``scheduler``, or a local cluster of ``workers`` processes.
 
-    Tasks are whole chunks (about a second of work: Dask costs milliseconds per task) and are
-    retried on a lost worker; results are the same whichever worker runs them.
+    Tasks are whole chunks (about a second of work: Dask costs milliseconds per task), kept a few per
+    worker thread ahead (a streamed grid makes its chunks as they are taken), and are retried on a
+    lost worker; results are the same whichever worker runs them.
     """
     try:
         from dask.distributed import Client, LocalCluster, as_completed
@@ -236,10 +248,22 @@ def run_dask(chunks: Sequence[Chunk], on_done: OnDone, workers: int, scheduler: 
         )
     client = Client(cluster if cluster is not None else scheduler, timeout="30s")
     try:
-        by_key = {f"rfnoc-chunk-{c.key}": c for c in chunks}
-        futures = [client.submit(_safe_run, c, key=k, retries=ATTEMPTS - 1, pure=False) for k, c in by_key.items()]
-        for fut in as_completed(futures):
-            c = by_key[fut.key]
+        source, by_key, running = iter(chunks), {}, as_completed()
+        ahead = AHEAD * max(workers, sum(client.nthreads().values()))
+
+        def submit() -> bool:
+            c = next(source, None)
+            if c is None:
+                return False
+            by_key[key := f"rfnoc-chunk-{c.key}"] = c
+            running.add(client.submit(_safe_run, c, key=key, retries=ATTEMPTS - 1, pure=False))
+            return True
+
+        while len(by_key) < ahead and submit():
+            pass
+        for fut in running:
+            c = by_key.pop(fut.key)
+            submit()
             try:
                 on_done(c, fut.result())
             except Exception as e:  # retries exhausted: the chunk's workers kept dying

@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 if TYPE_CHECKING:
-    from .sweeps.grid import Point
+    from .sweeps.grid import GridPoint, Point
 
 RANGE_PATH = "sensing.range"
 # The fields that set the sensing range: the quartic's d_bar, and what the log-distance model's
@@ -208,7 +208,7 @@ def paired_comparisons(
     return out
 
 
-def aggregate(rows: Sequence[dict[str, Any]], points: Sequence[Point]) -> list[dict[str, Any]]:
+def aggregate(rows: Sequence[dict[str, Any]], points: Sequence[Point] | Sequence[GridPoint]) -> list[dict[str, Any]]:
     """:func:`summarize_group` for every grid point, in grid order."""
     by_point: dict[str, list[dict[str, Any]]] = {}
     for r in rows:

@@ -239,3 +239,54 @@ def test_a_sweep_row_reruns_alone_with_its_full_log(tmp_path):
         for m in METRICS:
             assert repr(float(log.summary[m])) == row[m], m
         assert log.metadata["rfnoc.scenario"]["stream_version"] == "2"
+
+
+def test_a_streamed_grid_gives_the_table_the_whole_grid_gives(reference, tmp_path, monkeypatch):
+    """A grid of more than sweeps.STREAMED points is validated point by point as its chunks go out (here with
+    the threshold lowered): the same rows as the grid validated first, also across worker processes and a
+    resume, and its log names carry the point id."""
+    monkeypatch.setattr(sweep_mod, "STREAMED", 2)
+    args = ("--range", "2.5,3.5,4.5", "--seeds", "6", "--chunk", "4")
+    streamed = sweep(tmp_path / "a", *args, "--workers", "2", "--logs", "none")
+    assert metric_table(streamed) == metric_table(reference)
+    first = sweep(tmp_path / "b", *args, "--workers", "1", "--logs", "first", "--set", "noise.measurement.std=0.2")
+    assert sorted(p.name for p in (tmp_path / "b" / "logs").iterdir()) == sorted(
+        f"range{r}-std0.2-{pid[:8]}-rep0000.mcap" for r, pid in {(r["sensing.range"], r["point"]) for r in first}
+    )
+    lines = (tmp_path / "b" / "results.csv").read_text().splitlines()
+    (tmp_path / "b" / "results.csv").write_text("\n".join(lines[:1] + lines[3:14]) + "\n")  # runs lost: resume
+    assert metric_table(sweep(tmp_path / "b", *args, "--resume", "--workers", "1", "--logs", "first",
+                              "--set", "noise.measurement.std=0.2")) == metric_table(first)  # fmt: skip
+
+
+def test_a_million_point_grid_starts_with_the_points_of_its_first_chunk(tmp_path):
+    """Planned, a million-point grid has validated each axis value alone (2,000 points) and no grid point;
+    its first chunk validates the five points it runs, in grid order."""
+    sc = load_scenario(PAPER)
+    axes = [Axis("sensing.range", tuple(1.0 + 0.01 * i for i in range(1000))),
+            Axis("noise.measurement.std", tuple(0.1 + 1e-4 * i for i in range(1000)))]  # fmt: skip
+    plan = sweep_mod.plan_sweep(sc, None, axes, 1, 0, tmp_path / "s", "none", False, 2, chunk_runs=5,
+                                allow_large=True)  # fmt: skip
+    try:
+        assert plan.total == 10**6 and plan.reached == []
+        chunk = next(iter(plan.chunks))
+        assert [dict(pt.coords) for pt, _ in chunk.runs] == [
+            {"sensing.range": 1.0, "noise.measurement.std": 0.1 + 1e-4 * i} for i in range(5)
+        ]
+        assert plan.reached == [pt.point_id for pt, _ in chunk.runs]
+    finally:
+        plan.lock.release()
+
+
+def test_a_streamed_grid_refuses_a_bad_value_first_and_a_bad_point_when_it_is_reached(tmp_path, monkeypatch):
+    monkeypatch.setattr(sweep_mod, "STREAMED", 2)
+    res = runner.invoke(app, ["sweep", PAPER, "--out", str(tmp_path / "s"), "--seeds", "2", "--range", "3,4",
+                              "--set", "noise.measurement.std=0.1,-0.2"])  # fmt: skip
+    assert res.exit_code == 2 and "1 value is invalid" in res.stderr and "noise.measurement.std=-0.2" in res.stderr
+    assert not (tmp_path / "s").exists()
+    # each value is valid on the paper's 60 s at 0.1 s, but 0.3 s does not divide a horizon of 1 s
+    res = runner.invoke(app, ["sweep", PAPER, "--out", str(tmp_path / "t"), "--seeds", "2", "--workers", "1",
+                              "--set", "time.horizon=60.0,1.0", "--set", "time.dt=0.1,0.3"])  # fmt: skip
+    assert res.exit_code == 2, res.output
+    assert "grid point time.horizon=1.0, time.dt=0.3: time.dt: dt = 0.3 does not divide horizon = 1.0" in res.stderr
+    assert "Traceback" not in res.output

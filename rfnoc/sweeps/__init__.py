@@ -25,41 +25,50 @@ import csv
 import io
 import json
 import math
-from collections.abc import Sequence
+from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from .. import __version__, budget
-from ..core.metrics import METRICS
 from ..experiment import Prepared
 from ..files import DiskFull, disk_full, raise_if_disk_full
 from ..plan_cache import PLAN_FIELDS
 from ..provenance import provenance
-from ..scenario import Scenario
+from ..scenario import Scenario, ScenarioError
 from ..stats import aggregate
 from .batching import (
+    OPEN_GROUPS,
     Chunk,
+    Preparer,
     batch_inputs,
     chunk_size,
     error_rows,
-    make_chunks,
+    log_stems,
     make_row,
     prepare_points,
+    readable_stem,
     run_chunk,
     run_id,
     run_seed,
+    stream_chunks,
 )
 from .grid import (
     PER_RUN_FIELDS,
+    STREAMED,
     Axis,
+    GridPoint,
     Point,
     SweepDefinition,
     SweepError,
     SweepExists,
+    _coords_text,
     _without_description,
     check_axes,
+    check_values,
+    coords_at,
     expand,
+    iter_points,
 )
 from .store import (
     LOCK_NAME,
@@ -76,9 +85,9 @@ from .store import (
 __all__ = [
     "PER_RUN_FIELDS", "Axis", "Chunk", "DirectoryLock", "DiskFull", "Point", "ResultsTable", "SweepDefinition",
     "SweepError", "SweepExists", "SweepPlan", "batch_inputs", "check_axes", "chunk_size", "columns", "csv_lines",
-    "default_directory", "disk_full", "error_rows", "expand", "finish_sweep", "make_chunks", "make_row", "parse_cell",
-    "plan_sweep", "prepare_points", "raise_if_disk_full", "read_results", "run_chunk", "run_id", "run_seed",
-    "write_atomic",
+    "default_directory", "disk_full", "error_rows", "expand", "finish_sweep", "make_row", "parse_cell",
+    "STREAMED", "plan_sweep", "prepare_points", "raise_if_disk_full", "read_results", "run_chunk", "run_id", "run_seed",
+    "stream_chunks", "write_atomic",
 ]  # fmt: skip
 
 LOG_POLICIES = ("none", "first", "all")
@@ -86,14 +95,16 @@ LOG_POLICIES = ("none", "first", "all")
 
 @dataclass(frozen=True)
 class SweepPlan:
-    """A sweep ready to execute: its directory (locked while the plan lives), points and the chunks still to run."""
+    """A sweep ready to execute: its directory (locked while the plan lives), the chunks still to run (made
+    as they are taken, for a streamed grid) and the ids of the grid points reached so far, in grid order."""
 
     out_dir: Path
     definition: SweepDefinition
-    points: list[Point]
-    chunks: list[Chunk]
+    chunks: Iterable[Chunk]
     done: int
     total: int
+    kinds: tuple[str, ...]  # the estimator kinds the runs use
+    reached: list[str]
     table: ResultsTable
     lock: DirectoryLock
 
@@ -114,8 +125,11 @@ def plan_sweep(
 ) -> SweepPlan:
     """Validate the grid, prepare each plan once, lock and set up (or reopen) the sweep directory.
 
-    Raises :class:`budget.TooLarge` (unless ``allow_large``) before anything is allocated when
-    the sweep's estimated memory or time is beyond the limits of :func:`budget.check`.
+    A grid of more than :data:`grid.STREAMED` points streams: each axis value is validated alone on
+    the base scenario first, and each point when its runs are sent out; a point found invalid then
+    ends the sweep with a SweepError naming it (the runs before it are kept). Raises
+    :class:`budget.TooLarge` (unless ``allow_large``) before anything is allocated when the sweep's
+    estimated memory or time is beyond the limits of :func:`budget.check`.
     """
     if seeds < 1:
         raise SweepError(f"the number of seeds must be at least 1 (got {seeds})")
@@ -137,23 +151,61 @@ def plan_sweep(
 
     riccati = scenario.controller.solver
     estimate(scenario.time.steps, scenario.sensors.count(), scenario.particles())  # before the grid is expanded
-    base = scenario.model_dump(mode="json")
-    defn = SweepDefinition(base, tuple(axes), seeds, root_seed)
-    points = expand(defn)
+    defn = SweepDefinition(scenario.model_dump(mode="json"), tuple(axes), seeds, root_seed)
+    streamed = n_points > STREAMED
+    points = check_values(defn) if streamed else expand(defn)  # streamed: the points of one value each
     steps = max(pt.scenario.time.steps for pt in points)
     sensors = max(pt.scenario.sensors.count() for pt in points)
     estimate(steps, sensors, max(pt.scenario.particles() for pt in points))  # an axis may change them
-    prepared, failed = prepare_points(points)
+    kinds = tuple(sorted({pt.scenario.estimator.kind for pt in points}))
+    listed = None if streamed else _listed(points)
     out = out_dir or default_directory(scenario, axes, seeds, root_seed)
     out.mkdir(parents=True, exist_ok=True)
     lock = DirectoryLock(out)
     try:
-        plan = _open_directory(out, defn, points, prepared, failed, scenario_text, resume, workers, chunk_runs,
-                               logs, viz, steps, sensors, lock)  # fmt: skip
+        table, have = _open_directory(out, defn, scenario_text, resume, lock)
+        todo = lambda pt: [r for r in range(seeds) if run_id(pt.point_id, r) not in have]  # noqa: E731
+        reached: list[str] = []
+        size = chunk_runs or chunk_size(n_points * seeds - len(have), workers, steps, sensors)
+        source, prepare, stem = listed or _streamed(defn, reached)
+        if listed:
+            reached.extend(pt.point_id for pt in points)
+        chunks = stream_chunks(source, prepare, todo, root_seed, size, logs, out / "logs", stem, viz, out / "steps",
+                               OPEN_GROUPS if streamed else None)  # fmt: skip
     except BaseException:
         lock.release()
         raise
-    return plan
+    return SweepPlan(out, defn, chunks, len(have), n_points * seeds, kinds, reached, table, lock)
+
+
+def _listed(points: list[Point]) -> tuple[Any, Any, Any]:
+    """A grid validated whole: its points, prepared first (every point that cannot run is reported
+    before anything runs), and log names made unique over the grid."""
+    prepared, failed = prepare_points(points)
+    stems = log_stems(points)
+    return points, lambda pt: failed.get(pt.point_id) or prepared[pt.point_id], lambda pt: stems[pt.point_id]
+
+
+def _streamed(defn: SweepDefinition, reached: list[str]) -> tuple[Any, Any, Any]:
+    """A grid validated as it is reached: its points one at a time, each prepared when it is reached
+    (plans solved once), and log names made unique by the point id."""
+    preparer = Preparer()
+
+    def points() -> Iterator[Point]:
+        for point in iter_points(defn):
+            if not isinstance(point, Point):
+                raise SweepError(f"grid point {point.strip()} (a grid of more than {STREAMED:,} points is checked as "
+                                 "it runs: the runs finished before are kept)")  # fmt: skip
+            reached.append(point.point_id)
+            yield point
+
+    def prepare(pt: Point) -> Prepared | str:
+        try:
+            return preparer(pt)
+        except ScenarioError as e:
+            raise SweepError(f"grid point {_coords_text(pt.coords)} cannot run: {e.field}: {e.message}") from None
+
+    return points(), prepare, lambda pt: f"{readable_stem(pt)}-{pt.point_id[:8]}"
 
 
 def default_directory(scenario: Scenario, axes: Sequence[Axis], seeds: int, root_seed: int) -> Path:
@@ -163,11 +215,10 @@ def default_directory(scenario: Scenario, axes: Sequence[Axis], seeds: int, root
 
 
 def _open_directory(
-    out: Path, defn: SweepDefinition, points: list[Point], prepared: dict[str, Prepared], failed: dict[str, str],
-    scenario_text: bytes | None, resume: bool, workers: int, chunk_runs: int | None, logs: str, viz: bool,
-    steps: int, sensors: int, lock: DirectoryLock,
-) -> SweepPlan:  # fmt: skip
-    """Under the directory's lock: check what it holds, write the definition, find what is left to run."""
+    out: Path, defn: SweepDefinition, scenario_text: bytes | None, resume: bool, lock: DirectoryLock
+) -> tuple[ResultsTable, set[str]]:
+    """Under the directory's lock: check what it holds, write the definition; the results table and the
+    ids of the runs it holds that need not run again (all but errors)."""
     stored = out / "sweep.json"
     if stored.exists():
         if _without_description(json.loads(stored.read_text()).get("definition", {})) != defn.identity():
@@ -192,30 +243,16 @@ def _open_directory(
             f"{table.path} has other columns than this rfnoc writes (an older version?): use another directory"
         )
     table.cut_torn_tail()
-    have = {rid for rid, r in table.read().items() if r["status"] != "error"}
-    seeds, root_seed = defn.seeds, defn.root_seed
-    todo = {pt.point_id: [r for r in range(seeds) if run_id(pt.point_id, r) not in have] for pt in points}
-    nan = {k: float("nan") for k in METRICS}
-    for pt in points:  # a failed Riccati solve fails every run of its points: rows now, no work
-        if pt.point_id in failed and todo[pt.point_id]:
-            table.append(
-                csv_lines([make_row(pt, r, root_seed, "riccati", nan, failed[pt.point_id]) for r in todo[pt.point_id]])
-            )
-            todo[pt.point_id] = []
-    remaining = sum(len(v) for v in todo.values())
-    size = chunk_runs or chunk_size(remaining, workers, steps, sensors)
-    chunks = make_chunks(points, prepared, todo, root_seed, size, logs, out / "logs", viz, out / "steps")
-    if any(c.logs for c in chunks):
-        (out / "logs").mkdir(exist_ok=True)
-    return SweepPlan(out, defn, points, chunks, len(points) * seeds - remaining, len(points) * seeds, table, lock)
+    return table, {rid for rid, r in table.read().items() if r["status"] != "error"}
 
 
 def finish_sweep(plan: SweepPlan) -> tuple[list[dict[str, str]], list[dict[str, Any]]]:
     """Rewrite the results sorted and write ``aggregate.csv``; return both tables and release the lock."""
     try:
-        order = {pt.point_id: i for i, pt in enumerate(plan.points)}
+        order = {pid: i for i, pid in enumerate(plan.reached)}
         rows = plan.table.rewrite_sorted(order) if plan.table.path.exists() else []
-        agg = aggregate(rows, plan.points)
+        axes = plan.definition.axes
+        agg = aggregate(rows, [GridPoint(coords_at(axes, i), pid) for i, pid in enumerate(plan.reached)])
         if agg:
             buf = io.StringIO()
             w = csv.DictWriter(buf, list(agg[0]), lineterminator="\n")

@@ -7,7 +7,7 @@ import collections
 import json
 import math
 import re
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -29,28 +29,40 @@ from .grid import Point, SweepError, _coords_text
 from .store import csv_lines
 
 
-def prepare_points(points: Sequence[Point]) -> tuple[dict[str, Prepared], dict[str, str]]:
-    """Prepared scenario per point, solving each distinct plan once.
+class Preparer:
+    """Each point's prepared scenario, solving each distinct plan once. A point the wheels cannot follow
+    raises ScenarioError; for a point whose Riccati solve fails it returns the reason (a result)."""
 
-    A point the wheels cannot follow is an error (reported before anything runs); a point
-    whose Riccati solve fails is a result: its reason is returned by point id.
-    """
-    plans: dict[str, Prepared | RiccatiFailure] = {}
+    def __init__(self) -> None:
+        self.plans: dict[str, Prepared | RiccatiFailure] = {}
+
+    def __call__(self, pt: Point) -> Prepared | str:
+        if pt.plan_key not in self.plans:
+            try:
+                self.plans[pt.plan_key] = prepare(pt.scenario, cache=True)
+            except RiccatiFailure as e:
+                self.plans[pt.plan_key] = e
+        base = self.plans[pt.plan_key]
+        if isinstance(base, RiccatiFailure):
+            return str(base)
+        return Prepared(pt.scenario, pt.scenario.model(), base.plan, pt.scenario.estimator_start())
+
+
+def prepare_points(points: Sequence[Point]) -> tuple[dict[str, Prepared], dict[str, str]]:
+    """Prepared scenario per point (:class:`Preparer`); every point that cannot run is a SweepError
+    before anything runs; the Riccati failures' reasons by point id."""
+    preparer = Preparer()
     out, failed, bad = {}, {}, []
     for pt in points:
         try:
-            if pt.plan_key not in plans:
-                try:
-                    plans[pt.plan_key] = prepare(pt.scenario, cache=True)
-                except RiccatiFailure as e:
-                    plans[pt.plan_key] = e
-            base = plans[pt.plan_key]
-            if isinstance(base, RiccatiFailure):
-                failed[pt.point_id] = str(base)
-                continue
-            out[pt.point_id] = Prepared(pt.scenario, pt.scenario.model(), base.plan, pt.scenario.estimator_start())
+            got = preparer(pt)
         except ScenarioError as e:
             bad.append(f"  {_coords_text(pt.coords)}: {e.field}: {e.message}")
+            continue
+        if isinstance(got, str):
+            failed[pt.point_id] = got
+        else:
+            out[pt.point_id] = got
     if bad:
         raise SweepError(f"{len(bad)} grid point{'s' if len(bad) > 1 else ''} cannot run:\n" + "\n".join(bad))
     return out, failed
@@ -68,17 +80,20 @@ def log_stems(points: Sequence[Point]) -> dict[str, str]:
     """Readable log names per point, from its coordinates (``range4.0-kindpf``; the scenario's name
     without axes), with the point id added where two would be the same or a name is too long."""
 
+    names = {pt.point_id: readable_stem(pt) for pt in points}
+    counts = collections.Counter(names.values())
+    return {pid: name if counts[name] == 1 else f"{name}-{pid[:8]}" for pid, name in names.items()}
+
+
+def readable_stem(pt: Point) -> str:
+    """A point's coordinates as a file name (``range4.0-kindpf``)."""
+
     def text(v: Any) -> str:
         return "x".join(text(x) for x in v) if isinstance(v, list) else json.dumps(v).strip('"')
 
-    def readable(pt: Point) -> str:
-        leaf = lambda path: "range" if path == RANGE_PATH else path.split(".")[-1]  # noqa: E731
-        parts = [f"{leaf(p)}{text(v)}" for p, v in pt.coords]
-        return re.sub(r"[^A-Za-z0-9_.=+-]+", "_", "-".join(parts) or pt.scenario.name)[:120]
-
-    names = {pt.point_id: readable(pt) for pt in points}
-    counts = collections.Counter(names.values())
-    return {pid: name if counts[name] == 1 else f"{name}-{pid[:8]}" for pid, name in names.items()}
+    leaf = lambda path: "range" if path == RANGE_PATH else path.split(".")[-1]  # noqa: E731
+    parts = [f"{leaf(p)}{text(v)}" for p, v in pt.coords]
+    return re.sub(r"[^A-Za-z0-9_.=+-]+", "_", "-".join(parts) or pt.scenario.name)[:120]
 
 
 def log_name(stem: str, rep: int) -> str:
@@ -98,6 +113,7 @@ class Chunk:
     steps_dir: str | None = None  # where its per-step statistics go (rfnoc.steps)
     provenance: dict[str, str] | None = None  # the sweep's, for the logs it writes
     log_stems: dict[str, str] | None = None  # log names by point id (log_stems)
+    reason: str = ""  # the points' Riccati solve failed: its runs are rows with this reason, not simulated
 
     @property
     def key(self) -> str:
@@ -132,6 +148,9 @@ def batch_inputs(runs: Sequence[tuple[Point, int]], prepared: dict[str, Prepared
 def run_chunk(chunk: Chunk) -> str:
     """Simulate a chunk and write the logs it asks for; its ``results.csv`` lines, one per run
     (formatted here, in the worker, so the sweep's process only appends them)."""
+    if chunk.reason:
+        nan = {k: float("nan") for k in METRICS}
+        return csv_lines([make_row(pt, r, chunk.root_seed, "riccati", nan, chunk.reason) for pt, r in chunk.runs])
     model, start = batch_inputs(chunk.runs, chunk.prepared)
     plan = chunk.prepared[chunk.runs[0][0].point_id].plan
     from ..engine import simulate
@@ -182,31 +201,63 @@ def error_rows(chunk: Chunk, message: str) -> str:
     return csv_lines([make_row(pt, r, chunk.root_seed, "error", nan, first_line) for pt, r in chunk.runs])
 
 
-def make_chunks(
-    points: Sequence[Point],
-    prepared: dict[str, Prepared],
-    todo: dict[str, list[int]],
+OPEN_GROUPS = 64  # batch keys gathering runs at once while a grid streams; past it, the oldest is sent out
+
+
+def stream_chunks(
+    points: Iterable[Point],
+    prepare: Callable[[Point], Prepared | str],
+    todo: Callable[[Point], list[int]],
     root_seed: int,
     chunk_runs: int,
     logs: str,
     log_dir: Path,
+    stem: Callable[[Point], str],
     viz: bool = False,
     steps_dir: Path | None = None,
-) -> list[Chunk]:
-    """Chunks of at most ``chunk_runs`` runs, each from points of one batch key."""
+    open_groups: int | None = None,
+) -> Iterator[Chunk]:
+    """Chunks of at most ``chunk_runs`` runs of points of one batch key, as the points come: a key's runs
+    go out as soon as they fill a chunk, the rest at the end (or, past ``open_groups`` keys gathering at
+    once, the oldest key's as they are). A point whose plan failed (``prepare`` gave its reason) is a
+    chunk of its own, of rows without runs. ``todo``: a point's repetitions still to run."""
+    record = provenance() if logs != "none" else None
     groups: dict[str, list[tuple[Point, int]]] = {}
-    for pt in points:
-        groups.setdefault(pt.batch_key, []).extend((pt, r) for r in todo.get(pt.point_id, []))
-    record, stems = (provenance(), log_stems(points)) if logs != "none" else (None, None)
-    chunks = []
-    for runs in groups.values():
-        for i in range(0, len(runs), chunk_runs):
-            part = tuple(runs[i : i + chunk_runs])
+    prepared: dict[str, Prepared] = {}
+    left: dict[str, int] = {}  # a point's runs not yet in a chunk (its prepared scenario is kept until then)
+
+    def cut(runs: list[tuple[Point, int]], everything: bool) -> Iterator[Chunk]:
+        while runs and (everything or len(runs) >= chunk_runs):
+            part = tuple(runs[:chunk_runs])
+            del runs[:chunk_runs]
             wanted = tuple((pt, r) for pt, r in part if logs == "all" or (logs == "first" and r == 0))
             used = {pt.point_id: prepared[pt.point_id] for pt, _ in part}
-            chunks.append(Chunk(part, used, root_seed, wanted, str(log_dir) if wanted else None, viz,
-                                None if steps_dir is None else str(steps_dir), record, stems))  # fmt: skip
-    return chunks
+            for pt, _ in part:
+                left[pt.point_id] -= 1
+                if not left[pt.point_id]:
+                    del left[pt.point_id], prepared[pt.point_id]
+            if wanted:
+                log_dir.mkdir(exist_ok=True)
+            stems = {pt.point_id: stem(pt) for pt, _ in wanted} if wanted else None
+            yield Chunk(part, used, root_seed, wanted, str(log_dir) if wanted else None, viz,
+                        None if steps_dir is None else str(steps_dir), record, stems)  # fmt: skip
+
+    for pt in points:
+        reps = todo(pt)
+        if not reps:
+            continue
+        got = prepare(pt)
+        if isinstance(got, str):
+            yield Chunk(tuple((pt, r) for r in reps), {}, root_seed, (), None, reason=got)
+            continue
+        prepared[pt.point_id], left[pt.point_id] = got, len(reps)
+        runs = groups.setdefault(pt.batch_key, [])
+        runs.extend((pt, r) for r in reps)
+        yield from cut(runs, everything=False)
+        if open_groups is not None and len(groups) > open_groups:
+            yield from cut(groups.pop(next(iter(groups))), everything=True)
+    for runs in groups.values():
+        yield from cut(runs, everything=True)
 
 
 def chunk_size(total_runs: int, workers: int, steps: int = 600, sensors: int = 25) -> int:

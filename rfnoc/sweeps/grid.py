@@ -7,9 +7,9 @@ import functools
 import hashlib
 import itertools
 import json
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 from ..plan_cache import plan_key
 from ..scenario import Scenario, ScenarioError, set_path, validate_data
@@ -22,6 +22,9 @@ NOT_SWEPT = {
 
 
 MAX_AXIS_VALUES = 1_000_000
+# A grid of more points streams: each point is validated when its runs are sent out, not all first (at
+# about a millisecond a point, a million would take a quarter of an hour before the first run).
+STREAMED = 10_000
 
 
 class SweepError(ValueError):
@@ -116,35 +119,84 @@ class Point:
         return "".join(f" --set {shlex.quote(f'{p}={json.dumps(v)}')}" for p, v in self.coords)
 
 
+class GridPoint(NamedTuple):
+    """A grid point as the finished sweep needs it: coordinates and id, without its scenario."""
+
+    coords: tuple[tuple[str, Any], ...]
+    point_id: str
+
+
 def expand(defn: SweepDefinition) -> list[Point]:
     """All grid points, each re-validated; raise SweepError listing every invalid one."""
-    for axis in defn.axes:
-        set_path(json.loads(json.dumps(defn.scenario)), axis.path, None)  # the path exists
     points, bad = [], []
-    seen: dict[str, tuple[tuple[str, Any], ...]] = {}
-    base = json.dumps(defn.scenario)  # each point's scenario starts as a fresh copy of it
-    for combo in itertools.product(*(a.values for a in defn.axes)):
-        coords = tuple(zip((a.path for a in defn.axes), combo, strict=True))
-        data = json.loads(base)
-        for path, value in coords:
-            set_path(data, path, value)
-        try:
-            sc = validate_data(data)
-        except ScenarioError as e:
-            bad.append(f"  {_coords_text(coords)}: {e.field}: {e.message}" if e.field else f"  {e.message}")
-            continue
-        resolved = sc.model_dump(mode="json")
-        resolved.pop("seed")
-        resolved.pop("description")  # free text: changes no result, so no run's identity
-        point = Point(coords, sc, _digest(resolved)[:12], plan_key(sc), _digest(_shared_part(resolved))[:16])
-        if point.point_id in seen:  # e.g. 3 and 3.0: two values, one scenario, its runs counted twice
-            raise SweepError(f"{_coords_text(seen[point.point_id])} and {_coords_text(coords)} are the same point once "
-                             "validated; give each value once")  # fmt: skip
-        seen[point.point_id] = coords
-        points.append(point)
+    for point in iter_points(defn):
+        if isinstance(point, Point):
+            points.append(point)
+        else:
+            bad.append(point)
     if bad:
         raise SweepError(f"{len(bad)} grid point{'s are' if len(bad) > 1 else ' is'} invalid:\n" + "\n".join(bad))
     return points
+
+
+def iter_points(defn: SweepDefinition) -> Iterator[Point | str]:
+    """The grid points in grid order, each validated when it is reached: its Point, or (invalid) the line
+    that says why. Two values that validate to one point are a SweepError."""
+    for axis in defn.axes:
+        set_path(json.loads(json.dumps(defn.scenario)), axis.path, None)  # the path exists
+    seen: dict[str, int] = {}
+    base = json.dumps(defn.scenario)  # each point's scenario starts as a fresh copy of it
+    for index, combo in enumerate(itertools.product(*(a.values for a in defn.axes))):
+        coords = tuple(zip((a.path for a in defn.axes), combo, strict=True))
+        point = _point(json.loads(base), coords)
+        if isinstance(point, Point):
+            if point.point_id in seen:  # e.g. 3 and 3.0: two values, one scenario, its runs counted twice
+                first = _coords_text(coords_at(defn.axes, seen[point.point_id]))
+                raise SweepError(f"{first} and {_coords_text(coords)} are the same point once validated; give each "
+                                 "value once")  # fmt: skip
+            seen[point.point_id] = index
+        yield point
+
+
+def coords_at(axes: Sequence[Axis], index: int) -> tuple[tuple[str, Any], ...]:
+    """The coordinates of the grid's point ``index`` (grid order: the last axis fastest)."""
+    values = []
+    for axis in reversed(axes):
+        index, k = divmod(index, len(axis.values))
+        values.append(axis.values[k])
+    return tuple(zip((a.path for a in axes), reversed(values), strict=True))
+
+
+def check_values(defn: SweepDefinition) -> list[Point]:
+    """Each axis value alone on the base scenario, validated (the other axes at the base's values): raise
+    SweepError listing every invalid one. What a streamed grid checks before it starts."""
+    base = json.dumps(defn.scenario)
+    points: list[Point] = []
+    bad: list[str] = []
+    for axis in defn.axes:
+        set_path(json.loads(base), axis.path, None)  # the path exists
+        for value in axis.values:
+            point = _point(json.loads(base), ((axis.path, value),))
+            if isinstance(point, Point):
+                points.append(point)
+            else:
+                bad.append(point)
+    if bad:
+        raise SweepError(f"{len(bad)} value{'s are' if len(bad) > 1 else ' is'} invalid:\n" + "\n".join(bad))
+    return points
+
+
+def _point(data: dict[str, Any], coords: tuple[tuple[str, Any], ...]) -> Point | str:
+    for path, value in coords:
+        set_path(data, path, value)
+    try:
+        sc = validate_data(data)
+    except ScenarioError as e:
+        return f"  {_coords_text(coords)}: {e.field}: {e.message}" if e.field else f"  {e.message}"
+    resolved = sc.model_dump(mode="json")
+    resolved.pop("seed")
+    resolved.pop("description")  # free text: changes no result, so no run's identity
+    return Point(coords, sc, _digest(resolved)[:12], plan_key(sc), _digest(_shared_part(resolved))[:16])
 
 
 # The scenario fields that may differ between the runs of one batch (the engine takes them per run);

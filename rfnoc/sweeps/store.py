@@ -105,7 +105,8 @@ class ResultsTable:
         header, lines, _ = _read_lines(self.path)
         rid, pt, rep = header.index("run_id"), header.index("point"), header.index("rep")
         latest = {r[rid]: r for r in lines}
-        rows = sorted(latest.values(), key=lambda r: (order[r[pt]], int(r[rep])))
+        rows = sorted(latest.values(), key=lambda r: (order.get(r[pt], len(order)), int(r[rep])))  # (points not
+        # reached this time, by an interrupted resume, after the others)
         buf = io.StringIO()
         w = csv.writer(buf, lineterminator="\n")
         w.writerow(header)
