@@ -211,7 +211,10 @@ def test_report_never_computes_on_a_flipped_bit(tmp_path, short_log):
     res = runner.invoke(app, ["report", str(tmp_path / "flipped.mcap"), str(short_log)])
     path.write_bytes(flip(data, 8 * (len(data) // 3)))
     res = runner.invoke(app, ["report", str(path)])
-    assert res.exit_code == 2 and "CRC" in res.stderr and "Traceback" not in res.output, res.output
+    # the chunk's CRC, or zstd's own check first, as the bit's place in the compressed chunk decides (the
+    # log's bytes move with its provenance: a commit, a dirty tree)
+    said = "CRC" in res.stderr or "Data corruption detected" in res.stderr
+    assert res.exit_code == 2 and said and "Traceback" not in res.output, res.output
 
 
 def test_recover_keeps_every_sample_of_a_complete_log(tmp_path, short_log):
@@ -353,12 +356,12 @@ def test_workers_import_the_parents_rfnoc_whatever_the_working_directory_holds(t
 
 
 def test_a_sweep_whose_runs_error_exits_1_with_the_first_cause(tmp_path, monkeypatch):
-    from rfnoc import executors
+    from rfnoc import sweeps
 
     def broken(chunk):
         raise ValueError("boom in the engine")
 
-    monkeypatch.setattr(executors, "run_chunk", broken)
+    monkeypatch.setattr(sweeps, "run_chunk", broken)  # what the executors call
     res = runner.invoke(app, ["sweep", PAPER, "--out", str(tmp_path / "s"), "--range", "3,4", "--seeds", "3",
                               "--workers", "1", "--logs", "none"])  # fmt: skip
     assert res.exit_code == 1, res.output
