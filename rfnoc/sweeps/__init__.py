@@ -2,7 +2,8 @@
 
 - The grid is the Cartesian product of the axes (``sensing.range`` first, then every
   ``--set``); each point's scenario is re-validated from the dict, and every invalid
-  point is reported before anything runs.
+  point is reported before anything runs; a grid of more than ``STREAMED`` points is
+  validated as its chunks go out (each axis value alone first), see :func:`plan_sweep`.
 - Nominal and Riccati depend only on robot, time, trajectory, nominal and controller,
   so they are solved once per distinct *plan*, not per point or run.
 - Run (point, rep) draws from ``SeedSequence([root_seed, rep])``: the same stream for
