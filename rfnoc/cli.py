@@ -264,7 +264,14 @@ def compile_engine(kinds: Iterable[str] = ("ekf",), for_replay: bool = False) ->
             name = kind.upper() if len(kind) <= 3 else kind.replace("_", " ")  # EKF, UKF, PF; dead reckoning
             err.print(f"compiling the {what} {name} once (cached in {where}) ...", highlight=False)
             start = time.perf_counter()
-            engine.warm_up(kind, for_replay)
+            try:
+                engine.warm_up(kind, for_replay)
+            except Exception:  # a Ctrl-C inside numba's compiler can come out as its own error ("no compiled object")
+                if _SIGNALLED["terminate"]:
+                    raise Terminated from None
+                if _SIGNALLED["interrupt"]:
+                    raise KeyboardInterrupt from None
+                raise
             err.print(f"compiled in {time.perf_counter() - start:.0f} s", highlight=False)
 
 
