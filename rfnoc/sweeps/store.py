@@ -25,9 +25,9 @@ def columns(defn: SweepDefinition) -> list[str]:
 def csv_lines(rows: Sequence[dict[str, Any]]) -> str:
     """Rows made by :func:`make_row` (their keys in the order of :func:`columns`) as CSV lines."""
     buf = io.StringIO()
-    w = csv.writer(buf, lineterminator="\n")
-    for r in rows:
-        w.writerow([_cell(v) for v in r.values()])
+    plain = (float, int, str)  # written by the csv module as _cell writes them (a float's str is its repr)
+    csv.writer(buf, lineterminator="\n").writerows([v if type(v) in plain else _cell(v) for v in r.values()]
+                                                   for r in rows)  # fmt: skip
     return buf.getvalue()
 
 
