@@ -167,7 +167,7 @@ def run_chunk(chunk: Chunk) -> str:
         step_stats.write(
             Path(chunk.steps_dir) / f"{chunk.key}.npz", [run_id(pt.point_id, r) for pt, r in chunk.runs], sums
         )
-    values = {k: v.tolist() for k, v in metrics.items()}  # Python floats, all at once
+    values = {k: np.asarray(v, dtype=float).tolist() for k, v in metrics.items()}  # Python floats, at once
     rows = [
         make_row(pt, rep, chunk.root_seed, outcome.status[i], {k: v[i] for k, v in values.items()}, outcome.reason[i])
         for i, (pt, rep) in enumerate(chunk.runs)
