@@ -607,7 +607,8 @@ def sweep_command(
         start_local_workers()  # the workers' start-up (2 s: numpy, numba, the kernel) overlaps the loading below
     from . import api
     from .scenario import ScenarioError, read_scenario
-    from .sweeps import LOG_POLICIES, STREAMED, Axis, SweepError, SweepExists, check_axes, read_results
+    from .sweeps import LOG_POLICIES, STREAMED, Axis, SweepError, SweepExists, check_axes
+    from .sweeps.store import count_errors
 
     if seeds < 1:
         fail("--seeds must be at least 1")
@@ -658,14 +659,12 @@ def sweep_command(
     n_points = math.prod(len(a.values) for a in result.definition.axes)
     if n_points > STREAMED:  # a table of every point would not be read: it is a file
         out.print(f"{n_points:,} grid points: their statistics are in {result.directory / 'aggregate.csv'}")
-        rows = read_results(result.directory / "results.csv")[0]
     else:
-        rows = result.results
-        out.print(aggregate_table(result, rows))
-    errors = [r for r in rows if r["status"] == "error"]
+        out.print(aggregate_table(result, result.results))
+    runs, errors, first = count_errors(result.directory / "results.csv")
     if errors:
-        fail(f"{len(errors)} of {len(rows)} runs failed with an error (a fault of rfnoc or of this machine, not of the "
-             f"scenario); the first: {errors[0]['reason']}; --resume runs them again", code=1)  # fmt: skip
+        fail(f"{errors} of {runs} runs failed with an error (a fault of rfnoc or of this machine, not of the "
+             f"scenario); the first: {first}; --resume runs them again", code=1)  # fmt: skip
 
 
 class SweepProgress:

@@ -65,6 +65,25 @@ def _read_lines(path: Path) -> tuple[list[str], list[list[str]], bool]:
     return header, [r for r in lines if len(r) == len(header)], torn
 
 
+def count_errors(path: Path) -> tuple[int, int, str]:
+    """The rows of a ``results.csv``, how many have status ``error`` and the first one's reason, read a
+    line at a time (a streamed grid's table can hold millions of rows)."""
+    runs, errors, first = 0, 0, ""
+    if not path.exists():
+        return runs, errors, first
+    with open(path, newline="", encoding="utf-8") as f:
+        lines = csv.reader(f)
+        header = next(lines, [])
+        status, reason = header.index("status"), header.index("reason")
+        for row in lines:
+            if len(row) == len(header):
+                runs += 1
+                if row[status] == "error":
+                    errors += 1
+                    first = first or row[reason]
+    return runs, errors, first
+
+
 class ResultsTable:
     """``results.csv``: appended one chunk at a time, read back tolerating a torn last line."""
 
