@@ -14,6 +14,7 @@ import hashlib
 import json
 import os
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -44,8 +45,9 @@ def _source_digest() -> str:
     return h.hexdigest()
 
 
-def plan_key(scenario: Scenario) -> str:
-    resolved = scenario.model_dump(mode="json")
+def plan_key(scenario: Scenario, resolved: dict[str, Any] | None = None) -> str:
+    """The plan's cache key; ``resolved``: the scenario's JSON dump, where the caller has it already."""
+    resolved = scenario.model_dump(mode="json") if resolved is None else resolved
     fields = json.dumps({k: resolved[k] for k in PLAN_FIELDS}, sort_keys=True)
     return hashlib.sha256((_source_digest() + fields).encode()).hexdigest()[:32]
 

@@ -128,24 +128,16 @@ class GridPoint(NamedTuple):
 
 def expand(defn: SweepDefinition) -> list[Point]:
     """All grid points, each re-validated; raise SweepError listing every invalid one."""
-    points, bad = [], []
-    for point in iter_points(defn):
-        if isinstance(point, Point):
-            points.append(point)
-        else:
-            bad.append(point)
-    if bad:
-        raise SweepError(f"{len(bad)} grid point{'s are' if len(bad) > 1 else ' is'} invalid:\n" + "\n".join(bad))
-    return points
+    return _all_valid(iter_points(defn), "grid point")
 
 
 def iter_points(defn: SweepDefinition) -> Iterator[Point | str]:
     """The grid points in grid order, each validated when it is reached: its Point, or (invalid) the line
     that says why. Two values that validate to one point are a SweepError."""
-    for axis in defn.axes:
-        set_path(json.loads(json.dumps(defn.scenario)), axis.path, None)  # the path exists
-    seen: dict[str, int] = {}
     base = json.dumps(defn.scenario)  # each point's scenario starts as a fresh copy of it
+    for axis in defn.axes:
+        set_path(json.loads(base), axis.path, None)  # the path exists
+    seen: dict[str, int] = {}
     for index, combo in enumerate(itertools.product(*(a.values for a in defn.axes))):
         coords = tuple(zip((a.path for a in defn.axes), combo, strict=True))
         point = _point(json.loads(base), coords)
@@ -171,19 +163,22 @@ def check_values(defn: SweepDefinition) -> list[Point]:
     """Each axis value alone on the base scenario, validated (the other axes at the base's values): raise
     SweepError listing every invalid one. What a streamed grid checks before it starts."""
     base = json.dumps(defn.scenario)
-    points: list[Point] = []
-    bad: list[str] = []
     for axis in defn.axes:
         set_path(json.loads(base), axis.path, None)  # the path exists
-        for value in axis.values:
-            point = _point(json.loads(base), ((axis.path, value),))
-            if isinstance(point, Point):
-                points.append(point)
-            else:
-                bad.append(point)
+    return _all_valid((_point(json.loads(base), ((a.path, v),)) for a in defn.axes for v in a.values), "value")
+
+
+def _all_valid(points: Iterable[Point | str], what: str) -> list[Point]:
+    """The points, or a SweepError listing the lines of every invalid one (``what``: how to name one)."""
+    valid, bad = [], []
+    for point in points:
+        if isinstance(point, Point):
+            valid.append(point)
+        else:
+            bad.append(point)
     if bad:
-        raise SweepError(f"{len(bad)} value{'s are' if len(bad) > 1 else ' is'} invalid:\n" + "\n".join(bad))
-    return points
+        raise SweepError(f"{len(bad)} {what}{'s are' if len(bad) > 1 else ' is'} invalid:\n" + "\n".join(bad))
+    return valid
 
 
 def _point(data: dict[str, Any], coords: tuple[tuple[str, Any], ...]) -> Point | str:
@@ -196,7 +191,7 @@ def _point(data: dict[str, Any], coords: tuple[tuple[str, Any], ...]) -> Point |
     resolved = sc.model_dump(mode="json")
     resolved.pop("seed")
     resolved.pop("description")  # free text: changes no result, so no run's identity
-    return Point(coords, sc, _digest(resolved)[:12], plan_key(sc), _digest(_shared_part(resolved))[:16])
+    return Point(coords, sc, _digest(resolved)[:12], plan_key(sc, resolved), _digest(_shared_part(resolved))[:16])
 
 
 # The scenario fields that may differ between the runs of one batch (the engine takes them per run);
