@@ -50,22 +50,23 @@ def sinc_series(half: float) -> float:
 
 
 @step
-def arc_of_particle(r: float, l: float, x: float, y: float, th: float, uR: float, uL: float, dt: float):  # noqa: E741
-    """:func:`arc` with :func:`sinc_series`: within an ulp or two of it, for a particle filter, which moves
-    each particle every step and needs no bit-for-bit agreement with the numpy engine (8 % of its run)."""
-    v, w = 0.5 * r * (uR + uL), (r / l) * (uR - uL)
-    half = 0.5 * w * dt
-    step = v * dt * sinc_series(half)
-    heading = th + half
-    return x + step * math.cos(heading), y + step * math.sin(heading), wrap_angle(th + w * dt)
+def arc(r: float, l: float, x: float, y: float, th: float, uR: float, uL: float, dt: float):  # noqa: E741
+    """Pose after dt at constant wheel speeds (kinematics.arc)."""
+    return _arc(r, l, x, y, th, uR, uL, dt, False)
 
 
 @step
-def arc(r: float, l: float, x: float, y: float, th: float, uR: float, uL: float, dt: float):  # noqa: E741
-    """Pose after dt at constant wheel speeds (kinematics.arc)."""
+def arc_of_particle(r: float, l: float, x: float, y: float, th: float, uR: float, uL: float, dt: float):  # noqa: E741
+    """:func:`arc` with :func:`sinc_series`: within an ulp or two of it, for a particle filter, which moves
+    each particle every step and needs no bit-for-bit agreement with the numpy engine (8 % of its run)."""
+    return _arc(r, l, x, y, th, uR, uL, dt, True)
+
+
+@step
+def _arc(r: float, l: float, x: float, y: float, th: float, uR: float, uL: float, dt: float, series: bool):  # noqa: E741
     v, w = 0.5 * r * (uR + uL), (r / l) * (uR - uL)
     half = 0.5 * w * dt
-    step = v * dt * sinc_of(half)
+    step = v * dt * (sinc_series(half) if series else sinc_of(half))
     heading = th + half
     return x + step * math.cos(heading), y + step * math.sin(heading), wrap_angle(th + w * dt)
 
