@@ -317,6 +317,14 @@ def open_sweep(directory: str | Path) -> Sweep:
     return Sweep(directory)
 
 
+def _compile_quietly(kinds: list[str]) -> None:
+    from .engine import needs_compile, warm_up
+
+    for kind in kinds:
+        if needs_compile(kind):
+            warm_up(kind)
+
+
 def sweep(
     scenario: Scenario,
     axes: Mapping[str, Sequence[Any]],
@@ -334,6 +342,7 @@ def sweep(
     allow_large: bool = False,
     progress: Progress | None = None,
     scenario_text: bytes | None = None,
+    compile_kernels: Callable[[list[str]], None] | None = None,
 ) -> Sweep:
     """Run ``scenario`` at every point of the grid ``axes`` (dotted path -> values) x ``seeds``
     repetitions, on ``workers`` processes (default: the number of cores; ``executor="dask"`` for a
@@ -342,9 +351,9 @@ def sweep(
     refused. ``logs``: MCAP logs to keep, ``none``, ``first`` (repetition 0 of each point) or
     ``all``. ``progress(done, total, directory)`` is called once the sweep is planned and as chunks
     finish. On Ctrl-C the finished runs are kept (the results table is complete up to them) and
-    KeyboardInterrupt propagates."""
+    KeyboardInterrupt propagates. ``compile_kernels(kinds)``, once the sweep is planned and before any
+    run, compiles the estimator kinds' kernels not cached yet (default: quietly, here)."""
     from . import budget, executors
-    from .engine import needs_compile, warm_up
     from .engine.estimators import ESTIMATORS
     from .sweeps import LOG_POLICIES, Axis, finish_sweep, plan_sweep
 
@@ -369,10 +378,8 @@ def sweep(
     plan = plan_sweep(scenario, scenario_text, grid, seeds, scenario.seed if seed is None else seed, directory, logs,
                       resume, workers, chunk, viz, allow_large)  # fmt: skip
     try:
-        if plan.done < plan.total:
-            for kind in plan.kinds:
-                if needs_compile(kind):
-                    warm_up(kind)  # once, here, not in every worker
+        if plan.done < plan.total:  # compiled once, here, not in every worker
+            (compile_kernels or _compile_quietly)(sorted(plan.kinds))
         done = plan.done
         if progress:
             progress(done, plan.total, plan.out_dir)

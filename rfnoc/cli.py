@@ -626,12 +626,10 @@ def sweep_command(
             Axis(*parse_set(t)) for t in set_ or []
         ]
         check_axes(axes)  # here too: a field given twice would be lost in the mapping below
-        kinds = {sc.estimator.kind, *(v for a in axes if a.path == "estimator.kind" for v in a.values)}
-        compile_engine(str(k) for k in kinds)  # once, here, saying so, not in every worker
         result = api.sweep(
             sc, {a.path: a.values for a in axes}, seeds, workers, out_dir, seed=sc.seed if seed is None else seed,
             logs=logs, resume=resume, executor=executor, scheduler=scheduler, chunk=chunk, viz=viz,
-            allow_large=allow_large, progress=progress, scenario_text=text,
+            allow_large=allow_large, progress=progress, scenario_text=text, compile_kernels=compile_engine,
         )  # fmt: skip
     except SweepExists as e:
         fail(f"{e}: pass --resume to continue it, or another --out")

@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import collections
 import functools
 import hashlib
 import itertools
@@ -51,13 +52,21 @@ def check_axes(axes: Sequence[Axis]) -> None:
     for a in axes:
         if a.path in NOT_SWEPT:
             raise SweepError(f"'{a.path}' cannot be swept: {NOT_SWEPT[a.path]}")
-        seen: dict[str, int] = {}
-        for v in a.values:
-            key = json.dumps(v, sort_keys=True)
-            seen[key] = seen.get(key, 0) + 1
-        repeated = [k for k, n in seen.items() if n > 1]
-        if repeated:
-            raise SweepError(f"{a.path}: {repeated[0]} is given {seen[repeated[0]]} times; give each value once")
+        seen = collections.Counter(map(_value_key, a.values))
+        if len(seen) < len(a.values):
+            key, n = seen.most_common(1)[0]
+            value = next(v for v in a.values if _value_key(v) == key)
+            raise SweepError(f"{a.path}: {json.dumps(value)} is given {n} times; give each value once")
+
+
+def _value_key(v: Any) -> tuple[type, Any]:
+    """What makes two axis values the same: their JSON (1 and 1.0, True and 1 differ), without encoding
+    every scalar (an axis may hold a million)."""
+    if type(v) is float and v == v and v != 0.0 or type(v) in (int, str, bool) or v is None:
+        return type(v), v
+    if type(v) is float:
+        return float, repr(v)  # as in JSON: -0.0 and 0.0 differ, NaN equals NaN
+    return type(v), json.dumps(v, sort_keys=True)
 
 
 @dataclass(frozen=True)
