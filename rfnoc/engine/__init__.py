@@ -11,10 +11,12 @@ Importing this package does not import numba: the kernel is loaded on the first 
 
 from __future__ import annotations
 
+import contextlib
+import fcntl
 import functools
 import hashlib
 import os
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 from types import SimpleNamespace
 from typing import Any
@@ -133,7 +135,8 @@ def simulate(
     per_run = (rng, _per_run(sensing.peak, R), _per_run(a.mean, R), _per_run(a.scale, R), _per_run(zm.mean, R),
                _per_run(zm.scale, R))  # fmt: skip
     motion = (float(robot.wheel_radius), float(robot.wheel_base), _f64(robot.u_max), dt)
-    k.kernel.loops(kind)[0](
+    with _compiling(kind, False):
+        k.kernel.loops(kind)[0](
         _states(seeds, *_draws(model, estimator)), est, _sensing(k, model), _control(k, controller), per_run, motion,
         (_f64(nom.desired), _f64(nom.pose), _f64(nom.u), C), (_noise_kind(k, a), _noise_kind(k, zm)), x0, P0, t0,
         (err, ok, saturated), record,
@@ -173,7 +176,8 @@ def replay(
     scalars = (float(model.robot.wheel_radius), float(model.robot.wheel_base), float(sensing.range),
                float(sensing.peak), _noise_kind(k, a), float(a.mean), float(a.scale), _noise_kind(k, zm),
                float(zm.scale), float(zm.mean))  # fmt: skip
-    k.kernel.loops(kind)[1](
+    with _compiling(kind, True):
+        k.kernel.loops(kind)[1](
         _states([seed], *_draws(model, estimator))[0], est, _sensing(k, model), scalars,
         (_f64(desired), _f64(nominal)), x0[0], P0[0],
         (_f64(truth), np.array(heard, dtype=bool), _f64(readings), _f64(control), steps), (err, ok),
@@ -270,14 +274,26 @@ def _sensing(k: Any, model: Model) -> tuple[Any, ...]:
     return (kind, det, float(d.width), float(d.miss), _f64(positions[:, 0]), _f64(positions[:, 1]), params)
 
 
-def _mark_compiled(kind: str, for_replay: bool) -> None:
+@contextlib.contextmanager
+def _compiling(kind: str, for_replay: bool) -> Iterator[None]:
+    """Around a kernel's call: if it compiles, one process at a time compiles it (another one starting
+    meanwhile, a test worker or a second run, waits and then loads it from the cache), and a mark left
+    in the cache says it is there."""
     where = kernel_cache_dir()
-    if where is not None:
-        try:
-            where.mkdir(parents=True, exist_ok=True)
+    if where is None or not needs_compile(kind, for_replay):
+        yield
+        return
+    try:
+        where.mkdir(parents=True, exist_ok=True)
+        lock = open(where / f"{_mark(kind, for_replay)}.lock", "a")  # noqa: SIM115 - held until compiled
+    except OSError:
+        yield  # no cache to share: this process compiles for itself
+        return
+    with lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        yield
+        with contextlib.suppress(OSError):  # an unwritable cache only costs a compile next time
             (where / _mark(kind, for_replay)).touch()
-        except OSError:
-            pass  # an unwritable cache only costs a compile next time
 
 
 def warm_up(kind: str = "ekf", for_replay: bool = False) -> None:
@@ -302,4 +318,3 @@ def warm_up(kind: str = "ekf", for_replay: bool = False) -> None:
                np.zeros((2, 1)), np.zeros((1, 2)))  # fmt: skip
     else:
         simulate(model, plan, start, [np.random.SeedSequence(0)], record=True, estimator=est)  # record: a value
-    _mark_compiled(kind, for_replay)  # in memory now, so in the disk cache too (compiled here, or loaded from it)
