@@ -1,6 +1,7 @@
 """The compiled engine against its oracle, the numpy engine: the same numbers to the bit, everywhere."""
 
 import os
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -118,6 +119,39 @@ def test_the_engine_is_compiled_once_and_cached_by_source():
         assert where.name == f"kernels-{engine.source_digest()}"
     assert (where / ".compiled-ekf").exists() and (where / ".compiled-ekf-replay").exists()
     assert any(where.rglob("*.nbi"))
+
+
+def test_a_kernel_is_compiled_by_one_process_at_a_time_the_others_wait_for_its_cache(tmp_path):
+    import fcntl
+    import shutil
+    import subprocess
+    import sys
+    import time
+
+    engine.warm_up("dead_reckoning")
+    where = engine.kernel_cache_dir()
+    assert where is not None
+    cache = tmp_path / where.name  # a copy without its marks: the next process thinks it must compile
+    shutil.copytree(where, cache, ignore=shutil.ignore_patterns(".compiled-*"))
+    mark = cache / ".compiled-dead_reckoning"
+    with open(f"{mark}.lock", "a") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)  # as a process compiling it holds it
+        code = "from rfnoc import engine; engine.warm_up('dead_reckoning')"
+        env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)}
+        proc = subprocess.Popen([sys.executable, "-c", code], env=env, stderr=subprocess.PIPE)
+
+        def waiting_for_a_lock() -> bool:  # what Linux says the process is blocked in
+            try:
+                return "lock_inode_wait" in Path(f"/proc/{proc.pid}/wchan").read_text()
+            except OSError:
+                return False
+
+        deadline = time.monotonic() + 60
+        while not waiting_for_a_lock():  # a process that does not wait ends, and fails here
+            assert proc.poll() is None and time.monotonic() < deadline, proc.stderr and proc.stderr.read()
+            time.sleep(0.02)
+        assert not mark.exists()
+    assert proc.wait(timeout=60) == 0 and mark.exists()  # then loaded from the cache and marked
 
 
 @pytest.mark.parametrize(
