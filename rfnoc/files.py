@@ -77,14 +77,20 @@ def destination(path: Path, force: bool = False) -> Path:
     return target
 
 
-def _create_part(path: Path, suffix: str = "") -> tuple[int, Path]:
-    """A new, unique ``NAME.XXXXXXXX.part[SUFFIX]`` beside ``path``, created with O_EXCL (never shared)."""
+def _create_part(path: Path, suffix: str = "") -> Path:
+    """A new, unique ``NAME.XXXXXXXX.part[SUFFIX]`` beside ``path``, created with O_EXCL (never shared).
+    A Ctrl-C or SIGTERM raised once it exists (Python runs the handler right after ``os.open`` returns)
+    removes it: the caller's own removal only covers what follows."""
     while True:
         part = path.with_name(f"{path.name}.{secrets.token_hex(4)}.part{suffix}")
         try:
-            return os.open(part, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666), part
+            os.close(os.open(part, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666))
+            return part
         except FileExistsError:
-            continue
+            continue  # another writer's: not this one's to remove
+        except BaseException:
+            part.unlink(missing_ok=True)
+            raise
 
 
 def _publish(part: Path, path: Path, force: bool) -> None:
@@ -113,8 +119,7 @@ def atomic_path(path: Path, force: bool = False, keep_suffix: bool = False) -> I
     error, a Ctrl-C or a SIGTERM turned into an exception, the part is removed."""
     target = destination(Path(path), force)
     target.parent.mkdir(parents=True, exist_ok=True)
-    fd, part = _create_part(target, target.suffix if keep_suffix else "")
-    os.close(fd)
+    part = _create_part(target, target.suffix if keep_suffix else "")
     try:
         yield part
         with open(part, "rb+") as f:

@@ -122,6 +122,24 @@ def test_a_dangling_symlink_is_not_replaced_without_force_either(tmp_path, short
     assert os.path.islink(tmp_path / "out.yaml") and not (tmp_path / "elsewhere.yaml").exists()
 
 
+def test_a_stop_the_moment_a_part_file_is_created_removes_it(tmp_path, monkeypatch):
+    """Python runs a signal's handler right after ``os.open`` returns: a Ctrl-C or SIGTERM there (seen
+    once in CI, under load) must not leave the part behind."""
+    from rfnoc import files
+
+    real = os.close
+
+    def stopped(fd):
+        real(fd)
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(files.os, "close", stopped)
+    with pytest.raises(KeyboardInterrupt), files.atomic_path(tmp_path / "out.csv"):
+        pass
+    monkeypatch.undo()
+    assert list(tmp_path.iterdir()) == []
+
+
 def test_an_interrupted_figure_leaves_no_file_under_its_name(tmp_path, short_run):
     """Ctrl-C while a PNG is written: the part is removed and the next run is not refused."""
     from rfnoc import figures
