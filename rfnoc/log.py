@@ -58,8 +58,11 @@ def schema_of(topic: str) -> dict[str, Any]:
     return {"type": "object", "title": "rfnoc" + topic.replace("/", "."), "properties": props, "required": list(props)}
 
 
+_ENCODER = json.JSONEncoder(separators=(",", ":"), allow_nan=False)  # one for all messages: made once
+
+
 def _dumps(obj: Any) -> bytes:
-    return json.dumps(obj, separators=(",", ":"), allow_nan=False).encode()
+    return _ENCODER.encode(obj).encode()
 
 
 class LogWriter:
@@ -76,10 +79,12 @@ class LogWriter:
         self._channels[topic] = self._w.register_channel(topic, "json", sid)
         return self._channels[topic]
 
-    def message(self, topic: str, t_ns: int, payload: dict[str, Any]) -> None:
+    def message(self, topic: str, t_ns: int, payload: dict[str, Any] | bytes) -> None:
+        """A message on ``topic`` (registered on first use with its schema, see :data:`TOPICS`); the payload
+        a dict, or its JSON already encoded."""
         if topic not in self._channels:
             self.channel(topic, schema_of(topic), "rfnoc" + topic.replace("/", "."))
-        self.raw(topic, t_ns, _dumps(payload))
+        self.raw(topic, t_ns, payload if isinstance(payload, bytes) else _dumps(payload))
 
     def raw(self, topic: str, t_ns: int, data: bytes) -> None:
         """An already encoded message on a registered channel (log_time = publish_time)."""
@@ -168,7 +173,7 @@ def write_run(
     gain_C: Array | None,
     filtered: Filtered,
     extra_topics: dict[str, tuple[str, dict[str, Any]]] | None = None,
-    extra: Callable[[int], Iterable[tuple[str, dict[str, Any]]]] | None = None,
+    extra: Callable[[int], Iterable[tuple[str, dict[str, Any] | bytes]]] | None = None,
 ) -> None:
     """Write one run's analysis topics, one message per topic per sample, in time order.
 

@@ -18,6 +18,7 @@ the tests validate every message against them.
 
 from __future__ import annotations
 
+import json
 from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import Any
@@ -207,8 +208,11 @@ class Painter:
         }
         self.ns = [int(round(t * NS)) for t in v.t]
         self.finite = np.isfinite(np.hstack([v.truth, v.estimate, v.covariance.reshape(-1, 9)])).all(axis=1)
-        self.static = static_entities(v, 0)
+        # The static entities change only in their stamps: encoded once, the stamps put in when sent.
+        self.static = _ENCODE(static_entities(v, 0))[1:-1]
         self.static_every = max(1, int(round(STATIC_EVERY / (v.t[1] - v.t[0]))))
+        self.sensor_poses = [_pose(float(x), float(y), z=0.05) for x, y in v.sensors]
+        self.ellipses = _ellipses(v.covariance, self.finite)
         e = v.truth - v.estimate
         self.metrics = np.round(np.column_stack([
             np.hypot(*(v.truth[:, :2] - v.nominal[:, :2]).T), np.hypot(*(v.truth[:, :2] - v.desired[:, :2]).T),
@@ -220,9 +224,9 @@ class Painter:
         (x, y), (qz, qw) = self.poses[name][k], self.quats[name][k]
         return {"position": {"x": x, "y": y, "z": 0.0}, "orientation": {"x": 0.0, "y": 0.0, "z": qz, "w": qw}}
 
-    def messages(self, k: int) -> Iterator[tuple[str, dict[str, Any]]]:
-        """The viz messages of sample k, as (topic, payload); only the events once a run is not finite
-        (Foxglove's schemas have no null, and there is nothing to draw)."""
+    def messages(self, k: int) -> Iterator[tuple[str, dict[str, Any] | bytes]]:
+        """The viz messages of sample k, as (topic, payload: a dict, or its JSON); only the events once a
+        run is not finite (Foxglove's schemas have no null, and there is nothing to draw)."""
         v, ns = self.v, self.ns[k]
         stamp = _time(ns)
         if not self.finite[k]:
@@ -237,23 +241,21 @@ class Painter:
         for name in ("truth", "estimate", "nominal"):
             yield f"/pose/{name}", {"timestamp": stamp, "frame_id": "world", "pose": poses[name]}
 
-        entities = [{**e, "timestamp": stamp} for e in self.static] if k % self.static_every == 0 else []
         heard = np.flatnonzero(v.heard[k])
         tx, ty = self.poses["truth"][k]
         size = {"x": 0.45, "y": 0.45, "z": 0.45}
-        lit = [{"pose": _pose(float(v.sensors[j, 0]), float(v.sensors[j, 1]), z=0.05), "size": size, "color": ORANGE}
-               for j in heard]  # fmt: skip
+        lit = [{"pose": self.sensor_poses[j], "size": size, "color": ORANGE} for j in heard]
         links = np.array([p for j in heard for p in ((tx, ty), v.sensors[j])]).reshape(-1, 2)
         lines = [_line(links, 2, ORANGE, 0.02)] if heard.size else []
-        entities.append(_entity(ns, "heard", spheres=lit, lines=lines))
-        vals, vecs = np.linalg.eigh(v.covariance[k, :2, :2])
-        axes = 4.0 * np.sqrt(np.maximum(vals, 0.0))  # 2-sigma ellipse: diameters of 2 x 2 sigma
-        angle = float(np.arctan2(vecs[1, 1], vecs[0, 1]))  # direction of the major axis
+        major, minor, angle = self.ellipses[k]
         ex, ey = self.poses["estimate"][k]
-        ellipse = {"pose": _pose(ex, ey, angle), "size": {"x": _r(axes[1]), "y": _r(axes[0]), "z": 0.01},
+        ellipse = {"pose": _pose(ex, ey, angle), "size": {"x": major, "y": minor, "z": 0.01},
                    "color": _color(0.1, 0.65, 0.2, 0.35)}  # fmt: skip
-        entities.append(_entity(ns, "covariance-2sigma", spheres=[ellipse]))
-        yield "/scene", {"deletions": [], "entities": entities}
+        moving = _ENCODE([_entity(ns, "heard", spheres=lit, lines=lines),
+                          _entity(ns, "covariance-2sigma", spheres=[ellipse])])[1:-1]  # fmt: skip
+        if k % self.static_every == 0:
+            moving = self.static.replace(_STAMP_0, _ENCODE({"timestamp": stamp})[1:-1]) + "," + moving
+        yield "/scene", f'{{"deletions":[],"entities":[{moving}]}}'.encode()
 
         m = self.metrics[k]
         yield "/metrics", {"t": float(v.t[k]), "error_nominal": m[0], "error_desired": m[1], "estimate_error": m[2],
@@ -264,6 +266,21 @@ class Painter:
         for level, text in events(self.v, k):
             yield "/events", {"timestamp": stamp, "level": LOG_LEVELS[level], "message": text, "name": "rfnoc",
                               "file": "", "line": 0}  # fmt: skip
+
+
+def _ellipses(covariance: Array, finite: Array) -> list[tuple[float, float, float]]:
+    """Per sample, the 2-sigma ellipse of the position's covariance: its diameters (2 x 2 sigma) along the
+    major and minor axes, rounded, and the direction of the major axis (rows not finite: unused)."""
+    c = np.where(finite[:, None, None], covariance[:, :2, :2], np.eye(2))
+    vals, vecs = np.linalg.eigh(c)
+    axes = 4.0 * np.sqrt(np.maximum(vals, 0.0))
+    angle = np.arctan2(vecs[:, 1, 1], vecs[:, 0, 1])
+    rows = zip(axes[:, 1].tolist(), axes[:, 0].tolist(), angle.tolist(), strict=True)
+    return [(round(a, 4), round(b, 4), c) for a, b, c in rows]
+
+
+_ENCODE = json.JSONEncoder(separators=(",", ":"), allow_nan=False).encode
+_STAMP_0 = '"timestamp":{"sec":0,"nsec":0}'  # as the static entities are built, and encoded once
 
 
 def static_entities(v: RunView, ns: int) -> list[dict[str, Any]]:
