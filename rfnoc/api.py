@@ -187,6 +187,7 @@ class Sweep:
             what = f"no {e}" if isinstance(e, KeyError) else str(e).splitlines()[0]
             raise SweepError(f"{stored}: not the definition of a sweep ({what})") from None
         self.axes = [a.path for a in self.definition.axes]
+        self._aggregate: list[dict[str, Any]] | None = None  # as the sweep that made it finished (api.sweep)
 
     def __repr__(self) -> str:
         return f"Sweep({str(self.directory)!r}, axes={self.axes}, seeds={self.definition.seeds})"
@@ -214,6 +215,8 @@ class Sweep:
         over the ok runs (``rfnoc.stats.summarize_group``)."""
         from .sweeps import aggregate
 
+        if self._aggregate is not None:
+            return [dict(a) for a in self._aggregate]
         return aggregate(self.results, self.points)
 
     def compare(self, field: str, baseline: Any, metric: str = "E_nominal") -> list[dict[str, Any]]:
@@ -398,10 +401,12 @@ def sweep(
                 executors.run_serial(plan.chunks, on_done)
             else:
                 executors.run_local(plan.chunks, on_done, workers)
-        finish_sweep(plan)
+        _, aggregated = finish_sweep(plan)
     except KeyboardInterrupt:
         finish_sweep(plan)
         raise
     finally:
         plan.lock.release()
-    return Sweep(plan.out_dir)
+    result = Sweep(plan.out_dir)
+    result._aggregate = aggregated  # computed once, from the table just written
+    return result

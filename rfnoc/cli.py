@@ -658,7 +658,7 @@ def sweep_command(
     if n_points > STREAMED:  # a table of every point would not be read: it is a file
         out.print(f"{n_points:,} grid points: their statistics are in {result.directory / 'aggregate.csv'}")
     else:
-        out.print(aggregate_table(result, result.results))
+        out.print(aggregate_table(result))
     runs, errors, first = count_errors(result.directory / "results.csv")
     if errors:
         fail(f"{errors} of {runs} runs failed with an error (a fault of rfnoc or of this machine, not of the "
@@ -702,12 +702,12 @@ SHORT = {"E_desired": "E_des", "E_nominal": "E_nom", "rmse_position": "RMSE_pos"
          "nis_mean": "NIS/dof", "nis_in_band": "NIS in band"}  # fmt: skip
 
 
-def aggregate_table(result: Any, rows: list[dict[str, Any]]) -> Table:
+def aggregate_table(result: Any) -> Table:
     from rich import box
 
-    from .stats import AGGREGATED, aggregate
+    from .stats import AGGREGATED
 
-    axes, agg = result.axes, aggregate(rows, result.points)
+    axes, agg = result.axes, result.aggregate()
     table = Table(
         title=f"per grid point: mean ± 95 % CI over ok runs ({result.definition.seeds} seeds)",
         box=box.SIMPLE_HEAD, pad_edge=False, caption=", ".join(f"{v}: {k}" for k, v in SHORT.items()),

@@ -84,6 +84,7 @@ def test_sweep_to_pandas_with_typed_columns_and_rerun_of_a_row(tmp_path):
     assert again.results == s.results and again.axes == list(axes)
     agg = again.aggregate()
     assert len(agg) == 8 and all(a["runs"] == 3 for a in agg)
+    assert repr(s.aggregate()) == repr(agg)  # kept from the sweep's end: the same as from the table (NaN too)
     point = {"sensing.range": 4.5, "controller.R": [0.1, 0.1], "estimator.negative_information": True}
     rerun = s.run(point, rep=2)
     row = next(r for r in s.results if all(r[k] == v for k, v in point.items()) and r["rep"] == 2)
