@@ -144,23 +144,26 @@ class StepErrors:
         with np.errstate(invalid="ignore"):
             diverged = self.est_position_sq > (limit * limit)[:, None]
         out = []
+        # which runs are ok, reduced over time at once (a reduction per run was most of this function's time)
+        all_finite, all_pd = finite.all(axis=1).tolist(), self.covariance_ok.all(axis=1).tolist()
+        any_diverged = diverged.any(axis=1).tolist()
         for r in range(self.to_nominal.shape[0]):
-            if not finite[r].all():
+            if all_finite[r] and all_pd[r] and not any_diverged[r]:
+                out.append(("ok", ""))
+            elif not all_finite[r]:
                 k = int(np.argmin(finite[r]))
                 out.append(("nonfinite", f"the state or estimate became NaN or infinite at t = {at(k):.1f} s"))
-            elif not self.covariance_ok[r].all():
+            elif not all_pd[r]:
                 k = int(np.argmin(self.covariance_ok[r]))
                 out.append(
                     ("covariance", f"the estimator's covariance stopped being positive definite at t = {at(k):.1f} s")
                 )
-            elif diverged[r].any():
+            else:
                 k = int(np.argmax(diverged[r]))
                 off = float(np.sqrt(self.est_position_sq[r, k]))
                 why = "twice the sensing range" if twice[r] >= spread[r] else "three initial standard deviations"
                 out.append(("diverged", f"the position estimate was {off:.2f} m off at t = {at(k):.1f} s "
                                         f"(limit: {why}, {limit[r]:.2f} m)"))  # fmt: skip
-            else:
-                out.append(("ok", ""))
         return out
 
 
