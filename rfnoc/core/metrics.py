@@ -145,9 +145,9 @@ class StepErrors:
             diverged = self.est_position_sq > (limit * limit)[:, None]
         out = []
         # which runs are ok, reduced over time at once (a reduction per run was most of this function's time)
-        all_finite: list[bool] = finite.all(axis=1).tolist()
-        all_pd: list[bool] = self.covariance_ok.all(axis=1).tolist()
-        any_diverged: list[bool] = diverged.any(axis=1).tolist()
+        all_finite = np.all(finite, axis=1).tolist()
+        all_pd = np.all(self.covariance_ok, axis=1).tolist()
+        any_diverged = np.any(diverged, axis=1).tolist()
         for r in range(self.to_nominal.shape[0]):
             if all_finite[r] and all_pd[r] and not any_diverged[r]:
                 out.append(("ok", ""))
