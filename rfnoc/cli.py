@@ -111,6 +111,14 @@ def _on_sigint(signum: int, frame: Any) -> None:
     raise KeyboardInterrupt
 
 
+def _unraisable(u: Any) -> None:
+    """Python's report of an exception in a finalizer, except after a Ctrl-C or SIGTERM: then it is an
+    object the stop cut short while it was built (a ``ZipFile`` interrupted in its constructor, whose
+    ``__del__`` then fails; seen in CI), part of the stop, not news (``--debug`` shows it)."""
+    if DEBUG or not (_SIGNALLED["interrupt"] or _SIGNALLED["terminate"]):
+        sys.__unraisablehook__(u)
+
+
 def interrupted(e: KeyboardInterrupt, what: str = "") -> NoReturn:
     """Ctrl-C (exit 130) or SIGTERM (143): one line, no traceback."""
     terminated = isinstance(e, Terminated)
@@ -1094,6 +1102,7 @@ def schema_command() -> None:
 def main() -> None:
     signal.signal(signal.SIGINT, _on_sigint)
     signal.signal(signal.SIGTERM, _on_sigterm)  # every command stops as on Ctrl-C: part files removed, one line
+    sys.unraisablehook = _unraisable
     try:
         app()  # usage errors, Exit and Abort are handled by typer; anything else comes here
     except KeyboardInterrupt as e:

@@ -514,6 +514,28 @@ def test_ctrl_c_in_the_first_moments_prints_no_traceback(tmp_path):
     assert subprocess  # noqa: B018
 
 
+def test_a_stop_that_cuts_an_object_short_prints_no_finalizer_traceback():
+    """A SIGTERM inside a constructor (seen in CI: numpy's ZipFile, reading a cached plan mid-sweep)
+    leaves an object whose ``__del__`` fails; Python would print that as 'Exception ignored'."""
+    import subprocess
+    import sys
+
+    code = (
+        "import os, signal\n"
+        "from rfnoc import cli\n"
+        "class Half:\n"
+        "    def __init__(self):\n"
+        "        os.kill(os.getpid(), signal.SIGTERM)  # the stop lands here, before ready is set\n"
+        "        self.ready = True\n"
+        "    def __del__(self):\n"
+        "        self.ready  # AttributeError, as ZipFile.__del__ on a ZipFile cut short\n"
+        "cli.app = lambda: Half()\n"
+        "cli.main()\n"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert done.returncode == 143 and done.stderr.strip() == "terminated", done.stderr
+
+
 def test_recover_stops_at_a_gap_in_the_time_sequence(tmp_path):
     from rfnoc.log import NS, TOPICS, LogWriter, recover
 
