@@ -58,11 +58,12 @@ def schema_of(topic: str) -> dict[str, Any]:
     return {"type": "object", "title": "rfnoc" + topic.replace("/", "."), "properties": props, "required": list(props)}
 
 
-_ENCODER = json.JSONEncoder(separators=(",", ":"), allow_nan=False)  # one for all messages: made once
+# Every message's JSON, compact and without NaN (made once: json.dumps builds an encoder per call).
+encode_json = json.JSONEncoder(separators=(",", ":"), allow_nan=False).encode
 
 
 def _dumps(obj: Any) -> bytes:
-    return _ENCODER.encode(obj).encode()
+    return encode_json(obj).encode()
 
 
 class LogWriter:

@@ -18,7 +18,6 @@ the tests validate every message against them.
 
 from __future__ import annotations
 
-import json
 from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import Any
@@ -26,6 +25,7 @@ from typing import Any
 import numpy as np
 
 from .core.kinematics import wrap_angle
+from .log import encode_json
 
 Array = np.ndarray
 NS = 1_000_000_000
@@ -209,7 +209,7 @@ class Painter:
         self.ns = [int(round(t * NS)) for t in v.t]
         self.finite = np.isfinite(np.hstack([v.truth, v.estimate, v.covariance.reshape(-1, 9)])).all(axis=1)
         # The static entities change only in their stamps: encoded once, the stamps put in when sent.
-        self.static = _ENCODE(static_entities(v, 0))[1:-1]
+        self.static = encode_json(static_entities(v, 0))[1:-1]
         self.static_every = max(1, int(round(STATIC_EVERY / (v.t[1] - v.t[0]))))
         self.sensor_poses = [_pose(float(x), float(y), z=0.05) for x, y in v.sensors]
         self.ellipses = _ellipses(v.covariance, self.finite)
@@ -251,10 +251,10 @@ class Painter:
         ex, ey = self.poses["estimate"][k]
         ellipse = {"pose": _pose(ex, ey, angle), "size": {"x": major, "y": minor, "z": 0.01},
                    "color": _color(0.1, 0.65, 0.2, 0.35)}  # fmt: skip
-        moving = _ENCODE([_entity(ns, "heard", spheres=lit, lines=lines),
+        moving = encode_json([_entity(ns, "heard", spheres=lit, lines=lines),
                           _entity(ns, "covariance-2sigma", spheres=[ellipse])])[1:-1]  # fmt: skip
         if k % self.static_every == 0:
-            moving = self.static.replace(_STAMP_0, _ENCODE({"timestamp": stamp})[1:-1]) + "," + moving
+            moving = self.static.replace(_STAMP_0, encode_json({"timestamp": stamp})[1:-1]) + "," + moving
         yield "/scene", f'{{"deletions":[],"entities":[{moving}]}}'.encode()
 
         m = self.metrics[k]
@@ -276,10 +276,9 @@ def _ellipses(covariance: Array, finite: Array) -> list[tuple[float, float, floa
     axes = 4.0 * np.sqrt(np.maximum(vals, 0.0))
     angle = np.arctan2(vecs[:, 1, 1], vecs[:, 0, 1])
     rows = zip(axes[:, 1].tolist(), axes[:, 0].tolist(), angle.tolist(), strict=True)
-    return [(round(a, 4), round(b, 4), c) for a, b, c in rows]
+    return [(_r(a), _r(b), c) for a, b, c in rows]
 
 
-_ENCODE = json.JSONEncoder(separators=(",", ":"), allow_nan=False).encode
 _STAMP_0 = '"timestamp":{"sec":0,"nsec":0}'  # as the static entities are built, and encoded once
 
 
