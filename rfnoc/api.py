@@ -320,12 +320,12 @@ def open_sweep(directory: str | Path) -> Sweep:
     return Sweep(directory)
 
 
-def _compile_quietly(kinds: list[str]) -> None:
+def _compile_quietly(kernels: list[tuple[str, str]]) -> None:
     from .engine import needs_compile, warm_up
 
-    for kind in kinds:
-        if needs_compile(kind):
-            warm_up(kind)
+    for kind, model in kernels:
+        if needs_compile(kind, False, model):
+            warm_up(kind, False, model)
 
 
 def sweep(
@@ -345,7 +345,7 @@ def sweep(
     allow_large: bool = False,
     progress: Progress | None = None,
     scenario_text: bytes | None = None,
-    compile_kernels: Callable[[list[str]], None] | None = None,
+    compile_kernels: Callable[[list[tuple[str, str]]], None] | None = None,
 ) -> Sweep:
     """Run ``scenario`` at every point of the grid ``axes`` (dotted path -> values) x ``seeds``
     repetitions, on ``workers`` processes (default: the number of cores; ``executor="dask"`` for a
@@ -354,8 +354,9 @@ def sweep(
     refused. ``logs``: MCAP logs to keep, ``none``, ``first`` (repetition 0 of each point) or
     ``all``. ``progress(done, total, directory)`` is called once the sweep is planned and as chunks
     finish. On Ctrl-C the finished runs are kept (the results table is complete up to them) and
-    KeyboardInterrupt propagates. ``compile_kernels(kinds)``, once the sweep is planned and before any
-    run, compiles the estimator kinds' kernels not cached yet (default: quietly, here)."""
+    KeyboardInterrupt propagates. ``compile_kernels(kernels)``, once the sweep is planned and before
+    any run, compiles the kernels of its (estimator kind, sensing model) pairs not cached yet (default:
+    quietly, here)."""
     from . import budget, executors
     from .engine.estimators import ESTIMATORS
     from .sweeps import LOG_POLICIES, Axis, finish_sweep, plan_sweep

@@ -260,20 +260,22 @@ def single_values(texts: list[str] | None) -> dict[str, Any]:
     return changes
 
 
-def compile_engine(kinds: Iterable[str] = ("ekf",), for_replay: bool = False) -> None:
-    """Compile the engine's closed loop (``for_replay``: its replay kernel) for these estimator kinds now,
-    saying so and how long it took, if they are not in the cache yet (cached ones load on first use)."""
+def compile_engine(kernels: Iterable[tuple[str, str]] = (("ekf", "quartic"),), for_replay: bool = False) -> None:
+    """Compile the engine's closed loop (``for_replay``: its replay kernel) for these (estimator kind,
+    sensing model) pairs now, saying so and how long it took, if they are not in the cache yet (cached
+    ones load on first use)."""
     from . import engine
 
-    for kind in sorted(set(kinds) & set(engine.KINDS), key=engine.KINDS.index):
-        if engine.needs_compile(kind, for_replay):
+    for kind, model in sorted(set(kernels)):
+        if kind in engine.KINDS and model in engine.SENSING_MODELS and engine.needs_compile(kind, for_replay, model):
             where = engine.kernel_cache_dir() or "rfnoc/engine"
             what = "replay of the" if for_replay else "engine for the"
             name = kind.upper() if len(kind) <= 3 else kind.replace("_", " ")  # EKF, UKF, PF; dead reckoning
-            err.print(f"compiling the {what} {name} once (cached in {where}) ...", highlight=False)
+            radio = " with the log-distance radio" if model == "log_distance" else ""
+            err.print(f"compiling the {what} {name}{radio} once (cached in {where}) ...", highlight=False)
             start = time.perf_counter()
             try:
-                engine.warm_up(kind, for_replay)
+                engine.warm_up(kind, for_replay, model)
             except Exception:  # a Ctrl-C inside numba's compiler can come out as its own error ("no compiled object")
                 if _SIGNALLED["terminate"]:
                     raise Terminated from None
@@ -281,6 +283,12 @@ def compile_engine(kinds: Iterable[str] = ("ekf",), for_replay: bool = False) ->
                     raise KeyboardInterrupt from None
                 raise
             err.print(f"compiled in {time.perf_counter() - start:.0f} s", highlight=False)
+
+
+def _section(scenario: Any, name: str) -> dict[str, Any]:
+    """A section of a logged scenario's JSON ({} where there is none, or the log is not what it should be)."""
+    got = scenario.get(name, {}) if isinstance(scenario, dict) else {}
+    return got if isinstance(got, dict) else {}
 
 
 def input_file(path: Path) -> None:
@@ -348,7 +356,7 @@ def run_command(
                                              sc.particles()))  # fmt: skip
         try:
             prepare(sc, cache=True)  # a path the wheels cannot follow is said before a first compile, not after
-            compile_engine([sc.estimator.kind])
+            compile_engine([(sc.estimator.kind, sc.sensing.model)])
             result = api.run(base, run_seed, rep, out_dir, overrides=changes or None, force=force, viz=viz,
                              scenario_file=(scenario.name, text))  # fmt: skip
         except RiccatiFailure as e:
@@ -421,16 +429,14 @@ def replay_command(
             sc = read_scenario(scenario)[0].override(changes)
             # a bad file is refused before compiling
             read_recording(source, sc.model().robot, sc.sensors.count(), allow_large)
-            compile_engine([sc.estimator.kind], for_replay=True)
+            compile_engine([(sc.estimator.kind, sc.sensing.model)], for_replay=True)
             result = api.replay(source, None, out_dir, force, scenario=sc, sensitivity=sensitivity, seed=seed,
                                 allow_large=allow_large)  # fmt: skip
         else:
-            kind = changes.get("estimator.kind")
-            if kind is None:  # the log's own estimator
-                meta = read_run(source).metadata.get("rfnoc.scenario", {})
-                kind = json.loads(meta.get("json", "{}")).get("estimator", {})
-                kind = kind.get("kind", "ekf") if isinstance(kind, dict) else "ekf"
-            compile_engine([str(kind)], for_replay=True)
+            logged = json.loads(read_run(source).metadata.get("rfnoc.scenario", {}).get("json", "{}"))
+            kind = changes.get("estimator.kind", _section(logged, "estimator").get("kind", "ekf"))
+            model = changes.get("sensing.model", _section(logged, "sensing").get("model", "quartic"))
+            compile_engine([(str(kind), str(model))], for_replay=True)
             result = api.replay(source, changes, out_dir, force)
     except ScenarioError as e:
         fail(str(e) if e.source else f"{scenario}: {e}")

@@ -117,7 +117,7 @@ def test_the_engine_is_compiled_once_and_cached_by_source():
     assert where is not None
     if not os.environ.get("NUMBA_CACHE_DIR"):
         assert where.name == f"kernels-{engine.source_digest()}"
-    assert (where / ".compiled-ekf").exists() and (where / ".compiled-ekf-replay").exists()
+    assert (where / ".compiled-ekf-quartic").exists() and (where / ".compiled-ekf-quartic-replay").exists()
     assert any(where.rglob("*.nbi"))
 
 
@@ -133,7 +133,7 @@ def test_a_kernel_is_compiled_by_one_process_at_a_time_the_others_wait_for_its_c
     assert where is not None
     cache = tmp_path / where.name  # a copy without its marks: the next process thinks it must compile
     shutil.copytree(where, cache, ignore=shutil.ignore_patterns(".compiled-*"))
-    mark = cache / ".compiled-dead_reckoning"
+    mark = cache / ".compiled-dead_reckoning-quartic"
     with open(f"{mark}.lock", "a") as lock:
         fcntl.flock(lock, fcntl.LOCK_EX)  # as a process compiling it holds it
         code = "from rfnoc import engine; engine.warm_up('dead_reckoning')"
@@ -170,3 +170,16 @@ def test_the_oracle_refuses_what_it_does_not_model(changes, named):
     p = variant("paper", **changes)
     with pytest.raises(closed_loop.NotModelled, match=named):
         closed_loop.simulate(p.model, p.plan, p.start, SEEDS[:1], estimator=p.estimator, controller=p.controller)
+
+
+def test_each_seam_lists_its_kinds_once_and_the_schema_offers_exactly_those():
+    from typing import get_args
+
+    from rfnoc import scenario
+
+    k = engine._kernel()
+    literal = lambda config, name: get_args(config.model_fields[name].annotation)  # noqa: E731
+    assert literal(scenario.EstimatorConfig, "kind") == engine.KINDS == tuple(engine.ESTIMATORS)
+    assert literal(scenario.SensingConfig, "model") == engine.SENSING_MODELS == tuple(k.sensing.MODELS)
+    assert literal(scenario.ControllerConfig, "law") == tuple(k.control.LAWS)
+    assert len(engine.KERNELS) == len(engine.KINDS) * len(engine.SENSING_MODELS) * 2

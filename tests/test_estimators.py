@@ -19,9 +19,8 @@ from rfnoc.engine import _kernel, simulate
 from rfnoc.scenario import override
 
 K = _kernel()  # numba told where its cache is, before the estimators' modules are imported
+from rfnoc.engine import detection, quartic  # noqa: E402
 from rfnoc.engine.estimators import ekf, gaussian, pf, ukf  # noqa: E402
-
-detection, sensing = K.detection, K.sensing
 
 
 def particles(n: int) -> tuple[bool, int, float, float]:
@@ -93,7 +92,7 @@ def test_the_ekf_nis_is_the_innovation_quadratic_form():
     S = H @ covariance(b) @ H.T + var * np.eye(3)
     nu = z - pred
     x_ref, P_ref = kalman(b[:3].copy(), covariance(b), H, z - pred + H @ b[:3], var)
-    f = sensing.Field(sx, sy, 0, math.sqrt(range2), range2, k, detection.HARD, 0.0, 0.0)
+    f = quartic.Field(sx, sy, math.sqrt(range2), range2, k, detection.HARD, 0.0, 0.0)
     prior = b.copy()
     assert ekf.readings_update(b, f, z, ids, 3, 0.0, var, False) == pytest.approx(nu @ np.linalg.solve(S, nu))
     assert np.array_equal(b, prior)  # the NIS alone: the belief untouched
@@ -125,7 +124,7 @@ def test_the_particle_filter_converges_to_the_kalman_filter_on_a_linear_gaussian
 
 def test_the_particle_filter_update_weights_by_the_readings_likelihood():
     n, sx, sy = 20_000, np.array([0.0]), np.array([0.0])
-    f = sensing.Field(sx, sy, 0, 4.0, 16.0, 1 / 256, detection.HARD, 0.0, 0.0)
+    f = quartic.Field(sx, sy, 4.0, 16.0, 1 / 256, detection.HARD, 0.0, 0.0)
     b = np.empty(pf.size(particles(n)))
     st = np.array(K.random.state_of(np.random.SeedSequence(3)), dtype=np.uint64)
     pf.init(b, np.array([1.0, 1.0, 0.0]), np.diag([0.3, 0.3, 0.01]), st, particles(n))
@@ -336,7 +335,7 @@ def test_the_particle_weights_carry_the_heard_set_likelihood(miss):
     (not heard) for every sensor, floored, times the readings' likelihood of the heard ones."""
     n = 5_000
     sx, sy = np.array([0.0, 3.0, -2.5, 30.0]), np.array([0.0, 1.0, 2.0, 30.0])
-    f = sensing.Field(sx, sy, 0, 2.0, 4.0, 1 / 16, detection.HARD, 0.0, miss)
+    f = quartic.Field(sx, sy, 2.0, 4.0, 1 / 16, detection.HARD, 0.0, miss)
     b = np.empty(pf.size(particles(n)))
     st = np.array(K.random.state_of(np.random.SeedSequence(5)), dtype=np.uint64)
     pf.init(b, np.array([0.5, 0.8, 0.0]), np.diag([2.0, 2.0, 0.01]), st, particles(n))

@@ -17,7 +17,7 @@ from .conftest import CONFIGS
 K = _kernel()  # numba told where its cache is, before the engine's modules are imported
 from rfnoc.engine import log_distance  # noqa: E402
 
-sensing = K.sensing
+sensing = log_distance  # the model's answers, which the seam's questions call inside compiled code
 RADIO = {"sensing.model": "log_distance", "sensing.rss_at_ref": -40.0, "sensing.exponent": 2.5,
          "sensing.shadowing_std": 3.0, "sensing.sensitivity": -55.0}  # fmt: skip
 
@@ -30,8 +30,7 @@ def field(sc, sx, sy):
     """The kernel's Field of a scenario's radio (rfnoc.engine._sensing's parameters), at sensors (sx, sy)."""
     from rfnoc.engine import _sensing
 
-    params = _sensing(K, sc.model())[6]
-    return K.kernel.field(sx, sy, sensing.LOG_DISTANCE, 4.0, 1.0, 0, 0.0, 0.0, params)
+    return log_distance.field(sx, sy, 4.0, 1.0, _sensing(K, sc.model())[2])
 
 
 def test_mean_slope_and_detection_probability_are_the_closed_forms():

@@ -33,6 +33,11 @@ class Sensing:
     range: float | Array
     path_loss: PathLoss | None = None  # log_distance; then ``range`` is the emergent one (50 % heard)
 
+    @property
+    def model(self) -> str:
+        """The scenario's ``sensing.model``: which of the compiled engine's models (``engine.sensing``)."""
+        return "quartic" if self.path_loss is None else "log_distance"
+
 
 @dataclass(frozen=True)
 class PathLoss:

@@ -61,26 +61,29 @@ def _kernel() -> Any:
     where = kernel_cache_dir()
     if where is not None:
         numba.config.CACHE_DIR = str(where)  # type: ignore[attr-defined]
-    from . import detection, kernel, noise, random, sensing
+    from . import control, kernel, noise, random, sensing
 
-    return SimpleNamespace(kernel=kernel, noise=noise, random=random, sensing=sensing, detection=detection)
+    return SimpleNamespace(kernel=kernel, noise=noise, random=random, sensing=sensing, control=control)
 
 
 KINDS = tuple(ESTIMATORS)  # estimator.kind
+SENSING_MODELS = ("quartic", "log_distance")  # sensing.model: the keys of engine.sensing.MODELS (tested)
+# every kernel there is, as warm_up's (kind, for_replay, sensing): one per estimator, sensing model and use
+KERNELS = tuple((k, r, m) for k in KINDS for m in SENSING_MODELS for r in (False, True))
 
 
-def _mark(kind: str, for_replay: bool) -> str:
-    return f".compiled-{kind}{'-replay' if for_replay else ''}"
+def _mark(kind: str, sensing: str, for_replay: bool) -> str:
+    return f".compiled-{kind}-{sensing}{'-replay' if for_replay else ''}"
 
 
-def needs_compile(kind: str = "ekf", for_replay: bool = False) -> bool:
-    """Whether the closed loop of estimator ``kind`` (``for_replay``: its replay kernel) still needs
-    compiling (tens of seconds, once per kind): :func:`warm_up` compiles it and leaves a mark in the
-    cache directory."""
-    if _kernel.cache_info().currsize and _kernel().kernel.loops(kind)[int(for_replay)].signatures:
+def needs_compile(kind: str = "ekf", for_replay: bool = False, sensing: str = "quartic") -> bool:
+    """Whether the closed loop of estimator ``kind`` with sensing model ``sensing`` (``for_replay``: its
+    replay kernel) still needs compiling (seconds to tens of seconds, once per pair): :func:`warm_up`
+    compiles it and leaves a mark in the cache directory."""
+    if _kernel.cache_info().currsize and _kernel().kernel.loops(kind, sensing)[int(for_replay)].signatures:
         return False
     where = kernel_cache_dir()
-    return where is None or not (where / _mark(kind, for_replay)).exists()
+    return where is None or not (where / _mark(kind, sensing, for_replay)).exists()
 
 
 def numba_version() -> str:
@@ -135,8 +138,8 @@ def simulate(
     per_run = (rng, _per_run(sensing.peak, R), _per_run(a.mean, R), _per_run(a.scale, R), _per_run(zm.mean, R),
                _per_run(zm.scale, R))  # fmt: skip
     motion = (float(robot.wheel_radius), float(robot.wheel_base), _f64(robot.u_max), dt)
-    with _compiling(kind, False):
-        k.kernel.loops(kind)[0](
+    with _compiling(kind, model.sensing.model, False):
+        k.kernel.loops(kind, model.sensing.model)[0](
         _states(seeds, *_draws(model, estimator)), est, _sensing(k, model), _control(k, controller), per_run, motion,
         (_f64(nom.desired), _f64(nom.pose), _f64(nom.u), C), (_noise_kind(k, a), _noise_kind(k, zm)), x0, P0, t0,
         (err, ok, saturated), record,
@@ -176,8 +179,8 @@ def replay(
     scalars = (float(model.robot.wheel_radius), float(model.robot.wheel_base), float(sensing.range),
                float(sensing.peak), _noise_kind(k, a), float(a.mean), float(a.scale), _noise_kind(k, zm),
                float(zm.scale), float(zm.mean))  # fmt: skip
-    with _compiling(kind, True):
-        k.kernel.loops(kind)[1](
+    with _compiling(kind, model.sensing.model, True):
+        k.kernel.loops(kind, model.sensing.model)[1](
         _states([seed], *_draws(model, estimator))[0], est, _sensing(k, model), scalars,
         (_f64(desired), _f64(nominal)), x0[0], P0[0],
         (_f64(truth), np.array(heard, dtype=bool), _f64(readings), _f64(control), steps), (err, ok),
@@ -227,10 +230,9 @@ def _states(
 
 
 def _draws(model: Model, estimator: Estimator) -> tuple[bool, bool, bool]:
-    """Whether a run draws from its detection stream (the kernel's ``detection.is_random``), from its
-    estimator stream, and from its shadowing stream (log_distance)."""
-    d, path_loss = model.detection, model.sensing.path_loss is not None
-    return not path_loss and (d.kind != "hard" or d.miss > 0), ESTIMATORS[estimator.kind].draws, path_loss
+    """Whether a run draws from its detection stream, from its estimator stream, and from its radio stream."""
+    detection, radio = _kernel().sensing.MODELS[model.sensing.model].draws(model)
+    return detection, ESTIMATORS[estimator.kind].draws, radio
 
 
 def _noise_kind(k: Any, m: NoiseModel) -> int:
@@ -247,45 +249,33 @@ def _settings(e: Estimator) -> tuple[str, tuple[bool, int, float, float]]:
     )
 
 
-def _control(k: Any, c: Controller) -> tuple[int, int, float, float, float]:
-    """The kernels' ``ctrl`` tuple: law, feedback, Kanayama's gains."""
-    law = k.kernel.KANAYAMA if c.law == "kanayama" else k.kernel.NEIGHBOURING
-    feedback = {"estimate": k.kernel.ESTIMATE, "truth": k.kernel.TRUTH, "none": k.kernel.NONE}[c.feedback]
+def _control(k: Any, c: Controller) -> tuple[int, int, tuple[float, float, float]]:
+    """The kernels' ``ctrl`` tuple: the law's index in ``control.LAWS``, feedback, the tracking gains."""
+    feedback = {"estimate": k.control.ESTIMATE, "truth": k.control.TRUTH, "none": k.control.NONE}[c.feedback]
     g = c.tracking_gains
-    return law, feedback, float(g.k_x), float(g.k_y), float(g.k_theta)
+    return list(k.control.LAWS).index(c.law), feedback, (float(g.k_x), float(g.k_y), float(g.k_theta))
 
 
 def _sensing(k: Any, model: Model) -> tuple[Any, ...]:
-    """The kernels' ``sens`` tuple: mean-reading model, detection model, width, miss, sensor x, y, and
-    the log-distance parameters (``kernel.field``; zeros for the quartic)."""
-    d, positions, pl = model.detection, model.sensing.positions, model.sensing.path_loss
-    det = k.detection.HARD if d.kind == "hard" else k.detection.LOGISTIC
-    S = positions.shape[0]
-    if pl is None:
-        params = (0.0, 0.0, 1.0, 1.0, 0.0, 0.0, np.zeros(S), np.zeros(S), 0.0, 0.0, 0.0)
-        kind = k.sensing.QUARTIC
-    else:
-        params = (
-            float(pl.rss_at_ref), 5.0 * float(pl.exponent), float(pl.ref_distance) ** 2, float(pl.shadowing_std),
-            float(pl.sensitivity), float(pl.packet_loss), _f64(pl.heights**2), _f64(pl.offsets),
-            float(pl.correlation_distance), float(pl.quantization), float(pl.offset_std),
-        )  # fmt: skip
-        kind = k.sensing.LOG_DISTANCE
-    return (kind, det, float(d.width), float(d.miss), _f64(positions[:, 0]), _f64(positions[:, 1]), params)
+    """The kernels' ``sens`` tuple: sensor x, y, and the sensing model's parameters."""
+    positions = model.sensing.positions
+    params = k.sensing.MODELS[model.sensing.model].params(model)
+    return _f64(positions[:, 0]), _f64(positions[:, 1]), params
 
 
 @contextlib.contextmanager
-def _compiling(kind: str, for_replay: bool) -> Iterator[None]:
+def _compiling(kind: str, sensing: str, for_replay: bool) -> Iterator[None]:
     """Around a kernel's call: if it compiles, one process at a time compiles it (another one starting
     meanwhile, a test worker or a second run, waits and then loads it from the cache), and a mark left
     in the cache says it is there."""
     where = kernel_cache_dir()
-    if where is None or not needs_compile(kind, for_replay):
+    if where is None or not needs_compile(kind, for_replay, sensing):
         yield
         return
+    mark = where / _mark(kind, sensing, for_replay)
     try:
         where.mkdir(parents=True, exist_ok=True)
-        lock = open(where / f"{_mark(kind, for_replay)}.lock", "a")  # noqa: SIM115 - held until compiled
+        lock = open(f"{mark}.lock", "a")  # noqa: SIM115 - held until compiled
     except OSError:
         yield  # no cache to share: this process compiles for itself
         return
@@ -293,22 +283,23 @@ def _compiling(kind: str, for_replay: bool) -> Iterator[None]:
         fcntl.flock(lock, fcntl.LOCK_EX)
         yield
         with contextlib.suppress(OSError):  # an unwritable cache only costs a compile next time
-            (where / _mark(kind, for_replay)).touch()
+            mark.touch()
 
 
-def warm_up(kind: str = "ekf", for_replay: bool = False) -> None:
-    """Compile the closed loop of estimator ``kind`` now (``for_replay``: its replay kernel, which
-    ``run`` and ``sweep`` never need), or load it from the cache, on a one-step, one-sensor problem:
-    numba specialises on types, not sizes, so this serves every later call."""
+def warm_up(kind: str = "ekf", for_replay: bool = False, sensing: str = "quartic") -> None:
+    """Compile the closed loop of estimator ``kind`` with sensing model ``sensing`` now (``for_replay``:
+    its replay kernel, which ``run`` and ``sweep`` never need), or load it from the cache, on a one-step,
+    one-sensor problem: numba specialises on types, not sizes, so this serves every later call."""
     from ..core.kinematics import Robot
     from ..core.noise import NoiseModel
     from ..core.nominal import Nominal
     from ..core.riccati import Gains
-    from ..core.sensing import Sensing
+    from ..core.sensing import PathLoss, Sensing
 
     z = np.zeros
-    model = Model(Robot(0.1, 0.3, (10.0, 10.0)), Sensing(z((1, 2)), 1.0, 1.0), NoiseModel("gaussian", 0.0, 0.1),
-                  NoiseModel("gaussian", 0.0, 0.1), 0.1)  # fmt: skip
+    radio = PathLoss(-40.0, 1.0, 2.0, 3.0, 0.0, -60.0, 0.0, 0.0, z(1), z(1)) if sensing == "log_distance" else None
+    model = Model(Robot(0.1, 0.3, (10.0, 10.0)), Sensing(z((1, 2)), 1.0, 1.0, radio),
+                  NoiseModel("gaussian", 0.0, 0.1), NoiseModel("gaussian", 0.0, 0.1), 0.1)  # fmt: skip
     plan = Plan(Nominal(z(2), z((2, 3)), z((2, 3)), z((1, 2))), Gains(z((2, 3, 3)), z((1, 2, 3))))
     start = EstimatorStart(z(3), np.eye(3))
     one = np.zeros((2, 3))

@@ -17,6 +17,8 @@ HARD, LOGISTIC = 0, 1  # sensing.detection.model in the scenario
 # The filters' floor on P_d and 1 - P_d: their model allows one mistaken detection in a million,
 # so a particle (or a Gaussian) on the wrong side of the rim is weighted down, never to zero.
 FLOOR = 1e-6
+# The logistic edge as the Gaussian filters' probit sees it: logistic(t) ~ Phi(t / 1.702), within 0.01 everywhere
+LOGISTIC_AS_PROBIT = 1.702
 
 
 @step

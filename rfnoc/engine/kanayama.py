@@ -15,8 +15,10 @@ from .motion import wrap_angle
 
 
 @step
-def command(x, y, th, k, nominal, u_nom, r, l, k_x, k_y, k_theta):  # noqa: E741
-    """Raw wheel speeds (uR, uL) at sample k for the pose (x, y, th) fed to the law."""
+def command(x, y, th, k, plan, gains):
+    """Raw wheel speeds (uR, uL) at sample k for the pose (x, y, th) fed to the law (:mod:`.control`)."""
+    nominal, u_nom, _, r, l = plan  # noqa: E741
+    k_x, k_y, k_theta = gains
     dx, dy = nominal[k, 0] - x, nominal[k, 1] - y
     c, s = math.cos(th), math.sin(th)
     ex, ey = c * dx + s * dy, -s * dx + c * dy

@@ -1,104 +1,120 @@
-"""The sensing-model seam of the engine: every step and estimator asks these questions (is a sensor
-heard, with what probability, its mean reading, the slope of that mean), and each model (one file,
-like ``quartic``; detection in ``detection``) answers them.
+"""The sensing-model seam of the engine: the models, one file each, listed in :data:`MODELS`.
 
-A :class:`Field` carries the sensors and the run's sensing parameters through the loop.
+A model's file holds its ``Field`` (a NamedTuple: the sensors and one run's parameters, which the
+loop carries through every step) and compiled functions of it. The estimators ask, through the
+questions below, which call the model whose ``Field`` they are given (chosen when numba compiles,
+not at run time):
+
+- ``mean(f, j, d2)``: sensor j's mean reading at squared horizontal distance d2;
+- ``slope(f, j, d2)``: c in d mean / d(x, y) = c (x - x_j, y - y_j);
+- ``probability(f, j, d2)``: P_d, the probability that it is heard;
+- ``log_heard_state(f, j, d2, heard)``: the log-likelihood of its heard state beside its reading's;
+- ``edge(f, j, heard) -> (edge, width, miss)``: that likelihood as the Gaussian filters condition on
+  it, (1 - miss) Phi((edge - d) / width) (width 0: a step); edge 0: nothing to condition on;
+- ``hard_edge(f) -> (hard, range2, miss)``: whether P_d is 1 - miss within range2 and 0 beyond (the
+  particle filter's shortcut);
+- ``reading_noise(f, kind, mean, scale, count) -> (bias, variance)``: what the estimators take for a
+  reading's noise, given the scenario's measurement noise and the number heard.
+
+The loop calls the model itself (a constant of the compiled loop, :func:`rfnoc.engine.kernel.loops`):
+
+- ``params(model)`` (Python): its run-independent parameters; ``draws(model)`` (Python): whether a run
+  draws from its detection and its radio streams;
+- ``field(sx, sy, range_, peak, params)``: the run's ``Field``;
+- ``start(f, st, tx, ty)``: what it carries from sample to sample (drawing from the radio stream);
+- ``observe(f, state, tx, ty, streams, z_noise, z, heard, heard_ids, work) -> (count, bias,
+  variance, info)``: hear at the truth and fill the readings, the heard flags and ids; ``info``: the
+  readings' expected Fisher information at the truth times their variance (``fisher``);
+- ``information(f, tx, ty)``: the same, for replay (P_d from the model, nothing drawn).
+
+Adding a model: its file, one line in :data:`MODELS`, the literal of ``sensing.model`` in
+:mod:`rfnoc.scenario` (and its conversion to the core model), and its tests.
 """
 
 from __future__ import annotations
 
-import math
-from typing import NamedTuple
+from typing import Any
 
-import numpy as np
+from numba.extending import overload
 
-from . import detection, log_distance, quartic
-from .jit import step
+from . import log_distance, quartic
 
-QUARTIC, LOG_DISTANCE = 0, 1  # sensing.model in the scenario (quartic: the paper's)
-_EMPTY = np.zeros(0)
-
-
-class Field(NamedTuple):
-    """Sensor positions and one run's sensing model: mean-reading model, range, gain, detection;
-    for log_distance its parameters (dBm, m), per-sensor squared heights and known offsets, and the
-    readings' variance the estimators assume."""
-
-    sx: np.ndarray
-    sy: np.ndarray
-    model: int
-    range_: float  # quartic: d_bar; log_distance: the emergent range (50 % heard)
-    range2: float
-    k: float  # peak / range^4
-    detection: int
-    width: float
-    miss: float
-    a: float = 0.0  # 5 n / ln 10: the mean is level_j - a ln(d2 + h_j^2) (log_distance.mean)
-    sigma: float = 1.0  # shadowing std, dB
-    sensitivity: float = 0.0
-    loss: float = 0.0
-    h2: np.ndarray = _EMPTY
-    level: np.ndarray = _EMPTY  # rss + offset_j (the known one) + a ln d0^2
+# sensing.model -> its compiled model
+MODELS = {"quartic": quartic, "log_distance": log_distance}
+_BY_FIELD = {m.Field: m for m in MODELS.values()}
+Field = quartic.Field | log_distance.Field  # any model's (for annotations)
+_OPTIONS: Any = {"cache": True, "error_model": "numpy", "_nrt": False}
 
 
-@step
-def heard(kind: int, d2: float, range2: float) -> bool:
-    """Whether a sensor at squared distance d2 is heard under the quartic's hard rule (d <= range)."""
-    return quartic.heard(d2, range2)
+def _model(f: Any) -> Any:
+    return _BY_FIELD[f.instance_class]
 
 
-@step
-def mean(f: Field, j: int, d2: float) -> float:
-    """The mean reading of sensor j at squared distance d2."""
-    if f.model == LOG_DISTANCE:
-        return log_distance.mean(f.level[j], f.a, f.h2[j], d2)
-    return quartic.mean(d2, f.range2, f.k)
+def mean(f, j, d2):
+    raise NotImplementedError("compiled only")  # the questions are answered inside compiled code
 
 
-@step
-def slope(f: Field, j: int, d2: float) -> float:
-    """c in d mean / d(x, y) = c (x - x_j, y - y_j)."""
-    if f.model == LOG_DISTANCE:
-        return log_distance.slope(f.a, f.h2[j], d2)
-    return quartic.slope(d2, f.range2, f.k)
+def slope(f, j, d2):
+    raise NotImplementedError("compiled only")
 
 
-@step
-def probability(f: Field, j: int, d2: float) -> float:
-    """P_d: the probability that sensor j at squared distance d2 is heard."""
-    if f.model == LOG_DISTANCE:
-        return log_distance.probability(mean(f, j, d2), f.sensitivity, f.sigma, f.loss)
-    return detection.probability(f.detection, d2, f.range_, f.range2, f.width, f.miss)
+def probability(f, j, d2):
+    raise NotImplementedError("compiled only")
 
 
-@step
-def probability_of_bound(f: Field, j: int, d2: float) -> float:
-    """P_d as the bound's expected information weighs it: log_distance's Phi from a table (within
-    2e-10, see log_distance.normal_cdf), the quartic's exact."""
-    if f.model == LOG_DISTANCE:
-        return log_distance.probability_of_bound(mean(f, j, d2), f.sensitivity, 1.0 / f.sigma, f.loss)
-    return probability(f, j, d2)
+def log_heard_state(f, j, d2, heard):
+    raise NotImplementedError("compiled only")
 
 
-@step
-def log_heard_state(f: Field, j: int, d2: float, heard: bool) -> float:
-    """log of the heard state's likelihood beside the readings'. Quartic: P_d or 1 - P_d (hearing is
-    drawn apart from the reading). log_distance: a heard packet's RSS is its reading, censored at the
-    sensitivity, so (heard, z) has likelihood (1 - loss) N(z; mean, std^2), a constant beside the
-    readings' (0 here), and a miss loss + (1 - loss) Phi((sensitivity - mean) / std) = 1 - P_d."""
-    p = probability(f, j, d2)
-    if f.model == LOG_DISTANCE:
-        return 0.0 if heard else detection.log_not_heard(p)
-    return detection.log_heard(p) if heard else detection.log_not_heard(p)
+def edge(f, j, heard):
+    raise NotImplementedError("compiled only")
 
 
-@step
-def rim(f: Field, j: int) -> tuple[float, float]:
-    """log_distance: sensor j's horizontal 50 % distance r and the width e of the probit in distance
-    its edge is, Phi((r - d) / e), linearised at the rim (ln D about D50, D about d = r)."""
-    d50sq = math.exp((f.level[j] - f.sensitivity) / f.a)
-    r2 = d50sq - f.h2[j]
-    if r2 <= 0.0:
-        return 0.0, 0.0
-    r = math.sqrt(r2)
-    return r, f.sigma * d50sq / (2.0 * f.a * r)
+def hard_edge(f):
+    raise NotImplementedError("compiled only")
+
+
+def reading_noise(f, kind, mean, scale, count):
+    raise NotImplementedError("compiled only")
+
+
+@overload(mean, jit_options=_OPTIONS)
+def _mean(f, j, d2):
+    impl = _model(f).mean
+    return lambda f, j, d2: impl(f, j, d2)
+
+
+@overload(slope, jit_options=_OPTIONS)
+def _slope(f, j, d2):
+    impl = _model(f).slope
+    return lambda f, j, d2: impl(f, j, d2)
+
+
+@overload(probability, jit_options=_OPTIONS)
+def _probability(f, j, d2):
+    impl = _model(f).probability
+    return lambda f, j, d2: impl(f, j, d2)
+
+
+@overload(log_heard_state, jit_options=_OPTIONS)
+def _log_heard_state(f, j, d2, heard):
+    impl = _model(f).log_heard_state
+    return lambda f, j, d2, heard: impl(f, j, d2, heard)
+
+
+@overload(edge, jit_options=_OPTIONS)
+def _edge(f, j, heard):
+    impl = _model(f).edge
+    return lambda f, j, heard: impl(f, j, heard)
+
+
+@overload(hard_edge, jit_options=_OPTIONS)
+def _hard_edge(f):
+    impl = _model(f).hard_edge
+    return lambda f: impl(f)
+
+
+@overload(reading_noise, jit_options=_OPTIONS)
+def _reading_noise(f, kind, mean, scale, count):
+    impl = _model(f).reading_noise
+    return lambda f, kind, mean, scale, count: impl(f, kind, mean, scale, count)

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import csv
 import io
+import itertools
 import json
 import math
 from collections.abc import Iterable, Iterator, Sequence
@@ -104,7 +105,7 @@ class SweepPlan:
     chunks: Iterable[Chunk]
     done: int
     total: int
-    kinds: tuple[str, ...]  # the estimator kinds the runs use
+    kinds: tuple[tuple[str, str], ...]  # the (estimator kind, sensing model) pairs the runs use: their kernels
     reached: list[str]
     table: ResultsTable
     lock: DirectoryLock
@@ -158,7 +159,9 @@ def plan_sweep(
     steps = max(pt.scenario.time.steps for pt in points)
     sensors = max(pt.scenario.sensors.count() for pt in points)
     estimate(steps, sensors, max(pt.scenario.particles() for pt in points))  # an axis may change them
-    kinds = tuple(sorted({pt.scenario.estimator.kind for pt in points}))
+    # the grid is a product, so its kernels are too (streamed points vary one axis at a time)
+    kinds = tuple(itertools.product(sorted({pt.scenario.estimator.kind for pt in points}),
+                                    sorted({pt.scenario.sensing.model for pt in points})))  # fmt: skip
     listed = None if streamed else _listed(points)
     out = out_dir or default_directory(scenario, axes, seeds, root_seed)
     out.mkdir(parents=True, exist_ok=True)

@@ -27,7 +27,7 @@ import math
 
 import numpy as np
 
-from .. import detection, sensing
+from .. import sensing
 from ..jit import step
 from ..motion import wrap_angle
 from ..sensing import Field
@@ -36,7 +36,6 @@ STATE_SIZE = 9
 VARIANCE_FLOOR = 0.1
 GATE = 2.0
 MIN_STD = 0.02  # m
-LOGISTIC_AS_PROBIT = 1.702  # logistic(t) ~ Phi(t / 1.702), within 0.01 everywhere
 _SQRT2, _SQRT2PI = math.sqrt(2.0), math.sqrt(2.0 * math.pi)
 
 
@@ -95,21 +94,14 @@ def probit_moments(mu: float, s2: float, edge: float, e: float, sign: float, mis
 
 @step
 def negative_information(b: np.ndarray, f: Field, heard: np.ndarray) -> None:
-    """Condition the belief on every sensor's heard / not-heard state (module docstring). With the
-    log-distance model a heard packet's state adds nothing to its reading (censoring), and a miss
-    has likelihood loss + (1 - loss) Phi((d - r_j) / e_j), r_j the sensor's 50 % distance and e_j its
-    edge's width in distance (``sensing.rim``)."""
-    path_loss = f.model == sensing.LOG_DISTANCE
-    e = 0.0 if f.detection == detection.HARD else LOGISTIC_AS_PROBIT * f.width
-    edge, miss = f.range_, f.miss
+    """Condition the belief on every sensor's heard / not-heard state (module docstring), as the
+    sensing model gives its likelihood: (1 - miss) Phi((edge - d) / e) (``sensing.edge``; with the
+    log-distance model a heard packet's state adds nothing to its reading, and a miss is a probit at
+    the sensor's 50 % distance)."""
     for j in range(f.sx.shape[0]):
-        if path_loss:
-            if heard[j]:
-                continue
-            edge, e = sensing.rim(f, j)
-            miss = f.loss
-            if edge == 0.0:
-                continue  # a sensor so high it is heard from nowhere but by luck
+        edge, e, miss = sensing.edge(f, j, heard[j])
+        if edge == 0.0:
+            continue  # nothing to condition on (or a sensor so high it is heard from nowhere but by luck)
         dx, dy = b[0] - f.sx[j], b[1] - f.sy[j]
         mu = math.sqrt(dx * dx + dy * dy)
         if mu == 0.0:

@@ -109,9 +109,9 @@ def update(
     logw = b[4 * n : 5 * n]
     half_w = 0.5 / z_var
     top = -np.inf
-    hard = f.model == sensing.QUARTIC and f.detection == detection.HARD  # P_d is 1 - miss or 0: four log factors
-    in_heard, out_heard = detection.log_heard(1.0 - f.miss), detection.log_heard(0.0)
-    in_unheard = detection.log_not_heard(1.0 - f.miss)
+    hard, range2, miss = sensing.hard_edge(f)  # P_d is 1 - miss within range2 or 0: four log factors
+    in_heard, out_heard = detection.log_heard(1.0 - miss), detection.log_heard(0.0)
+    in_unheard = detection.log_not_heard(1.0 - miss)
     near = np.empty(S, dtype=np.int64)  # the sensors whose factor can differ from 1 for some particle
     n_near = 0
     if negative and hard:
@@ -119,7 +119,7 @@ def update(
         for j in range(S):
             gx = max(x0 - f.sx[j], 0.0, f.sx[j] - x1)  # the cloud's bounding box to the sensor
             gy = max(y0 - f.sy[j], 0.0, f.sy[j] - y1)
-            if heard[j] or gx * gx + gy * gy <= f.range2:
+            if heard[j] or gx * gx + gy * gy <= range2:
                 near[n_near] = j
                 n_near += 1
     for i in range(n):
@@ -138,7 +138,7 @@ def update(
             for a in range(n_near):
                 j = near[a]
                 dx, dy = px - f.sx[j], py - f.sy[j]
-                if dx * dx + dy * dy <= f.range2:
+                if dx * dx + dy * dy <= range2:
                     ll += in_heard if heard[j] else in_unheard
                 elif heard[j]:
                     ll += out_heard  # (not heard and out of range: log 1)
