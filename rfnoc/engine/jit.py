@@ -12,3 +12,7 @@ step = njit(cache=True, error_model="numpy", _nrt=False)  # type: ignore[call-ov
 # IR-inlined into its callers, where a profile shows the gain: the normal draws (a call each
 # otherwise, 8 % of an EKF run) and the wheel noise (11 % of a particle filter's, one call per particle).
 inlined_step = njit(cache=True, error_model="numpy", _nrt=False, inline="always")  # type: ignore[call-overload]
+# IR-inlined, allocating: a model's per-run state, so that its arrays are the loop's own (LLVM then
+# knows they alias nothing, and keeps them in registers: the radio's loop 15 % faster than with
+# them passed in)
+inlined = njit(cache=True, error_model="numpy", inline="always")

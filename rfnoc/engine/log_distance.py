@@ -20,7 +20,7 @@ import numpy as np
 
 from . import detection, random
 from .fisher import information_terms
-from .jit import jit, step
+from .jit import inlined, inlined_step, jit, step
 
 LN10 = math.log(10.0)
 SQRT2 = math.sqrt(2.0)
@@ -177,7 +177,7 @@ def information(f, tx, ty):
     return j00, j01, j11
 
 
-@jit
+@inlined  # with observe: the loop's own arrays, its own code (jit.inlined)
 def start(f, st, tx, ty):
     """The run's radio: each sensor's shadowing, the path since it was last drawn (its correlation is
     exp(-path / corr), so a draw skipped while a sensor is out of reach is made up exactly later), its
@@ -193,7 +193,7 @@ def start(f, st, tx, ty):
     return psi, since, unknown, gate2, np.empty(S), last
 
 
-@step
+@inlined_step  # see start
 def observe(f, state, tx, ty, streams, z_noise, z, heard, heard_ids, work):
     """Hear at the truth (tx, ty): a packet is heard when its RSS (mean, unknown offset, shadowing)
     clears the sensitivity and it is not lost; its reading is that RSS, rounded."""
