@@ -178,9 +178,10 @@ def _errors(truth: tuple[Array, Array, Array], b: Belief, desired: Array, nomina
     tx, ty, tth = truth
     ex, ey, et = tx - b.x, ty - b.y, wrap_angle(tth - b.th)
     value, pd = nees(ex, ey, et, b)
-    return {
-        "to_desired": np.hypot(tx - desired[0], ty - desired[1]),
-        "to_nominal": np.hypot(tx - nominal[0], ty - nominal[1]),
+    dx, dy, nx, ny = tx - desired[0], ty - desired[1], tx - nominal[0], ty - nominal[1]
+    return {  # distances as sqrt(dx^2 + dy^2), not hypot: a fifth of its cost in the compiled loop, metres apart
+        "to_desired": np.sqrt(dx * dx + dy * dy),
+        "to_nominal": np.sqrt(nx * nx + ny * ny),
         "est_position_sq": ex * ex + ey * ey,
         "est_heading_sq": et * et,
         "nees": value,

@@ -43,8 +43,9 @@ def record_errors(i, k, tx, ty, tth, m, desired, nominal, count, nis, ess, info,
     det = a * c00 + c_ * c01 + c * c02
     quad = c00 * ex * ex + c11 * ey * ey + c22 * et * et + 2.0 * (c01 * ex * ey + c02 * ex * et + c12 * ey * et)
     pd = (a > 0) and (c22 > 0) and (det > 0)
-    err[0, i, k] = math.hypot(tx - desired[k, 0], ty - desired[k, 1])
-    err[1, i, k] = math.hypot(tx - nominal[k, 0], ty - nominal[k, 1])
+    dx, dy, nx, ny = tx - desired[k, 0], ty - desired[k, 1], tx - nominal[k, 0], ty - nominal[k, 1]
+    err[0, i, k] = math.sqrt(dx * dx + dy * dy)  # as core.metrics: not hypot, 5 % of an EKF run
+    err[1, i, k] = math.sqrt(nx * nx + ny * ny)
     err[2, i, k] = ex * ex + ey * ey
     err[3, i, k] = et * et
     err[4, i, k] = quad / (det if pd else np.nan)
