@@ -27,22 +27,23 @@ The loop calls the model itself (a constant of the compiled loop, :func:`rfnoc.e
   readings' expected Fisher information at the truth times their variance (``fisher``);
 - ``information(f, tx, ty)``: the same, for replay (P_d from the model, nothing drawn).
 
-Adding a model: its file, one line in :data:`MODELS`, the literal of ``sensing.model`` in
+Adding a model: its file, its name in ``rfnoc.engine.SENSING_MODELS``, the literal of ``sensing.model`` in
 :mod:`rfnoc.scenario` (and its conversion to the core model), and its tests.
 """
 
 from __future__ import annotations
 
+import importlib
 from typing import Any
 
 from numba.extending import overload
 
-from . import log_distance, quartic
+from . import SENSING_MODELS
 
 # sensing.model -> its compiled model
-MODELS = {"quartic": quartic, "log_distance": log_distance}
+MODELS = {name: importlib.import_module(f"{__package__}.{name}") for name in SENSING_MODELS}
 _BY_FIELD = {m.Field: m for m in MODELS.values()}
-Field = quartic.Field | log_distance.Field  # any model's (for annotations)
+Field = Any  # any model's (for annotations)
 _OPTIONS: Any = {"cache": True, "error_model": "numpy", "_nrt": False}
 
 
