@@ -97,13 +97,19 @@ def test_saturate_clips_each_wheel_to_its_own_limit():
     assert np.array_equal(out, [[10.0, -8.0], [-10.0, 7.9], [1.0, 2.0]])
 
 
-def test_the_particles_sinc_by_its_series_is_numpys_to_an_ulp_or_two():
-    """The particle filter's motion (motion.arc_of_particle) takes sinc from its Taylor series below 0.5."""
-    from rfnoc.engine.motion import arc, arc_of_particle, sinc_series
+def test_sinc_and_its_derivative_by_their_series_are_the_closed_forms_to_an_ulp_or_two():
+    """Below |a| = 0.5 the motion takes sin(a)/a and its derivative from their Taylor series (no libm
+    call); the engine's scalar code and the numpy engine's give the same bits."""
+    from rfnoc.core.kinematics import _sinc_half
+    from rfnoc.engine.motion import dsinc_series, sinc_series
 
-    half = np.concatenate([np.linspace(-0.6, 0.6, 20001), [0.0, 1e-300, -1e-8, 0.4999999, 0.5, -0.5, 3.0]])
-    got = np.array([sinc_series(h) for h in half])
-    np.testing.assert_allclose(got, np.sinc(half / np.pi), rtol=3e-16, atol=0)
-    for uR, uL in ((3.0, 2.0), (-1.0, 4.0), (2.0, 2.0), (40.0, -40.0)):
-        pose = arc_of_particle(0.0825, 0.3, -6.0, -2.0, 0.3, uR, uL, 0.1)
-        np.testing.assert_allclose(pose, arc(0.0825, 0.3, -6.0, -2.0, 0.3, uR, uL, 0.1), rtol=1e-15, atol=1e-15)
+    a = np.concatenate([np.linspace(-0.6, 0.6, 20001), [0.0, 1e-300, -1e-8, 0.4999999, 0.5, -0.5, 3.0]])
+    from scipy.special import spherical_jn  # j0(a) = sin(a)/a, j1(a) = -d/da sin(a)/a: an independent oracle
+
+    s, ds = _sinc_half(a)
+    np.testing.assert_allclose(s, np.sinc(a / np.pi), rtol=3e-16, atol=0)
+    np.testing.assert_allclose(s, spherical_jn(0, a), rtol=3e-16, atol=0)
+    normal = np.abs(a) > 1e-150  # scipy's j1 underflows to 0 below
+    np.testing.assert_allclose(ds[normal], -spherical_jn(1, a[normal]), rtol=4e-15, atol=0)
+    assert np.all(ds[a == 0.0] == 0.0) and np.all(ds[a == 1e-300] == -1e-300 / 3.0)
+    assert np.array_equal(s, [sinc_series(v) for v in a]) and np.array_equal(ds, [dsinc_series(v) for v in a])

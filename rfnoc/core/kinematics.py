@@ -7,6 +7,7 @@ arrays ``(uR, uL)`` in rad/s.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -68,13 +69,34 @@ def saturate(robot: Robot, u: Array) -> Array:
     return np.clip(u, -u_max, u_max)
 
 
+# Below |a| = 0.5 (a = omega dt / 2: always, for a robot turning under 10 rad/s at dt = 0.1 s),
+# s(a) = sin(a)/a and ds/da come from their Taylor series, the coefficients (-1)^k / (2k+1)! and
+# (-1)^k 2k / (2k+1)!, k = 1..7 and 1..8 (the next terms are below 1e-18 of the sum there): within
+# an ulp or two of the closed forms and no sin or cos to call, three libm calls per step in the
+# compiled loop (rfnoc.engine.motion writes the same expressions, so the two agree to the bit).
+SERIES_BELOW = 0.5
+SINC_SERIES = tuple((-1.0) ** k / math.factorial(2 * k + 1) for k in range(1, 8))
+DSINC_SERIES = tuple((-1.0) ** k * 2 * k / math.factorial(2 * k + 1) for k in range(1, 9))
+
+
+def _sinc(a: Array) -> Array:
+    """s(a) = sin(a)/a, smooth through a = 0."""
+    a = np.asarray(a, dtype=float)
+    c1, c2, c3, c4, c5, c6, c7 = SINC_SERIES
+    x2 = a * a
+    series = 1.0 + x2 * (c1 + x2 * (c2 + x2 * (c3 + x2 * (c4 + x2 * (c5 + x2 * (c6 + x2 * c7))))))
+    return np.where(np.abs(a) < SERIES_BELOW, series, np.sinc(a / np.pi))
+
+
 def _sinc_half(a: Array) -> tuple[Array, Array]:
     """s(a) = sin(a)/a and ds/da, smooth through a = 0."""
-    s = np.sinc(a / np.pi)
-    small = np.abs(a) < 1e-4
-    a_safe = np.where(small, 1.0, a)
-    ds = np.where(small, -a / 3.0 + a * a * a / 30.0, (a_safe * np.cos(a_safe) - np.sin(a_safe)) / a_safe**2)
-    return s, ds
+    a = np.asarray(a, dtype=float)
+    d1, d2, d3, d4, d5, d6, d7, d8 = DSINC_SERIES
+    x2 = a * a
+    near = np.abs(a) < SERIES_BELOW
+    series = a * (d1 + x2 * (d2 + x2 * (d3 + x2 * (d4 + x2 * (d5 + x2 * (d6 + x2 * (d7 + x2 * d8)))))))
+    far = np.where(near, 1.0, a)
+    return _sinc(a), np.where(near, series, (far * np.cos(far) - np.sin(far)) / far**2)
 
 
 def arc(robot: Robot, x: Array, y: Array, theta: Array, uR: Array, uL: Array, dt: float) -> tuple[Array, Array, Array]:
@@ -86,7 +108,7 @@ def arc(robot: Robot, x: Array, y: Array, theta: Array, uR: Array, uL: Array, dt
     r, l = robot.wheel_radius, robot.wheel_base
     v, w = 0.5 * r * (uR + uL), (r / l) * (uR - uL)
     half = 0.5 * w * dt
-    step = v * dt * np.sinc(half / np.pi)
+    step = v * dt * _sinc(half)
     heading = theta + half
     return x + step * np.cos(heading), y + step * np.sin(heading), wrap_angle(theta + w * dt)
 

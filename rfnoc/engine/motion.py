@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 
+from ..core.kinematics import DSINC_SERIES, SERIES_BELOW, SINC_SERIES
 from .jit import step
 
 PI = math.pi
@@ -34,39 +35,32 @@ def sinc_of(half: float) -> float:
     return math.sin(y) / y
 
 
-# 1 / (2k + 1)!, k = 1..7: beyond, x^16 / 17! < 2e-20 for |x| < 0.5.
-_SINC = tuple((-1.0) ** k / math.factorial(2 * k + 1) for k in range(1, 8))
-
-
 @step
 def sinc_series(half: float) -> float:
-    """sin(half) / half by its Taylor series where |half| < 0.5, within an ulp or two of :func:`sinc_of`
-    without a call to sin; :func:`sinc_of` beyond."""
-    if not abs(half) < 0.5:
+    """sin(half) / half (kinematics._sinc: its Taylor series below SERIES_BELOW, no call to sin)."""
+    if not abs(half) < SERIES_BELOW:
         return sinc_of(half)
-    c1, c2, c3, c4, c5, c6, c7 = _SINC
+    c1, c2, c3, c4, c5, c6, c7 = SINC_SERIES
     x2 = half * half
     return 1.0 + x2 * (c1 + x2 * (c2 + x2 * (c3 + x2 * (c4 + x2 * (c5 + x2 * (c6 + x2 * c7))))))
 
 
 @step
+def dsinc_series(a: float) -> float:
+    """d/da sin(a) / a (kinematics._sinc_half: its Taylor series below SERIES_BELOW)."""
+    if not abs(a) < SERIES_BELOW:
+        return (a * math.cos(a) - math.sin(a)) / (a * a)
+    d1, d2, d3, d4, d5, d6, d7, d8 = DSINC_SERIES
+    x2 = a * a
+    return a * (d1 + x2 * (d2 + x2 * (d3 + x2 * (d4 + x2 * (d5 + x2 * (d6 + x2 * (d7 + x2 * d8)))))))
+
+
+@step
 def arc(r: float, l: float, x: float, y: float, th: float, uR: float, uL: float, dt: float):  # noqa: E741
     """Pose after dt at constant wheel speeds (kinematics.arc)."""
-    return _arc(r, l, x, y, th, uR, uL, dt, False)
-
-
-@step
-def arc_of_particle(r: float, l: float, x: float, y: float, th: float, uR: float, uL: float, dt: float):  # noqa: E741
-    """:func:`arc` with :func:`sinc_series`: within an ulp or two of it, for a particle filter, which moves
-    each particle every step and needs no bit-for-bit agreement with the numpy engine (8 % of its run)."""
-    return _arc(r, l, x, y, th, uR, uL, dt, True)
-
-
-@step
-def _arc(r: float, l: float, x: float, y: float, th: float, uR: float, uL: float, dt: float, series: bool):  # noqa: E741
     v, w = 0.5 * r * (uR + uL), (r / l) * (uR - uL)
     half = 0.5 * w * dt
-    step = v * dt * (sinc_series(half) if series else sinc_of(half))
+    step = v * dt * sinc_series(half)
     heading = th + half
     return x + step * math.cos(heading), y + step * math.sin(heading), wrap_angle(th + w * dt)
 
@@ -76,11 +70,7 @@ def arc_with_jacobians(r: float, l: float, x: float, y: float, th: float, uR: fl
     """kinematics.arc_with_jacobians: the pose and (a02, a12, bxR, byR, bxL, byL, bt)."""
     v, w = 0.5 * r * (uR + uL), (r / l) * (uR - uL)
     a = 0.5 * w * dt
-    s = sinc_of(a)
-    if abs(a) < 1e-4:
-        ds = -a / 3.0 + a * a * a / 30.0
-    else:
-        ds = (a * math.cos(a) - math.sin(a)) / (a * a)
+    s, ds = sinc_series(a), dsinc_series(a)
     heading = th + a
     c, sn = math.cos(heading), math.sin(heading)
     vds = v * dt * s

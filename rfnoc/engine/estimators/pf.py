@@ -20,7 +20,7 @@ import numpy as np
 
 from .. import detection, linalg, noise, random, sensing
 from ..jit import jit
-from ..motion import arc_of_particle, wrap_angle
+from ..motion import arc, wrap_angle
 from ..sensing import Field
 
 
@@ -219,4 +219,4 @@ def predict(b: np.ndarray, st: np.ndarray, r: float, l: float, uR: float, uL: fl
     n = b.shape[0] // 8
     for i in range(n):
         xiR, xiL = noise.actuator(st, a_kind, a_mean, a_scale)
-        b[i], b[n + i], b[2 * n + i] = arc_of_particle(r, l, b[i], b[n + i], b[2 * n + i], uR + xiR, uL + xiL, dt)
+        b[i], b[n + i], b[2 * n + i] = arc(r, l, b[i], b[n + i], b[2 * n + i], uR + xiR, uL + xiL, dt)
