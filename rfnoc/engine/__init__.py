@@ -295,11 +295,9 @@ def warm_up(kind: str = "ekf", for_replay: bool = False, sensing: str = "quartic
     from ..core.noise import NoiseModel
     from ..core.nominal import Nominal
     from ..core.riccati import Gains
-    from ..core.sensing import PathLoss, Sensing
 
     z = np.zeros
-    radio = PathLoss(-40.0, 1.0, 2.0, 3.0, 0.0, -60.0, 0.0, 0.0, z(1), z(1)) if sensing == "log_distance" else None
-    model = Model(Robot(0.1, 0.3, (10.0, 10.0)), Sensing(z((1, 2)), 1.0, 1.0, radio),
+    model = Model(Robot(0.1, 0.3, (10.0, 10.0)), _kernel().sensing.MODELS[sensing].example(),
                   NoiseModel("gaussian", 0.0, 0.1), NoiseModel("gaussian", 0.0, 0.1), 0.1)  # fmt: skip
     plan = Plan(Nominal(z(2), z((2, 3)), z((2, 3)), z((1, 2))), Gains(z((2, 3, 3)), z((1, 2, 3))))
     start = EstimatorStart(z(3), np.eye(3))

@@ -18,6 +18,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from ..core.sensing import PathLoss, Sensing
 from . import detection, random
 from .fisher import information_terms
 from .jit import inlined, inlined_step, jit, step
@@ -69,6 +70,12 @@ def params(model) -> tuple:
         float(pl.sensitivity), float(pl.packet_loss), f64(pl.heights**2), f64(pl.offsets),
         float(pl.correlation_distance), float(pl.quantization), float(pl.offset_std),
     )  # fmt: skip
+
+
+def example() -> Sensing:
+    """One sensor of this model (for engine.warm_up: numba specialises on types, not sizes)."""
+    z = np.zeros
+    return Sensing(z((1, 2)), 1.0, 1.0, PathLoss(-40.0, 1.0, 2.0, 3.0, 0.0, -60.0, 0.0, 0.0, z(1), z(1)))
 
 
 def draws(model) -> tuple[bool, bool]:

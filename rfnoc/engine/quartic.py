@@ -11,6 +11,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from ..core.sensing import Sensing
 from . import detection, noise, random
 from .fisher import information_terms
 from .jit import jit, step
@@ -33,6 +34,11 @@ def params(model) -> tuple[int, float, float]:
     """The run-independent parameters of :func:`field`, from a core Model (Python, not compiled)."""
     d = model.detection
     return (detection.HARD if d.kind == "hard" else detection.LOGISTIC), float(d.width), float(d.miss)
+
+
+def example() -> Sensing:
+    """One sensor of this model (for engine.warm_up: numba specialises on types, not sizes)."""
+    return Sensing(np.zeros((1, 2)), 1.0, 1.0)
 
 
 def draws(model) -> tuple[bool, bool]:

@@ -19,7 +19,8 @@ not at run time):
 The loop calls the model itself (a constant of the compiled loop, :func:`rfnoc.engine.kernel.loops`):
 
 - ``params(model)`` (Python): its run-independent parameters; ``draws(model)`` (Python): whether a run
-  draws from its detection and its radio streams;
+  draws from its detection and its radio streams; ``example()`` (Python): a one-sensor core
+  ``Sensing`` of the model (what ``engine.warm_up`` compiles on);
 - ``field(sx, sy, range_, peak, params)``: the run's ``Field``;
 - ``start(f, st, tx, ty)``: what it carries from sample to sample (drawing from the radio stream);
 - ``observe(f, state, tx, ty, streams, z_noise, z, heard, heard_ids, work) -> (count, bias,
