@@ -167,7 +167,7 @@ def loops(name: str, sensing_model: str = "quartic") -> tuple[Any, Any]:
             nis, ess = estimator.update(b, est_st, f, z_log[k], heard_log[k], heard_ids, count, z_bias, z_var,
                                         est)  # fmt: skip
             estimator.summary(b, m)
-            j00, j01, j11 = sm.information(f, truth[k, 0], truth[k, 1])
+            j00, j01, j11 = sensing.information(f, truth[k, 0], truth[k, 1])
             info = (j00 / z_var, j01 / z_var, j11 / z_var)
             record_errors(0, k, truth[k, 0], truth[k, 1], truth[k, 2], m, desired, nominal, count, nis, ess, info,
                           err, ok)  # fmt: skip

@@ -96,14 +96,8 @@ def reading_noise(f, kind, mean, scale, count):
 
 
 @step
-def information(f, tx, ty):
-    j00 = j01 = j11 = 0.0
-    for j in range(f.sx.shape[0]):
-        dx, dy = tx - f.sx[j], ty - f.sy[j]
-        d2 = dx * dx + dy * dy
-        a, c, e = information_terms(slope(f, j, d2), probability(f, j, d2), dx, dy)
-        j00, j01, j11 = j00 + a, j01 + c, j11 + e
-    return j00, j01, j11
+def bound_probability(f, j, d2):
+    return probability(f, j, d2)
 
 
 @step

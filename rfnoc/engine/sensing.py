@@ -14,7 +14,11 @@ not at run time):
 - ``hard_edge(f) -> (hard, range2, miss)``: whether P_d is 1 - miss within range2 and 0 beyond (the
   particle filter's shortcut);
 - ``reading_noise(f, kind, mean, scale, count) -> (bias, variance)``: what the estimators take for a
-  reading's noise, given the scenario's measurement noise and the number heard.
+  reading's noise, given the scenario's measurement noise and the number heard;
+- ``bound_probability(f, j, d2)``: P_d as the bound's expected information weighs it (the radio's
+  Phi from a table, within 2e-10).
+
+:func:`information` sums the readings' expected Fisher information from these, for replay.
 
 The loop calls the model itself (a constant of the compiled loop, :func:`rfnoc.engine.kernel.loops`):
 
@@ -25,8 +29,7 @@ The loop calls the model itself (a constant of the compiled loop, :func:`rfnoc.e
 - ``start(f, st, tx, ty)``: what it carries from sample to sample (drawing from the radio stream);
 - ``observe(f, state, tx, ty, streams, z_noise, z, heard, heard_ids, work) -> (count, bias,
   variance, info)``: hear at the truth and fill the readings, the heard flags and ids; ``info``: the
-  readings' expected Fisher information at the truth times their variance (``fisher``);
-- ``information(f, tx, ty)``: the same, for replay (P_d from the model, nothing drawn).
+  readings' expected Fisher information at the truth times their variance (``fisher``).
 
 Adding a model: its file, its name in ``rfnoc.engine.SENSING_MODELS``, the literal of ``sensing.model`` in
 :mod:`rfnoc.scenario` (and its conversion to the core model), and its tests.
@@ -40,6 +43,8 @@ from typing import Any
 from numba.extending import overload
 
 from . import SENSING_MODELS
+from .fisher import information_terms
+from .jit import step
 
 # sensing.model -> its compiled model
 MODELS = {name: importlib.import_module(f"{__package__}.{name}") for name in SENSING_MODELS}
@@ -77,6 +82,10 @@ def hard_edge(f):
 
 
 def reading_noise(f, kind, mean, scale, count):
+    raise NotImplementedError("compiled only")
+
+
+def bound_probability(f, j, d2):
     raise NotImplementedError("compiled only")
 
 
@@ -120,3 +129,22 @@ def _hard_edge(f):
 def _reading_noise(f, kind, mean, scale, count):
     impl = _model(f).reading_noise
     return lambda f, kind, mean, scale, count: impl(f, kind, mean, scale, count)
+
+
+@overload(bound_probability, jit_options=_OPTIONS)
+def _bound_probability(f, j, d2):
+    impl = _model(f).bound_probability
+    return lambda f, j, d2: impl(f, j, d2)
+
+
+@step
+def information(f, tx, ty):
+    """The readings' expected Fisher information at the truth (tx, ty), times their variance (xx, xy,
+    yy), summed over the sensors with the bound's P_d: what replay scores against (nothing drawn)."""
+    j00 = j01 = j11 = 0.0
+    for j in range(f.sx.shape[0]):
+        dx, dy = tx - f.sx[j], ty - f.sy[j]
+        d2 = dx * dx + dy * dy
+        a, c, e = information_terms(slope(f, j, d2), bound_probability(f, j, d2), dx, dy)
+        j00, j01, j11 = j00 + a, j01 + c, j11 + e
+    return j00, j01, j11
