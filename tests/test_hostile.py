@@ -509,6 +509,8 @@ def test_ctrl_c_in_the_first_moments_prints_no_traceback(tmp_path):
         time.sleep(delay)
         proc.send_signal(signal.SIGINT)
         _, stderr = proc.communicate(timeout=60)
+        if "init_import_site" in stderr:
+            continue  # the signal came before Python itself had started (a loaded machine): Python's to report
         assert proc.returncode == 130 and "Traceback" not in stderr, (delay, stderr)
         assert "interrupted" in stderr, (delay, stderr)
     assert subprocess  # noqa: B018

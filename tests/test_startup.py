@@ -56,3 +56,13 @@ def test_the_version_is_said_without_the_command_line_and_as_the_command_line_sa
     typer = subprocess.run([sys.executable, "-m", "rfnoc", "--debug", "--version"], check=True, capture_output=True,
                            text=True).stdout  # fmt: skip
     assert fast[0] == typer.strip() and fast[0].startswith("rfnoc ")
+
+
+def test_a_sweep_on_local_workers_is_told_from_its_arguments_before_the_command_line_loads():
+    from rfnoc.__main__ import _sweeps_on_local_workers as starts
+
+    assert starts(["sweep", "s.yaml"]) and starts(["sweep", "s.yaml", "--workers", "2"])
+    assert starts(["sweep", "s.yaml", "--executor=local", "--workers=4"])
+    assert not starts(["run", "s.yaml"]) and not starts(["sweep", "--help"])
+    assert not starts(["sweep", "s.yaml", "--workers", "1"]) and not starts(["sweep", "s.yaml", "--workers=1"])
+    assert not starts(["sweep", "s.yaml", "--executor", "dask"]) and not starts(["sweep", "s.yaml", "--executor=dask"])

@@ -10,6 +10,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from typer.testing import CliRunner
 
 from rfnoc import sweeps as sweep_mod
@@ -290,3 +292,27 @@ def test_a_streamed_grid_refuses_a_bad_value_first_and_a_bad_point_when_it_is_re
     assert res.exit_code == 2, res.output
     assert "grid point time.horizon=1.0, time.dt=0.3: time.dt: dt = 0.3 does not divide horizon = 1.0" in res.stderr
     assert "Traceback" not in res.output
+
+
+CELL = st.text(alphabet=st.sampled_from(["a", "1", ".", "-", " ", ",", '"', "\n", "é"]), max_size=4)
+
+
+@settings(max_examples=300)
+@given(st.lists(st.lists(CELL, min_size=3, max_size=3), min_size=1, max_size=6))
+def test_the_table_is_read_and_rewritten_as_the_csv_module_reads_and_writes_it(tmp_path_factory, cells):
+    """results.csv's direct split of a table without quotes (rfnoc.sweeps.store) against the csv module, on
+    tables with and without commas, quotes and line breaks in their cells."""
+    import io
+
+    from rfnoc.sweeps.store import ResultsTable, _read_lines
+
+    header = ["run_id", "point", "rep"]
+    rows = [[f"{i}{r[0]}", r[1], str(i)] for i, r in enumerate(cells)]  # unique run ids, reps in order
+    buf = io.StringIO()
+    csv.writer(buf, lineterminator="\n").writerows([header, *rows])
+    path = tmp_path_factory.mktemp("t") / "results.csv"
+    path.write_text(buf.getvalue(), encoding="utf-8", newline="")
+    expected = [r for r in csv.reader(io.StringIO(buf.getvalue()))][1:]
+    assert _read_lines(path)[:2] == (header, expected)
+    ResultsTable(path, header).rewrite_sorted({})
+    assert path.read_text(encoding="utf-8") == buf.getvalue()  # in order already: rewritten as it was
