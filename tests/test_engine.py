@@ -182,3 +182,4 @@ def test_each_seam_lists_its_kinds_once_and_the_schema_offers_exactly_those():
     assert literal(scenario.EstimatorConfig, "kind") == engine.KINDS == tuple(engine.ESTIMATORS)
     assert literal(scenario.SensingConfig, "model") == engine.SENSING_MODELS == tuple(k.sensing.MODELS)
     assert literal(scenario.ControllerConfig, "law") == tuple(k.control.LAWS)
+    assert len(engine.KERNELS) == len(engine.KINDS) * len(engine.SENSING_MODELS) * 2
