@@ -69,7 +69,8 @@ def _kernel() -> Any:
 KINDS = tuple(ESTIMATORS)  # estimator.kind
 # sensing.model -> the file of that name (engine.sensing.MODELS imports them: listed here, numba-free)
 SENSING_MODELS = ("quartic", "log_distance")
-# every kernel there is, as warm_up's (kind, for_replay, sensing): one per estimator, sensing model and use
+# every kernel there is, as warm_up's (kind, for_replay, sensing): one per estimator, sensing model and use, a
+# pair's loop and replay side by side (.ci/run compiles each pair in one process)
 KERNELS = tuple((k, r, m) for k in KINDS for m in SENSING_MODELS for r in (False, True))
 
 
