@@ -181,9 +181,14 @@ def run(
     return run_logged(prepared, *repetition_stream(seed, rep), path, scenario_file, force, viz)
 
 
+def repetition_seed(seed: int, rep: int) -> np.random.SeedSequence:
+    """Repetition ``rep``'s stream: ``SeedSequence([seed, rep])`` (a sweep's)."""
+    return np.random.SeedSequence([seed, rep])
+
+
 def repetition_stream(seed: int, rep: int) -> tuple[np.random.SeedSequence, dict[str, str]]:
-    """Repetition ``rep``'s stream, ``SeedSequence([seed, rep])`` (a sweep's), and how its log records it."""
-    return np.random.SeedSequence([seed, rep]), {
+    """Repetition ``rep``'s stream (:func:`repetition_seed`) and how its log records it."""
+    return repetition_seed(seed, rep), {
         "seed": str(seed),
         "rep": str(rep),
         "seed_entropy": json.dumps([seed, rep]),

@@ -48,3 +48,21 @@ def test_streams_do_not_depend_on_the_batch_and_draw_only_what_is_used():
     assert np.array_equal(normal[0, [1, 3]], expected) and uniform[0] == g.random()
     wheels, u = s.actuator()
     assert np.array_equal(wheels[0], g.standard_normal(2)) and u[0] == g.random()
+
+
+def test_the_engines_seeding_is_numpys_pcg64_for_every_kind_of_seed_and_child():
+    """engine.random.states_of writes out SeedSequence's hashing and PCG64's seeding: against numpy's own."""
+    from rfnoc.core.noise import child
+    from rfnoc.engine.random import state_of, states_of
+
+    rng = np.random.default_rng(0)
+    seeds = [np.random.SeedSequence([1, i]) for i in range(300)]  # a sweep's
+    seeds += [np.random.SeedSequence(i) for i in (0, 1, 2**32 - 1, 2**32, 2**64 + 5)]  # a run's, several words
+    seeds += [np.random.SeedSequence(int(v) << 70) for v in rng.integers(0, 2**62, 20)]
+    seeds += [np.random.SeedSequence([2**40 + 7, 3, 0, 9, 11, 2**33]), np.random.SeedSequence()]  # a long pool
+    seeds += [np.random.SeedSequence(5).spawn(3)[2], np.random.SeedSequence(np.array([1, 2], dtype=np.uint32))]
+    for which in (None, 0, 1, 3, 2**35):
+        own = [s if which is None else child(s, which) for s in seeds]
+        expected = np.array([state_of(s) for s in own], dtype=np.uint64)  # from np.random.PCG64(s).state
+        assert np.array_equal(states_of(seeds, which), expected), which
+    assert states_of([]).shape == (0, 4)

@@ -220,14 +220,10 @@ def _states(
     of a run)."""
     k = _kernel()
     out = np.zeros((len(seeds), 4, 4), dtype=np.uint64)
-    for i, s in enumerate(seeds):
-        out[i, 0] = k.random.state_of(s)
-        if detection:
-            out[i, 1] = k.random.state_of(child(s, DETECTION))
-        if estimator:
-            out[i, 2] = k.random.state_of(child(s, ESTIMATOR))
-        if shadowing:
-            out[i, 3] = k.random.state_of(child(s, SHADOWING))
+    out[:, 0] = k.random.states_of(seeds)
+    for stream, which, drawn in ((1, DETECTION, detection), (2, ESTIMATOR, estimator), (3, SHADOWING, shadowing)):
+        if drawn:
+            out[:, stream] = k.random.states_of(seeds, which)
     return out
 
 

@@ -21,7 +21,7 @@ from ..core.metrics import METRICS, summarize
 from ..core.noise import NoiseModel
 from ..core.riccati import RiccatiFailure
 from ..core.sensing import Sensing
-from ..experiment import Prepared, prepare, repetition_stream, run_logged
+from ..experiment import Prepared, prepare, repetition_seed, repetition_stream, run_logged
 from ..provenance import provenance
 from ..scenario import ScenarioError
 from ..stats import RANGE_PATH
@@ -69,7 +69,7 @@ def prepare_points(points: Sequence[Point]) -> tuple[dict[str, Prepared], dict[s
 
 
 def run_seed(root_seed: int, rep: int) -> np.random.SeedSequence:
-    return repetition_stream(root_seed, rep)[0]
+    return repetition_seed(root_seed, rep)
 
 
 def run_id(point_id: str, rep: int) -> str:
