@@ -66,10 +66,13 @@ def _words(v: object) -> list[int] | None:
             out.append(v & _M32)
         return out
     if isinstance(v, (list, tuple)) and v:
-        if all(type(x) is int and 0 <= x <= _M32 for x in v):
-            return list(v)  # (the usual: a sweep's [seed, rep])
-        parts = [_words(x) for x in v]
-        return None if any(p is None for p in parts) else [w for p in parts for w in p]  # type: ignore[union-attr]
+        out = []
+        for x in v:
+            words = _words(x)
+            if words is None:
+                return None
+            out += words
+        return out
     return None
 
 
@@ -81,7 +84,8 @@ def _entropy_words(s: np.random.SeedSequence, which: int | None) -> list[int] | 
     spawn = _words(key) if key else []
     if run is None or spawn is None or s.pool_size != _POOL:
         return None
-    return [*run, *[0] * (_POOL - len(run))] + spawn if spawn and len(run) < _POOL else run + spawn
+    padding = [0] * (_POOL - len(run)) if spawn else []  # (none when the run's entropy fills the pool)
+    return run + padding + spawn
 
 
 def _mix_entropy(entropy: np.ndarray) -> list[np.ndarray]:
