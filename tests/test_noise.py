@@ -66,3 +66,29 @@ def test_the_engines_seeding_is_numpys_pcg64_for_every_kind_of_seed_and_child():
         expected = np.array([state_of(s) for s in own], dtype=np.uint64)  # from np.random.PCG64(s).state
         assert np.array_equal(states_of(seeds, which), expected), which
     assert states_of([]).shape == (0, 4)
+
+
+def test_the_engines_draws_are_numpys():
+    """engine.random's ziggurat normals and doubles against numpy's Generator on PCG64, to the bit, over
+    400,000 normals (the ziggurat's wedges and tail included), and the state left as numpy's."""
+    from rfnoc.engine import _kernel
+
+    _kernel()  # numba's cache directory, before the engine's modules are compiled
+    from numba import njit
+
+    from rfnoc.engine import random
+
+    @njit
+    def normals(st, out):
+        for i in range(out.shape[0]):
+            out[i] = random.standard_normal(st)
+
+    seed = np.random.SeedSequence(42)
+    g = np.random.Generator(np.random.PCG64(seed))
+    st = np.array(random.state_of(seed), dtype=np.uint64)
+    out = np.empty(400_000)
+    normals(st, out)
+    assert np.array_equal(out, g.standard_normal(400_000))
+    assert [random.next_double(st) for _ in range(5)] == list(g.random(5))
+    s = g.bit_generator.state["state"]
+    assert st.tolist() == [s["state"] >> 64, s["state"] & (2**64 - 1), s["inc"] >> 64, s["inc"] & (2**64 - 1)]
