@@ -14,6 +14,7 @@ from scipy.stats import chi2, norm, truncnorm
 
 from rfnoc.core import consistency, pcrb
 from rfnoc.core.closed_loop import Estimator
+from rfnoc.core.kinematics import Robot, arc
 from rfnoc.core.sensing import Detection, detection_probability
 from rfnoc.engine import _kernel, simulate
 from rfnoc.scenario import override
@@ -139,6 +140,45 @@ def test_the_particle_filter_update_weights_by_the_readings_likelihood():
     assert ess == pytest.approx(1 / np.sum(w * w), rel=1e-9)
     S = np.mean(h * h) - np.mean(h) ** 2 + 0.04
     assert nis == pytest.approx((0.6 - h.mean()) ** 2 / S, rel=1e-9)
+
+
+def test_the_particle_filter_moves_its_particles_on_the_exact_arc():
+    """predict without wheel noise is kinematics.arc (numpy) to an ulp on every particle: near +-pi,
+    where the heading wraps, and on turns too sharp for the sinc series (there motion.arc: to the bit)."""
+    n = 4_000
+    rng = np.random.default_rng(5)
+    b = np.empty(pf.size(particles(n)))
+    b[: 2 * n] = rng.uniform(-8, 8, 2 * n)
+    b[2 * n : 3 * n] = np.concatenate([rng.uniform(-math.pi, math.pi, n - 4), [-math.pi, math.pi - 1e-12, 3.0, -3.1]])
+    x, y, th = b[:n].copy(), b[n : 2 * n].copy(), b[2 * n : 3 * n].copy()
+    robot = Robot(0.0825, 0.3, (100.0, 100.0))
+    st = np.array(K.random.state_of(np.random.SeedSequence(1)), dtype=np.uint64)
+    for uR, uL in ((3.0, 2.0), (-4.0, 4.5), (60.0, -20.0)):  # |w dt / 2|: 0.014, 0.12, 1.1 (sharp)
+        pf.predict(b, st, 0.0825, 0.3, uR, uL, 0.1, 0, 0.0, 0.0, 0.0, particles(n))
+        want = arc(robot, x, y, th, np.full(n, uR), np.full(n, uL), 0.1)
+        for got, ref in zip((b[:n], b[n : 2 * n], b[2 * n : 3 * n]), want, strict=True):
+            assert np.all(np.abs(got - ref) <= np.spacing(np.maximum(np.abs(ref), 8.0)))
+            assert uR != 60.0 or np.array_equal(got, ref)
+        assert np.all((-math.pi <= b[2 * n : 3 * n]) & (b[2 * n : 3 * n] < math.pi))
+        x, y, th = b[:n].copy(), b[n : 2 * n].copy(), b[2 * n : 3 * n].copy()
+
+
+def test_the_particle_filter_summary_is_the_weighted_mean_and_covariance():
+    """summary against numpy's weighted mean and covariance, a cloud straddling the heading's wrap."""
+    n = 3_000
+    rng = np.random.default_rng(8)
+    pose = rng.multivariate_normal([2.0, -1.0, math.pi - 0.05], np.diag([0.5, 0.2, 0.01]), n)
+    w = rng.uniform(0.1, 1.0, n)
+    b = np.empty(pf.size(particles(n)))
+    b[: 3 * n] = np.concatenate([pose[:, 0], pose[:, 1], np.mod(pose[:, 2] + math.pi, 2 * math.pi) - math.pi])
+    b[3 * n : 4 * n] = w / w.sum()
+    m = np.empty(9)
+    pf.summary(b, m)
+    mean = np.average(pose, axis=0, weights=w)
+    assert m[0] == pytest.approx(mean[0], abs=1e-13) and m[1] == pytest.approx(mean[1], abs=1e-13)
+    assert m[2] == pytest.approx(mean[2], abs=1e-13)  # (a fifth of the headings wrapped to -pi + ...)
+    assert np.mean(b[2 * n : 3 * n] < 0) > 0.2
+    np.testing.assert_allclose(covariance(m), np.cov(pose.T, aweights=w, bias=True), rtol=1e-11, atol=1e-15)
 
 
 @pytest.mark.parametrize("det", [Detection(), Detection("logistic", 0.3, 0.1), Detection("hard", 0.0, 0.2)])

@@ -18,9 +18,10 @@ import math
 
 import numpy as np
 
-from .. import detection, linalg, noise, random, sensing
+from ...core.kinematics import SERIES_BELOW, SINC_SERIES
+from .. import detection, linalg, noise, random, sensing, vector_math
 from ..jit import jit
-from ..motion import arc, wrap_angle
+from ..motion import PI, TWO_PI, arc, wrap_angle
 from ..sensing import Field
 
 
@@ -70,26 +71,22 @@ def _heading_mean(b: np.ndarray, n: int, weighted: bool) -> float:
 
 @jit
 def summary(b: np.ndarray, out: np.ndarray) -> None:
-    """The weighted mean (heading: see :func:`_heading_mean`) and covariance (heading residuals wrapped)."""
+    """The weighted mean and covariance, in one pass over the particles: the moments of their offsets
+    from the first particle (headings: residuals wrapped, as in :func:`_heading_mean`), E[d] and
+    E[d d'] - E[d] E[d]' (offsets within the cloud, so the difference loses no more than a few ulps)."""
     n = b.shape[0] // 8
-    mx = my = 0.0
-    for i in range(n):
-        mx += b[3 * n + i] * b[i]
-        my += b[3 * n + i] * b[n + i]
-    mt = _heading_mean(b, n, True)
-    p = np.zeros(6)
+    x0, y0, t0 = b[0], b[n], b[2 * n]
+    m0 = m1 = m2 = p0 = p1 = p2 = p3 = p4 = p5 = 0.0
     for i in range(n):
         w = b[3 * n + i]
-        d0, d1, d2 = b[i] - mx, b[n + i] - my, _near_wrap(b[2 * n + i] - mt)
-        p[0] += w * d0 * d0
-        p[1] += w * d0 * d1
-        p[2] += w * d0 * d2
-        p[3] += w * d1 * d1
-        p[4] += w * d1 * d2
-        p[5] += w * d2 * d2
-    out[0], out[1], out[2] = mx, my, mt
-    for e in range(6):
-        out[3 + e] = p[e]
+        d0, d1, d2 = b[i] - x0, b[n + i] - y0, _near_wrap(b[2 * n + i] - t0)
+        wd0, wd1, wd2 = w * d0, w * d1, w * d2
+        m0, m1, m2 = m0 + wd0, m1 + wd1, m2 + wd2
+        p0, p1, p2 = p0 + wd0 * d0, p1 + wd0 * d1, p2 + wd0 * d2
+        p3, p4, p5 = p3 + wd1 * d1, p4 + wd1 * d2, p5 + wd2 * d2
+    out[0], out[1], out[2] = x0 + m0, y0 + m1, wrap_angle(t0 + m2)
+    out[3], out[4], out[5] = p0 - m0 * m0, p1 - m0 * m1, p2 - m0 * m2
+    out[6], out[7], out[8] = p3 - m1 * m1, p4 - m1 * m2, p5 - m2 * m2
 
 
 @jit
@@ -99,83 +96,99 @@ def update(
 ):  # fmt: skip
     """Weight by the likelihood (module docstring), resample if needed; returns (NIS, ESS). The NIS
     is of the readings against the prior cloud's predicted readings: mean z_hat and covariance
-    S = Cov(h) + var I over the prior weights."""
+    S = Cov(h) + var I over the prior weights. Sensor by sensor over the particles (loops LLVM
+    vectorises), each particle's log-likelihood summed in the scratch in the same order as one by one."""
     negative, _, threshold, roughening = est
     n = b.shape[0] // 8
-    S = f.sx.shape[0]
-    zhat = np.zeros(count)
-    E2 = np.zeros((count, count))
-    h = np.empty(count)
-    logw = b[4 * n : 5 * n]
+    x, y, w, logw, ll = b[:n], b[n : 2 * n], b[3 * n : 4 * n], b[4 * n : 5 * n], b[7 * n : 8 * n]
+    h = np.empty((count, n))  # the particles' predicted readings
     half_w = 0.5 / z_var
+    ll[:] = 0.0
+    for a in range(count):
+        j = heard_ids[a]
+        sx, sy, zj = f.sx[j], f.sy[j], z[j] - z_mean
+        for i in range(n):
+            dx, dy = x[i] - sx, y[i] - sy
+            h[a, i] = sensing.mean(f, j, dx * dx + dy * dy)
+            nu = zj - h[a, i]
+            ll[i] -= half_w * nu * nu
+    if negative:
+        _add_heard_set(f, x, y, heard, ll)
     top = -np.inf
-    hard, range2, miss = sensing.hard_edge(f)  # P_d is 1 - miss within range2 or 0: four log factors
-    in_heard, out_heard = detection.log_heard(1.0 - miss), detection.log_heard(0.0)
-    in_unheard = detection.log_not_heard(1.0 - miss)
-    near = np.empty(S, dtype=np.int64)  # the sensors whose factor can differ from 1 for some particle
-    n_near = 0
-    if negative and hard:
-        x0, x1, y0, y1 = b[:n].min(), b[:n].max(), b[n : 2 * n].min(), b[n : 2 * n].max()
-        for j in range(S):
-            gx = max(x0 - f.sx[j], 0.0, f.sx[j] - x1)  # the cloud's bounding box to the sensor
-            gy = max(y0 - f.sy[j], 0.0, f.sy[j] - y1)
-            if heard[j] or gx * gx + gy * gy <= range2:
-                near[n_near] = j
-                n_near += 1
     for i in range(n):
-        px, py, w = b[i], b[n + i], b[3 * n + i]
-        ll = 0.0
-        for a in range(count):
-            j = heard_ids[a]
-            dx, dy = px - f.sx[j], py - f.sy[j]
-            h[a] = sensing.mean(f, j, dx * dx + dy * dy)
-            nu = z[j] - z_mean - h[a]
-            ll -= half_w * nu * nu
-            zhat[a] += w * h[a]
-            for c in range(a + 1):
-                E2[a, c] += w * h[a] * h[c]
-        if negative and hard:
-            for a in range(n_near):
-                j = near[a]
-                dx, dy = px - f.sx[j], py - f.sy[j]
-                if dx * dx + dy * dy <= range2:
-                    ll += in_heard if heard[j] else in_unheard
-                elif heard[j]:
-                    ll += out_heard  # (not heard and out of range: log 1)
-        elif negative:
-            for j in range(S):
-                dx, dy = px - f.sx[j], py - f.sy[j]
-                ll += sensing.log_heard_state(f, j, dx * dx + dy * dy, heard[j])
-        logw[i] += ll
-        if logw[i] > top:
-            top = logw[i]
-    nis = np.nan
-    if count > 0:
-        for a in range(count):
-            for c in range(a + 1):
-                E2[a, c] -= zhat[a] * zhat[c]
-            E2[a, a] += z_var
-        if linalg.cholesky(E2, count):
-            nu = np.empty(count)
-            for a in range(count):
-                nu[a] = z[heard_ids[a]] - z_mean - zhat[a]
-            linalg.forward_solve(E2, nu, count)
-            nis = 0.0
-            for a in range(count):
-                nis += nu[a] * nu[a]
+        logw[i] += ll[i]
+        top = max(top, logw[i])
+    nis = _nis(h, w, z, heard_ids, count, z_mean, z_var) if count > 0 else np.nan
+    for i in range(n):  # (the sum apart: a loop that sums in order is not vectorised)
+        w[i] = vector_math.exp_nonpositive(logw[i] - top)
     total = 0.0
     for i in range(n):
-        b[3 * n + i] = math.exp(logw[i] - top)
-        total += b[3 * n + i]
+        total += w[i]
     sq, shift = 0.0, top + math.log(total)
     for i in range(n):
-        b[3 * n + i] /= total
-        sq += b[3 * n + i] * b[3 * n + i]
+        w[i] /= total
+        sq += w[i] * w[i]
         logw[i] -= shift  # normalised as the weights are
     ess = 1.0 / sq
     if ess < threshold * n:
         resample(b, st, n, roughening)
     return nis, ess
+
+
+@jit
+def _add_heard_set(f: Field, x: np.ndarray, y: np.ndarray, heard: np.ndarray, ll: np.ndarray) -> None:
+    """Add every particle's log-likelihood of the heard set to ``ll``. With a hard edge, P_d is 1 - miss
+    within range and 0 beyond: four constants, and only the sensors near the cloud's bounding box (or
+    heard) can give a factor other than 1."""
+    n, S = x.shape[0], f.sx.shape[0]
+    hard, range2, miss = sensing.hard_edge(f)
+    if not hard:
+        for j in range(S):
+            for i in range(n):
+                dx, dy = x[i] - f.sx[j], y[i] - f.sy[j]
+                ll[i] += sensing.log_heard_state(f, j, dx * dx + dy * dy, heard[j])
+        return
+    in_heard, out_heard = detection.log_heard(1.0 - miss), detection.log_heard(0.0)
+    in_unheard = detection.log_not_heard(1.0 - miss)
+    x0, x1, y0, y1 = x.min(), x.max(), y.min(), y.max()
+    for j in range(S):
+        gx = max(x0 - f.sx[j], 0.0, f.sx[j] - x1)  # the cloud's bounding box to the sensor
+        gy = max(y0 - f.sy[j], 0.0, f.sy[j] - y1)
+        if not heard[j] and gx * gx + gy * gy > range2:
+            continue
+        inside, outside = (in_heard, out_heard) if heard[j] else (in_unheard, 0.0)
+        sx, sy = f.sx[j], f.sy[j]
+        for i in range(n):
+            dx, dy = x[i] - sx, y[i] - sy
+            ll[i] += inside if dx * dx + dy * dy <= range2 else outside
+
+
+@jit
+def _nis(h: np.ndarray, w: np.ndarray, z: np.ndarray, heard_ids: np.ndarray, count: int, z_mean: float,
+         z_var: float) -> float:  # fmt: skip
+    """The readings' NIS against the cloud's predicted readings h (weights w): z_hat = sum w h,
+    S = sum w h h' - z_hat z_hat' + var I; NaN if S is not positive definite."""
+    hw = h * w
+    zhat = np.empty(count)
+    E2 = np.zeros((count, count))  # (the lower triangle)
+    for a in range(count):
+        zhat[a] = linalg.dot(w, h[a])
+        for c in range(a + 1):
+            E2[a, c] = linalg.dot(hw[a], h[c])
+    for a in range(count):
+        for c in range(a + 1):
+            E2[a, c] -= zhat[a] * zhat[c]
+        E2[a, a] += z_var
+    if not linalg.cholesky(E2, count):
+        return np.nan
+    nu = np.empty(count)
+    for a in range(count):
+        nu[a] = z[heard_ids[a]] - z_mean - zhat[a]
+    linalg.forward_solve(E2, nu, count)
+    nis = 0.0
+    for a in range(count):
+        nis += nu[a] * nu[a]
+    return nis
 
 
 @jit
@@ -215,8 +228,35 @@ def resample(b: np.ndarray, st: np.ndarray, n: int, roughening: float) -> None:
 @jit
 def predict(b: np.ndarray, st: np.ndarray, r: float, l: float, uR: float, uL: float, dt: float,  # noqa: E741
             a_kind: int, a_mean: float, a_scale: float, q: float, est) -> None:  # fmt: skip
-    """Move every particle with its own wheel-noise draw added to the commanded input."""
+    """Move every particle with its own wheel-noise draw added to the commanded input: the draws first,
+    in the stream's order, into the scratch; then the arcs (motion.arc's arithmetic, the sine and cosine
+    from vector_math) in a loop without calls or branches, which LLVM vectorises. A particle that turns
+    too sharply for the sinc series, or lands more than a turn out of [-pi, pi), keeps its pose there and
+    moves by motion.arc after."""
     n = b.shape[0] // 8
+    x, y, th, xi_R, xi_L = b[:n], b[n : 2 * n], b[2 * n : 3 * n], b[5 * n : 6 * n], b[6 * n : 7 * n]
     for i in range(n):
-        xiR, xiL = noise.actuator(st, a_kind, a_mean, a_scale)
-        b[i], b[n + i], b[2 * n + i] = arc(r, l, b[i], b[n + i], b[2 * n + i], uR + xiR, uL + xiL, dt)
+        xi_R[i], xi_L[i] = noise.actuator(st, a_kind, a_mean, a_scale)
+    c1, c2, c3, c4, c5, c6, c7 = SINC_SERIES
+    any_slow = False
+    for i in range(n):
+        wR, wL = uR + xi_R[i], uL + xi_L[i]
+        v, w = 0.5 * r * (wR + wL), (r / l) * (wR - wL)
+        half = 0.5 * w * dt
+        x2 = half * half
+        step = v * dt * (1.0 + x2 * (c1 + x2 * (c2 + x2 * (c3 + x2 * (c4 + x2 * (c5 + x2 * (c6 + x2 * c7)))))))
+        sn, cs = vector_math.sincos(th[i] + half)
+        turned = th[i] + w * dt + PI  # wrap_angle: numpy's mod, for a value within a turn of [0, 2 pi)
+        slow = not (abs(half) < SERIES_BELOW and -TWO_PI <= turned < 2.0 * TWO_PI)
+        turned = turned - TWO_PI if turned >= TWO_PI else (turned + TWO_PI if turned < 0.0 else turned)
+        x[i] = x[i] if slow else x[i] + step * cs
+        y[i] = y[i] if slow else y[i] + step * sn
+        th[i] = th[i] if slow else turned - PI
+        any_slow |= slow
+    if any_slow:
+        for i in range(n):
+            wR, wL = uR + xi_R[i], uL + xi_L[i]
+            half = 0.5 * ((r / l) * (wR - wL)) * dt
+            turned = th[i] + (r / l) * (wR - wL) * dt + PI
+            if not (abs(half) < SERIES_BELOW and -TWO_PI <= turned < 2.0 * TWO_PI):
+                x[i], y[i], th[i] = arc(r, l, x[i], y[i], th[i], wR, wL, dt)
