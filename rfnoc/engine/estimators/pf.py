@@ -1,7 +1,9 @@
 """The particle filter, compiled: a bootstrap (sampling importance resampling) filter on one run.
 
 State ``b[8 n]`` for n particles: x[n], y[n], theta[n], weights[n], their logarithms[n] (carried, so
-that an update takes no logarithm per particle), then room for 3 n to resample into. Particles
+that an update takes no logarithm per particle), then 3 n of scratch (the wheel noise of a predict, the
+log-likelihood of an update, the resampled cloud). Each step is a few loops over the particles that
+LLVM vectorises (no calls in them: :mod:`rfnoc.engine.vector_math` for the sine, cosine and exponential). Particles
 start from N(q_hat(0), P(0)); predict moves each one on the exact arc (to an ulp) with its
 own draw of the wheel noise (the scenario's actuator model); update weights them by the readings'
 likelihood, N(z_j; rho(d_j), var) over the heard sensors, and with negative information also by
