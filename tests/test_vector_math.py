@@ -1,5 +1,5 @@
-"""The particle filter's sine, cosine and exponential (rfnoc.engine.vector_math) against numpy's:
-within 1 ulp everywhere the filter takes them, equal to them for most arguments, and vectorised; and
+"""The engine's sine, cosine, exponential and logarithm (rfnoc.engine.vector_math) against numpy's:
+within 1 ulp everywhere the engine takes them, equal to them for most arguments, and vectorised; and
 its dot product (rfnoc.engine.linalg.dot) against its order of summation."""
 
 import math
@@ -63,11 +63,33 @@ def test_the_exponential_is_within_an_ulp_of_numpy_and_zero_below_its_floor():
     assert out[0] == 0.0 and np.isnan(out[1]) and out[2] == 0.0
 
 
-@pytest.mark.parametrize("loop", [_sincos, _exp])
+@njit(error_model="numpy")
+def _log(a, out):
+    for i in range(a.shape[0]):
+        out[i] = vector_math.log(a[i])
+
+
+def test_the_logarithm_is_within_an_ulp_of_numpy_with_its_edge_cases():
+    rng = np.random.default_rng(4)
+    x = np.concatenate([rng.uniform(0.01, 2000.0, 200_000), np.exp(rng.uniform(-700, 700, 50_000)),
+                        1.0 + rng.uniform(-1e-6, 1e-6, 5_000), [0.5, 1.0, 2.0, math.sqrt(2.0), 0.7071067811865476],
+                        [1e-300, 2.2250738585072014e-308, 1e-310, 5e-324, 1.7976931348623157e308]])  # fmt: skip
+    out = np.empty_like(x)
+    _log(x, out)
+    want = np.log(x)
+    nonzero = want != 0
+    assert ulps(out[nonzero], want[nonzero]).max() <= 1 and np.all(out[~nonzero] == 0.0)
+    assert np.mean(out == want) > 0.95
+    edges = np.array([0.0, -0.0, -1.0, np.nan, np.inf])
+    _log(edges, out[:5])
+    assert out[0] == out[1] == -np.inf and np.isnan(out[2]) and np.isnan(out[3]) and out[4] == np.inf
+
+
+@pytest.mark.parametrize("loop", [_sincos, _exp, _log])
 def test_the_loops_that_call_them_are_vectorised(loop):
     """What they are for: a loop over them compiles to packed multiplies (two or more doubles at once)."""
     outs = (np.empty(64), np.empty(64)) if loop is _sincos else (np.empty(64),)
-    loop(np.full(64, -0.5), *outs)
+    loop(np.full(64, 0.5), *outs)
     assert re.search(r"\bv?mulpd\b", loop.inspect_asm(loop.signatures[0]))
 
 

@@ -68,11 +68,11 @@ def _lane_sums(typingctx, u, v):
 
 
 @step
-def dot(u: np.ndarray, v: np.ndarray) -> float:
+def dot(u, v):  # (no annotations: mypy takes an intrinsic's typing function for its signature)
     """sum u_i v_i (equal lengths, contiguous) in four lanes, element i in lane i mod 4 (the last n mod 4
     in lane 0), then (s_0 + s_1) + (s_2 + s_3): a fixed order, so the same on every machine (BLAS's is
     its processor kernel's), and four times as fast as a sum in order, which waits on each addition."""
-    s0, s1, s2, s3 = _lane_sums(u, v)  # type: ignore[call-arg,var-annotated]  # (numba passes the typing context)
+    s0, s1, s2, s3 = _lane_sums(u, v)
     for i in range(u.shape[0] - u.shape[0] % 4, u.shape[0]):
         s0 += u[i] * v[i]
     return (s0 + s1) + (s2 + s3)

@@ -3,8 +3,9 @@ RSS of sensor j at horizontal squared distance d2, rss + offset_j - 5 n log10((d
 (dBm), the slope factor c of its gradient, d mean / d(x, y) = c (dx, dy) = -10 n / (ln 10 D^2)
 (dx, dy), and the probability that its packet is heard, (1 - loss) Phi((mean - sensitivity) / std).
 The formulas of :class:`rfnoc.core.sensing.PathLoss`; the mean is computed as level_j - a ln D^2
-(a = 5 n / ln 10, level_j = rss + offset_j + a ln d0^2), one natural logarithm: glibc's log10 is a
-log and more, and the radio takes one per sensor in reach per step.
+(a = 5 n / ln 10, level_j = rss + offset_j + a ln d0^2), one natural logarithm (glibc's log10 is a
+log and more), :func:`rfnoc.engine.vector_math.log`, so that the loops over the sensors in reach and
+over a particle filter's particles vectorise.
 
 A sensing model is one file behind the seam of :mod:`.sensing` (its questions are documented there).
 Its draws (the run's radio stream): the unknown offsets once, then per sample and sensor within
@@ -19,7 +20,7 @@ from typing import NamedTuple
 import numpy as np
 
 from ..core.sensing import PathLoss, Sensing
-from . import detection, random
+from . import detection, random, vector_math
 from .fisher import information_terms
 from .jit import inlined, inlined_step, jit, step
 
@@ -96,7 +97,7 @@ def field(sx, sy, range_, peak, params):
 
 @step
 def mean(f, j, d2):
-    return f.level[j] - f.a * math.log(d2 + f.h2[j])
+    return f.level[j] - f.a * vector_math.log(d2 + f.h2[j])
 
 
 @step
