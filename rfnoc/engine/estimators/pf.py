@@ -256,9 +256,9 @@ def predict(b: np.ndarray, st: np.ndarray, r: float, l: float, uR: float, uL: fl
         th[i] = th[i] if slow else turned - PI
         any_slow |= slow
     if any_slow:
-        for i in range(n):
+        for i in range(n):  # (the same test, on the same numbers)
             wR, wL = uR + xi_R[i], uL + xi_L[i]
-            half = 0.5 * ((r / l) * (wR - wL)) * dt
-            turned = th[i] + (r / l) * (wR - wL) * dt + PI
+            w = (r / l) * (wR - wL)
+            half, turned = 0.5 * w * dt, th[i] + w * dt + PI
             if not (abs(half) < SERIES_BELOW and -TWO_PI <= turned < 2.0 * TWO_PI):
                 x[i], y[i], th[i] = arc(r, l, x[i], y[i], th[i], wR, wL, dt)
