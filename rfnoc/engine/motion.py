@@ -40,6 +40,12 @@ def sinc_series(half: float) -> float:
     """sin(half) / half (kinematics._sinc: its Taylor series below SERIES_BELOW, no call to sin)."""
     if not abs(half) < SERIES_BELOW:
         return sinc_of(half)
+    return sinc_polynomial(half)
+
+
+@step
+def sinc_polynomial(half: float) -> float:
+    """The Taylor series of sin(half) / half, for |half| < SERIES_BELOW (no branch: loops over it vectorise)."""
     c1, c2, c3, c4, c5, c6, c7 = SINC_SERIES
     x2 = half * half
     return 1.0 + x2 * (c1 + x2 * (c2 + x2 * (c3 + x2 * (c4 + x2 * (c5 + x2 * (c6 + x2 * c7))))))

@@ -20,10 +20,10 @@ import math
 
 import numpy as np
 
-from ...core.kinematics import SERIES_BELOW, SINC_SERIES
+from ...core.kinematics import SERIES_BELOW
 from .. import detection, linalg, noise, random, sensing, vector_math
 from ..jit import jit
-from ..motion import PI, TWO_PI, arc, wrap_angle
+from ..motion import PI, TWO_PI, arc, sinc_polynomial, wrap_angle
 from ..sensing import Field
 
 
@@ -62,12 +62,12 @@ def _near_wrap(d: float) -> float:
 
 
 @jit
-def _heading_mean(b: np.ndarray, n: int, weighted: bool) -> float:
-    """The (weighted) mean of the headings' residuals about the first particle's, added to it and wrapped:
-    the mean on the circle for any cloud narrower than a half turn, without a sine per particle."""
+def _heading_mean(b: np.ndarray, n: int) -> float:
+    """The mean of the headings' residuals about the first particle's, added to it and wrapped: the mean
+    on the circle for any cloud narrower than a half turn, without a sine per particle."""
     ref, s = b[2 * n], 0.0
     for i in range(n):
-        s += (b[3 * n + i] if weighted else 1.0 / n) * _near_wrap(b[2 * n + i] - ref)
+        s += (1.0 / n) * _near_wrap(b[2 * n + i] - ref)
     return wrap_angle(ref + s)
 
 
@@ -198,7 +198,7 @@ def resample(b: np.ndarray, st: np.ndarray, n: int, roughening: float) -> None:
     """Systematic resampling into the scratch half, copied back with equal weights; then roughening,
     with the spread E of the cloud before resampling (so a cloud resampled onto one particle is still
     jittered, and its covariance stays positive definite)."""
-    mt = _heading_mean(b, n, False)
+    mt = _heading_mean(b, n)
     lo = np.full(3, np.inf)
     hi = np.full(3, -np.inf)
     for m in range(n):
@@ -239,14 +239,12 @@ def predict(b: np.ndarray, st: np.ndarray, r: float, l: float, uR: float, uL: fl
     x, y, th, xi_R, xi_L = b[:n], b[n : 2 * n], b[2 * n : 3 * n], b[5 * n : 6 * n], b[6 * n : 7 * n]
     for i in range(n):
         xi_R[i], xi_L[i] = noise.actuator(st, a_kind, a_mean, a_scale)
-    c1, c2, c3, c4, c5, c6, c7 = SINC_SERIES
     any_slow = False
     for i in range(n):
         wR, wL = uR + xi_R[i], uL + xi_L[i]
         v, w = 0.5 * r * (wR + wL), (r / l) * (wR - wL)
         half = 0.5 * w * dt
-        x2 = half * half
-        step = v * dt * (1.0 + x2 * (c1 + x2 * (c2 + x2 * (c3 + x2 * (c4 + x2 * (c5 + x2 * (c6 + x2 * c7)))))))
+        step = v * dt * sinc_polynomial(half)
         sn, cs = vector_math.sincos(th[i] + half)
         turned = th[i] + w * dt + PI  # wrap_angle: numpy's mod, for a value within a turn of [0, 2 pi)
         slow = not (abs(half) < SERIES_BELOW and -TWO_PI <= turned < 2.0 * TWO_PI)
