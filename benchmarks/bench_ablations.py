@@ -4,7 +4,7 @@
 
 1. One sweep per ablation on the paper scenario at 4, 3, 2 m, each reported against the paper's
    setting, paired by repetition:
-   ``rfnoc sweep configs/paper.yaml --range 2,3,4 --seeds 200 --set controller.feedback=estimate,truth,none``
+   ``rfnoc sweep paper --range 2,3,4 --seeds 200 --set controller.feedback=estimate,truth,none``
    then ``rfnoc report DIR --baseline controller.feedback=estimate`` (and the same for controller.gain
    and controller.law).
 2. The standard question: range x controller.feedback x estimator.kind, reported against
@@ -24,7 +24,7 @@ import tempfile
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-PAPER = ROOT / "configs" / "paper.yaml"
+PAPER = ROOT / "rfnoc" / "scenarios" / "paper.yaml"
 RFNOC = str(Path(sys.executable).parent / "rfnoc")
 ABLATIONS = {
     "controller.feedback": ("estimate", ["truth", "none"]),

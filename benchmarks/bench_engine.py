@@ -7,7 +7,7 @@ processes with their own empty cache directories, as a new user meets it; "now" 
 tree. Prints one table: a row per measurement, a column per tree, and each tree's ratio to the first.
 Not a test: run it by hand on an otherwise idle machine and read the table.
 
-Rows (``--only``): first_run (``rfnoc run configs/paper.yaml``, empty cache, compile included),
+Rows (``--only``): first_run (``rfnoc run paper``, empty cache, compile included),
 more_kinds (then the UKF's, the PF's and dead reckoning's first run, where the tree has them),
 warm_run, version (``rfnoc --version``; floor: ``import typer``), engine (EKF, paper scenario,
 metrics only, 1,000 runs on one core), pf (1,000 particles), radio (log-distance against the
@@ -96,18 +96,24 @@ class Tree:
         self.env.pop("NUMBA_CACHE_DIR", None)
         self.out = tempfile.mkdtemp(prefix="rfnoc-bench-out-")
 
+    def scenario(self, name: str) -> str:
+        """A shipped scenario's file in this tree (configs/ before they were package data)."""
+        shipped = self.path / "rfnoc" / "scenarios" / name
+        return str(shipped if shipped.exists() else self.path / "configs" / name)
+
     def rfnoc(self, *args: str) -> float:
         return seconds([sys.executable, "-m", "rfnoc", *args], self.env, self.path)
 
     def run(self, *extra: str) -> float:
-        return self.rfnoc("run", str(self.path / "configs" / "paper.yaml"), "--out", self.out, "--force", *extra)
+        return self.rfnoc("run", self.scenario("paper.yaml"), "--out", self.out, "--force", *extra)
 
     def has(self, kind: str) -> bool:
-        return f'"{kind}"' in (self.path / "rfnoc" / "scenario.py").read_text()
+        schema = self.path / "rfnoc" / "scenario" / "schema.py"
+        return f'"{kind}"' in (schema if schema.exists() else self.path / "rfnoc" / "scenario.py").read_text()
 
     def throughput(self, runs: int, *overrides: str, config: str = "paper.yaml") -> float | None:
         """Runs/s of the engine alone on one core (None: the tree cannot run it)."""
-        script = [sys.executable, "-c", THROUGHPUT, str(self.path / "configs" / config), str(runs), *overrides]
+        script = [sys.executable, "-c", THROUGHPUT, self.scenario(config), str(runs), *overrides]
         env = {**self.env, "NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"}
         done = subprocess.run(script, capture_output=True, text=True, env=env, cwd=self.path)
         return float(done.stdout.split()[-1]) if done.returncode == 0 else None
@@ -142,7 +148,7 @@ def measure(tree: Tree, rows: tuple[str, ...], quick: bool) -> dict[str, float |
         got["engine, log-distance radio (runs/s)"] = tree.throughput(200 if quick else 1000, config="radio.yaml")
     if "sweep" in rows:
         seeds = 2000 if quick else 10000
-        cmd = ["sweep", str(tree.path / "configs" / "paper.yaml"), "--range", "4", "--seeds", str(seeds),
+        cmd = ["sweep", tree.scenario("paper.yaml"), "--range", "4", "--seeds", str(seeds),
                "--workers", "2", "--logs", "none"]  # fmt: skip
         tree.rfnoc(*cmd, "--out", tempfile.mkdtemp() + "/s")  # compiled, planned once
         got[f"sweep {seeds} seeds, 2 workers (runs/s)"] = seeds / min(

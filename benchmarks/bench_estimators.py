@@ -2,7 +2,7 @@
 
     python benchmarks/bench_estimators.py [--seeds 200] [--workers 2]
 
-1. ``rfnoc sweep configs/paper.yaml --range 2,3,4 --set estimator.kind=ekf,ukf,pf
+1. ``rfnoc sweep paper --range 2,3,4 --set estimator.kind=ekf,ukf,pf
    --set estimator.negative_information=false,true --seeds 200``: diverged share, median run RMSE
    (position), the readings-only PCRB, consistency; and the bound figure for the README. Then the
    same for dead reckoning (``estimator.kind=dead_reckoning``), the baseline without the radio.
@@ -23,7 +23,7 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-PAPER = ROOT / "configs" / "paper.yaml"
+PAPER = ROOT / "rfnoc" / "scenarios" / "paper.yaml"
 RFNOC = str(Path(sys.executable).parent / "rfnoc")
 
 
@@ -59,7 +59,7 @@ def main() -> None:
         "estimator.negative_information=false,true",
     ]
     sweep(tmp / "grid", a.seeds, a.workers, *grid)
-    print(f"## {' '.join(['rfnoc sweep configs/paper.yaml', *grid, '--seeds', str(a.seeds)])}")
+    print(f"## {' '.join(['rfnoc sweep paper', *grid, '--seeds', str(a.seeds)])}")
     print("| d̄ | estimator | negative information | diverged | failed | median run RMSE (m) | PCRB (m) "
           "| NEES avg in band | NIS per dof |")  # fmt: skip
     print("|---|---|---|---|---|---|---|---|---|")
@@ -106,7 +106,7 @@ def in_process(runs: int = 100) -> None:
     """Per run-step in this process, the compiled engine alone (best of 3), paper scenario at 2 and 4 m."""
     import numpy as np
 
-    from rfnoc.core.closed_loop import Estimator
+    from rfnoc.core.model import Estimator
     from rfnoc.engine import simulate
     from rfnoc.experiment import prepare
     from rfnoc.scenario import load_scenario, override

@@ -37,7 +37,7 @@ def main() -> None:
     ap.add_argument("--runs", type=int, default=1000)
     ap.add_argument("--repeat", type=int, default=5)
     a = ap.parse_args()
-    base = rfnoc.load(ROOT / "configs" / "paper.yaml")
+    base = rfnoc.load(ROOT / "rfnoc" / "scenarios" / "paper.yaml")
     seeds = [np.random.SeedSequence([1, r]) for r in range(a.runs)]
     prepared = {name: prepare(base.override(changes) if changes else base) for name, changes in VARIANTS.items()}
     for p in prepared.values():

@@ -1,6 +1,6 @@
 """Time `rfnoc run` on a scenario: the whole command in fresh processes, and each stage in-process.
 
-    python benchmarks/bench_run.py [configs/paper.yaml] [--repeat 5]
+    python benchmarks/bench_run.py [paper] [--repeat 5]
 
 Not a test: run it by hand and read the table. Times are wall seconds, median of repeats.
 """
@@ -28,7 +28,7 @@ def median_time(fn, repeat: int) -> float:
 
 def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("scenario", nargs="?", default="configs/paper.yaml")
+    ap.add_argument("scenario", nargs="?", default="paper")
     ap.add_argument("--repeat", type=int, default=5)
     args = ap.parse_args()
     out = Path(tempfile.mkdtemp())

@@ -27,7 +27,7 @@ from rfnoc.experiment import prepare
 from rfnoc.scenario import load_scenario, validate_data
 
 ROOT = Path(__file__).resolve().parent.parent
-PAPER = ROOT / "configs" / "paper.yaml"
+PAPER = ROOT / "rfnoc" / "scenarios" / "paper.yaml"
 
 
 def best_of(fn, repeat: int) -> float:

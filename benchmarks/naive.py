@@ -12,8 +12,8 @@ from __future__ import annotations
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from rfnoc.core.closed_loop import EstimatorStart, Model
 from rfnoc.core.kinematics import body_rates, continuous_jacobians, motion, motion_jacobians, wrap_angle
+from rfnoc.core.model import EstimatorStart, Model
 from rfnoc.core.nominal import Nominal
 
 

@@ -16,7 +16,7 @@ seeds = int(os.environ.get("RFNOC_EXAMPLE_SEEDS", "50"))
 out = Path(os.environ.get("RFNOC_EXAMPLE_OUT", "runs/example"))
 
 # The paper's scenario, with a noisier radio: a re-validated variant (a bad field is a clear error).
-scenario = rfnoc.load(Path(__file__).parent.parent / "configs" / "paper.yaml", {"noise.measurement.std": 0.25})
+scenario = rfnoc.load("paper", {"noise.measurement.std": 0.25})
 
 # Two fields swept, every repetition drawing the same noise at every point (paired comparisons).
 sweep = rfnoc.sweep(

@@ -17,22 +17,22 @@ sensing model to RSS measurements, ``rfnoc.export(log)`` writes a run as CSV;
 
 from __future__ import annotations
 
-__version__ = "0.1.0"
+from .version import __version__
 
 TYPE_CHECKING = False  # not typing's: importing typing would be most of `import rfnoc` (and of Ctrl-C's window)
 if TYPE_CHECKING:
     from typing import Any
 
     from .api import Sweep, calibrate, export, load, open_sweep, read_log, replay, run, sweep  # noqa: F401
+    from .errors import ScenarioError, SweepError  # noqa: F401
     from .experiment import RunResult  # noqa: F401
-    from .scenario import Scenario, ScenarioError  # noqa: F401
-    from .sweeps import SweepError  # noqa: F401
+    from .scenario import Scenario  # noqa: F401
 
 # Loaded on first use, so that `import rfnoc` stays cheap and has no side effects.
 _EXPORTS = {
     "load": "api", "run": "api", "read_log": "api", "replay": "api", "sweep": "api", "open_sweep": "api",
-    "Sweep": "api", "calibrate": "api", "export": "api",
-    "RunResult": "experiment", "Scenario": "scenario", "ScenarioError": "scenario", "SweepError": "sweeps",
+    "Sweep": "api", "calibrate": "api", "export": "api", "report": "api", "scenarios": "api", "init": "api",
+    "RunResult": "experiment", "Scenario": "scenario", "ScenarioError": "errors", "SweepError": "errors",
 }  # fmt: skip
 __all__ = ["__version__", *_EXPORTS]
 

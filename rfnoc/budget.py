@@ -10,6 +10,8 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass
 
+from .errors import TooLarge
+
 # Measured on the README's machine (paper scenario, 25 sensors, bench_speed.py); rough on purpose.
 ENGINE_RUN_STEP_S = 0.2e-6  # s per run-step of the compiled engine, plus ...
 ENGINE_SENSOR_STEP_S = 0.003e-6  # ... s per sensor of a run-step (measured 0.28 us at 25 sensors)
@@ -59,14 +61,6 @@ class Estimate:
 
     def text(self) -> str:
         return f"{self.what}: about {_bytes(self.memory)} and {_duration(self.seconds)}"
-
-
-class TooLarge(ValueError):
-    """Work whose estimate exceeds the limits; the caller may run it anyway if asked to."""
-
-    def __init__(self, estimate: Estimate, why: str):
-        self.estimate = estimate
-        super().__init__(f"{estimate.text()}, {why}")
 
 
 def check(estimate: Estimate, max_memory: float | None = None, max_seconds: float = MAX_SECONDS) -> None:

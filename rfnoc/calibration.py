@@ -11,9 +11,10 @@ from typing import Any, Literal
 import numpy as np
 import yaml
 
-from .core.calibration import CalibrationError, LogDistanceFit, QuarticFit, fit_log_distance, fit_quartic
+from .core.calibration import LogDistanceFit, QuarticFit, fit_log_distance, fit_quartic
+from .errors import CalibrationError, CsvError
 from .files import write_file
-from .recordings import CsvError, Sensors, prefix_of, read_measurements, read_sensors, to_unit
+from .recordings import Sensors, prefix_of, read_measurements, read_sensors, to_unit
 
 
 @dataclass(frozen=True)

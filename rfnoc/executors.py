@@ -22,8 +22,6 @@ from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-import rfnoc
-
 if TYPE_CHECKING:  # imported where used, so that the command line can start the workers before it loads them
     from .sweeps import Chunk
 
@@ -82,6 +80,8 @@ def _die_with(pid: int) -> None:
     os.kill(os.getpid(), signal.SIGKILL)
 
 
+PACKAGE = Path(__file__).resolve().parent  # the rfnoc this process imported
+
 # Run in a worker before any chunk: says where it imports rfnoc from, or raises the real reason it cannot.
 _PROBE = (
     "import os, rfnoc.sweeps, rfnoc.executors\n"
@@ -99,7 +99,7 @@ def _worker_environment() -> Iterator[None]:
     first. This process's environment is restored afterwards."""
     names = (*BLAS_THREADS, "PYTHONSAFEPATH", "PYTHONPATH")
     saved = {n: os.environ.get(n) for n in names}
-    here = str(Path(rfnoc.__file__).resolve().parent.parent)
+    here = str(PACKAGE.parent)
     installed = {os.path.realpath(d) for d in [*site.getsitepackages(), site.getusersitepackages()]}
     first = [] if here in installed else [here]  # an installed copy is found there anyway, after the stdlib
     path = os.pathsep.join([*first, *([saved["PYTHONPATH"]] if saved["PYTHONPATH"] else [])])
@@ -203,7 +203,7 @@ def run_local(chunks: Iterable[Chunk], on_done: OnDone, workers: int) -> None:
 
 def _probe(pool: ProcessPoolExecutor) -> None:
     try:
-        pool.submit(exec, _PROBE.format(expected=os.path.realpath(rfnoc.__file__))).result()
+        pool.submit(exec, _PROBE.format(expected=str(PACKAGE / "__init__.py"))).result()
     except BrokenProcessPool:
         raise RuntimeError(f"the worker processes cannot start: {_death(pool)}") from None
     except Exception as e:

@@ -10,7 +10,6 @@ a directory, a FIFO, a socket, a dangling symlink or a symlink loop is refused, 
 
 from __future__ import annotations
 
-import errno
 import os
 import secrets
 import stat
@@ -19,21 +18,7 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import BinaryIO
 
-
-class FileExists(FileExistsError):
-    """The target exists and overwriting it (``force``) was not asked for."""
-
-
-class UnsafeTarget(ValueError):
-    """The target is not a regular file (nor a symlink to one): rfnoc never replaces it."""
-
-
-class DiskFull(Exception):
-    """The disk filled while rfnoc wrote; what was written before is kept consistent."""
-
-
-def disk_full(e: OSError) -> bool:
-    return e.errno in (errno.ENOSPC, errno.EDQUOT)
+from .errors import DiskFull, FileExists, UnsafeTarget, disk_full
 
 
 def raise_if_disk_full(e: OSError, what: str) -> None:

@@ -1,8 +1,9 @@
 """A disk cache of solved plans (nominal and Riccati gains), so repeated runs skip the solve.
 
 The plan depends only on robot, time, trajectory, nominal and controller; the key is a
-digest of those fields, rfnoc's version and the source of the modules that compute it,
-so editing the code never reuses a stale plan. Entries are written atomically; one that
+digest of those fields, the versions of rfnoc, numpy and scipy and the source of the modules
+that compute it (the scenario's conversion among them), so editing the code or upgrading the
+solver never reuses a stale plan. Entries are written atomically; one that
 cannot be read is recomputed, never trusted. ``RFNOC_CACHE_DIR`` moves the cache
 (default ``~/.cache/rfnoc``); set it to an empty string to switch the cache off.
 """
@@ -12,35 +13,32 @@ from __future__ import annotations
 import functools
 import hashlib
 import json
-import os
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from . import __version__
 from .core import kinematics, nominal, riccati, trajectories
-from .core.closed_loop import Plan
+from .core.model import Plan
 from .core.nominal import Nominal
 from .core.riccati import Gains
 from .files import atomic_path
-from .scenario import Scenario
+from .paths import cache_dir
+from .scenario import Scenario, convert
+from .version import __version__
 
 PLAN_FIELDS = ("time", "robot", "trajectory", "nominal", "controller")
 _ARRAYS = ("t", "desired", "pose", "u", "P", "C")
 
 
-def cache_dir() -> Path | None:
-    value = os.environ.get("RFNOC_CACHE_DIR")
-    if value is None:
-        return Path.home() / ".cache" / "rfnoc"
-    return Path(value) if value else None
-
-
 @functools.cache
 def _source_digest() -> str:
-    h = hashlib.sha256(__version__.encode())
-    for module in (kinematics, nominal, riccati, trajectories):
+    """rfnoc's version, the versions of the libraries that solve the plan, and the source of the modules
+    that compute it from a scenario (the scenario's conversion among them)."""
+    import scipy
+
+    h = hashlib.sha256(f"{__version__} numpy {np.__version__} scipy {scipy.__version__}".encode())
+    for module in (kinematics, nominal, riccati, trajectories, convert):
         h.update(Path(module.__file__ or "").read_bytes())
     return h.hexdigest()
 

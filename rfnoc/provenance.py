@@ -13,7 +13,7 @@ import sys
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 
-from . import __version__
+from .version import __version__
 
 LIBRARIES = ("numpy", "scipy", "numba", "mcap", "pydantic")
 # What two results must share for their numbers to be comparable to the bit (the command line may differ).

@@ -25,10 +25,13 @@ import re
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from .core.kinematics import Robot, odometry_wheel_speeds
+from .errors import CsvError, ReplayError
+from .files import destination, write_file
 
 WHEELS, ODOMETRY, TRUTH = ("uR", "uL"), ("dx", "dy", "dtheta"), ("x", "y", "theta")
 UNITS = {"rss_": "dBm", "mw_": "mW"}  # a reading column's prefix names its unit
@@ -36,10 +39,6 @@ PLAUSIBLE = {"dBm": (-200.0, 60.0), "mW": (-1e6, 1e6)}  # -200 dBm is far below 
 MAX_CSV_BYTES = 256 << 20  # larger is a wrong path (/dev/zero, a log); allow_large reads it anyway
 _DECIMAL = re.compile(r"[-+]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][-+]?[0-9]+)?", re.ASCII)
 _NOT_HEARD = ("", "nan", "NaN", "NAN")
-
-
-class CsvError(ValueError):
-    """A CSV file that does not hold what its format says, naming the file, line and column."""
 
 
 def column_unit(column: str) -> str | None:
@@ -335,3 +334,28 @@ def sensors_csv(positions: np.ndarray, heights: np.ndarray) -> str:
     lines = ["id,x,y,z"] + [f"{j},{_cell(p[0])},{_cell(p[1])},{_cell(h)}" for j, (p, h) in
                             enumerate(zip(positions, heights, strict=True))]  # fmt: skip
     return "\n".join(lines) + "\n"
+
+
+def export_run(run: Any, source: Path, out_dir: Path | None = None, force: bool = False) -> list[Path]:
+    """A run (a :class:`rfnoc.experiment.RunResult`, read from the log ``source``) as the CSV files of
+    a real run: ``<stem>.recording.csv`` (t, the applied wheel speeds, the readings heard, the true
+    pose), ``<stem>.measurements.csv`` (the true positions and the readings) and
+    ``<stem>.sensors.csv`` (id, x, y, z), in ``out_dir`` (default: beside the log). So ``rfnoc
+    calibrate`` and ``rfnoc replay`` can be checked on a run whose model is known."""
+    if run.t.size == 0:
+        raise ReplayError(f"{source}: a run log without samples (its run never started)")
+    sensors = run.scenario.sensors.positions_array()
+    heights = np.broadcast_to(np.asarray(run.scenario.sensing.height, dtype=float), (sensors.shape[0],))
+    scored = bool(np.all(np.isfinite(run.truth)))
+    stem, where = source.name.removesuffix(".mcap"), out_dir or source.parent
+    unit = "dBm" if run.scenario.sensing.model == "log_distance" else "mW"
+    files = {where / f"{stem}.recording.csv": recording_csv(run.t, run.control, run.readings, run.heard,
+                                                            run.truth if scored else None, unit),
+             where / f"{stem}.sensors.csv": sensors_csv(sensors, heights)}  # fmt: skip
+    if scored:
+        files[where / f"{stem}.measurements.csv"] = measurements_csv(run.truth[:, :2], run.readings, run.heard, unit)
+    for path in files:
+        destination(path, force)  # every target checked before any is written
+    for path, text in files.items():
+        write_file(path, text, force)
+    return list(files)

@@ -21,14 +21,11 @@ from typing import Any
 import numpy as np
 
 from .core.metrics import METRICS, StepErrors, summarize
+from .errors import ReportError
 from .log import RunLog, read_run
 from .provenance import made_by
 from .stats import RANGE_FIELDS, RANGE_PATH, Paired, critical_ranges, paired_comparisons, summarize_group
 from .sweeps import parse_cell, read_results
-
-
-class ReportError(ValueError):
-    """A path that is not a run log, a directory of logs or a sweep directory."""
 
 
 def recompute_metrics(log: RunLog) -> dict[str, float]:

@@ -21,7 +21,7 @@ settings.register_profile("explore", derandomize=False, max_examples=2000)
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "default"))
 
 ROOT = Path(__file__).resolve().parent.parent
-CONFIGS = ROOT / "configs"
+CONFIGS = ROOT / "rfnoc" / "scenarios"  # the shipped scenarios (package data)
 
 
 @pytest.fixture(scope="session")

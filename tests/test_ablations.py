@@ -18,8 +18,9 @@ from rfnoc import engine
 from rfnoc.cli import app
 from rfnoc.core.kinematics import motion, saturate, wheel_speeds, wrap_angle
 from rfnoc.core.noise import NoiseModel
+from rfnoc.errors import ScenarioError
 from rfnoc.experiment import prepare
-from rfnoc.scenario import ScenarioError, override
+from rfnoc.scenario import override
 from rfnoc.stats import paired
 
 from .conftest import CONFIGS

@@ -144,7 +144,6 @@ def test_the_readmes_python_section_runs_as_written(tmp_path):
     pytest.importorskip("matplotlib")
     blocks = python_blocks((ROOT / "README.md").read_text(), "rfnoc from Python")
     assert blocks
-    (tmp_path / "configs").symlink_to(CONFIGS)
     script = tmp_path / "readme.py"
     script.write_text("\n".join(blocks))
     subprocess.run([sys.executable, str(script)], check=True, cwd=tmp_path, timeout=600)

@@ -4,8 +4,9 @@ import numpy as np
 import pytest
 
 from rfnoc.core import ekf
-from rfnoc.core.closed_loop import EstimatorStart, simulate
+from rfnoc.core.closed_loop import simulate
 from rfnoc.core.kinematics import Robot, motion, motion_jacobians, wrap_angle
+from rfnoc.core.model import EstimatorStart
 from rfnoc.core.sensing import Sensing, offsets, signal_gradient, signal_strength
 
 ROBOT = Robot(0.0825, 0.30, (10.0, 10.0))

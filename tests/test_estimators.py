@@ -13,8 +13,8 @@ from filterpy.kalman import KalmanFilter
 from scipy.stats import chi2, norm, truncnorm
 
 from rfnoc.core import consistency, pcrb
-from rfnoc.core.closed_loop import Estimator
 from rfnoc.core.kinematics import Robot, arc
+from rfnoc.core.model import Estimator
 from rfnoc.core.sensing import Detection, detection_probability
 from rfnoc.engine import _kernel, simulate
 from rfnoc.scenario import override
@@ -337,7 +337,8 @@ def test_detection_is_drawn_from_its_probability(paper):
 
 
 def test_replaying_a_run_with_its_own_estimator_gives_its_logged_estimate(paper_prepared, tmp_path):
-    from rfnoc.experiment import replay, run
+    from rfnoc.experiment import run
+    from rfnoc.replay import replay
     from rfnoc.log import read_run
 
     logged = run(paper_prepared, 3, tmp_path, viz=False)
@@ -403,7 +404,7 @@ def test_the_particle_weights_carry_the_heard_set_likelihood(miss):
     ],
 )
 def test_bad_estimator_and_detection_settings_name_the_field(paper, changes, field, message):
-    from rfnoc.scenario import ScenarioError
+    from rfnoc.errors import ScenarioError
 
     data = paper.model_dump(mode="json")
     for path, value in changes.items():

@@ -7,7 +7,8 @@ import pytest
 from typer.testing import CliRunner
 
 from rfnoc.cli import app
-from rfnoc.scenario import MAX_FILE_BYTES, ScenarioError, load_scenario, read_scenario
+from rfnoc.errors import ScenarioError
+from rfnoc.scenario import MAX_FILE_BYTES, load_scenario, read_scenario
 
 from .conftest import CONFIGS
 
@@ -123,7 +124,8 @@ def short_log(tmp_path_factory):
 
 
 def test_two_writers_of_one_name_never_share_a_part_and_the_second_does_not_replace_the_first(tmp_path):
-    from rfnoc.log import LogExists, open_log, read_run
+    from rfnoc.errors import LogExists
+    from rfnoc.log import open_log, read_run
 
     path = tmp_path / "x.mcap"
     first, second = open_log(path, "t"), open_log(path, "t")
@@ -189,7 +191,8 @@ def flip(data: bytes, bit: int) -> bytes:
 def test_report_never_computes_on_a_flipped_bit(tmp_path, short_log):
     import numpy as np
 
-    from rfnoc.log import LogCorrupt, read_run
+    from rfnoc.errors import LogCorrupt
+    from rfnoc.log import read_run
 
     good = read_run(short_log)
     data = short_log.read_bytes()

@@ -12,10 +12,9 @@ from typer.testing import CliRunner
 
 import rfnoc
 from rfnoc.cli import app
-from rfnoc.core.calibration import CalibrationError
-from rfnoc.recordings import CsvError, measurements_csv, sensors_csv
+from rfnoc.errors import CalibrationError, CsvError, SweepError
+from rfnoc.recordings import measurements_csv, sensors_csv
 from rfnoc.scenario import yaml_load
-from rfnoc.sweeps import SweepError
 
 from .conftest import CONFIGS
 

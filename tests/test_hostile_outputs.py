@@ -16,7 +16,8 @@ from typer.testing import CliRunner
 
 import rfnoc
 from rfnoc.cli import app
-from rfnoc.files import FileExists, UnsafeTarget, write_file
+from rfnoc.errors import FileExists, UnsafeTarget
+from rfnoc.files import write_file
 
 from .conftest import CONFIGS
 

@@ -8,8 +8,9 @@ from mcap.reader import make_reader
 
 from rfnoc.core.closed_loop import simulate
 from rfnoc.core.metrics import METRICS
+from rfnoc.errors import LogExists
 from rfnoc.experiment import run
-from rfnoc.log import LogExists, open_log, read_run
+from rfnoc.log import open_log, read_run
 from rfnoc.report import recompute_metrics
 
 

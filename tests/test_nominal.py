@@ -4,8 +4,9 @@ import numpy as np
 import pytest
 
 from rfnoc.core.kinematics import Robot, motion, wrap_angle
-from rfnoc.core.nominal import InfeasibleTrajectory, TrackingGains, flatness_nominal, tracking_nominal
+from rfnoc.core.nominal import TrackingGains, flatness_nominal, tracking_nominal
 from rfnoc.core.trajectories import Circle, Lemniscate, Line, Sinusoid, Waypoints, desired_poses
+from rfnoc.errors import InfeasibleTrajectory
 
 ROBOT = Robot(0.0825, 0.30, (10.0, 10.0))
 T = np.arange(601) * 0.1

@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from rfnoc import plan_cache
+from rfnoc import paths, plan_cache
 from rfnoc.experiment import prepare
 from rfnoc.scenario import validate_data
 
@@ -53,4 +53,4 @@ def test_an_empty_cache_dir_switches_it_off(tmp_path, monkeypatch):
     monkeypatch.setenv("RFNOC_CACHE_DIR", "")
     sc = validate_data(scenario_dict())
     prepare(sc, cache=True)
-    assert plan_cache.cache_dir() is None and plan_cache.load(sc) is None
+    assert paths.cache_dir() is None and plan_cache.load(sc) is None

@@ -17,9 +17,10 @@ from rfnoc import cli
 from rfnoc import scenario as scenario_module
 from rfnoc.cli import app
 from rfnoc.core.closed_loop import simulate
+from rfnoc.errors import ScenarioError
 from rfnoc.experiment import prepare
 from rfnoc.log import read_run
-from rfnoc.scenario import Scenario, ScenarioError, load_scenario, validate_data
+from rfnoc.scenario import Scenario, load_scenario, validate_data
 
 from .conftest import CONFIGS, scenario_dict
 

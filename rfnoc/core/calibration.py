@@ -26,13 +26,10 @@ from numpy.typing import NDArray
 from scipy import optimize, stats
 from scipy.special import expit, log_ndtr, ndtr
 
+from ..errors import CalibrationError
+from .sensing.log_distance import mean_rss
+
 Array = NDArray[np.float64]
-
-
-class CalibrationError(ValueError):
-    """A fit that is no result: a parameter on its optimiser's bound, a likelihood flat in some
-    direction (a singular information matrix), or data too thin to fit; the message names the
-    parameter and why."""
 
 
 @dataclass(frozen=True)
@@ -60,7 +57,7 @@ class LogDistanceFit:
     offsets: tuple[float, ...] | None = None  # dB per sensor (summing to 0 over those fitted), when asked for
 
     def mean(self, D: Array, offset: Array | float = 0.0) -> Array:
-        return self.rss_at_ref + offset - 10.0 * self.exponent * np.log10(D / self.ref_distance)
+        return mean_rss(np.asarray(D) ** 2, self.rss_at_ref + offset, self.exponent, self.ref_distance)
 
     def detection_probability(self, D: Array) -> Array:
         return (1.0 - self.packet_loss) * ndtr((self.mean(D) - self.sensitivity) / self.shadowing_std)
@@ -169,7 +166,7 @@ def fit_log_distance(
                                "more")  # fmt: skip
     if np.any(D <= 0):
         raise CalibrationError("a receiver position coincides with a sensor (distance 0, where the model has no mean)")
-    x = -10.0 * np.log10(D / ref_distance)
+    x = mean_rss(D * D, 0.0, 1.0, ref_distance)  # the loss per unit exponent: the mean is rss_at_ref + n x
     xh, z, xm = x[heard], z_all[heard], x[~heard]
     s = float(z.min())
     # Start from least squares on the heard readings (biased by the censoring, but near).

@@ -179,3 +179,9 @@ def continuous_jacobians(robot: Robot, theta: Array, v: Array) -> tuple[Array, A
     G[..., 2, 0] = r / l
     G[..., 2, 1] = -r / l
     return F, G
+
+
+def saturated(control: Array, u_max: Array, atol: float = 1e-12) -> NDArray[np.bool_]:
+    """Per input ``control[..., 2]``: whether a wheel was saturated, read off the applied speeds (a
+    command exactly at its limit, to ``atol``, was clipped there)."""
+    return np.any(np.isclose(np.abs(control), u_max, rtol=0, atol=atol), axis=-1)

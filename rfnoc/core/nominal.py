@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from ..errors import InfeasibleTrajectory
 from .kinematics import Robot, motion, saturate, wheel_speeds, wrap_angle
 from .trajectories import Trajectory, desired_poses
 
@@ -24,10 +25,6 @@ Array = NDArray[np.float64]
 # Gauss-Legendre nodes and weights on [0, 1] for the arc length over one sample.
 _GL_X = 0.5 + 0.5 * np.array([-np.sqrt(3 / 5), 0.0, np.sqrt(3 / 5)])
 _GL_W = np.array([5 / 18, 8 / 18, 5 / 18])
-
-
-class InfeasibleTrajectory(ValueError):
-    """The desired trajectory asks for something the robot cannot do."""
 
 
 @dataclass(frozen=True)

@@ -17,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from .closed_loop import Model
+from ..core.model import Model
 from .kinematics import motion_jacobians
 from .nominal import Nominal
 from .sensing import detection_probability, range_terms, rho_slope

@@ -23,16 +23,13 @@ from typing import Literal
 import numpy as np
 from numpy.typing import NDArray
 
+from ..errors import RiccatiFailure
 from .kinematics import Robot, body_rates, continuous_jacobians, motion_jacobians
 from .nominal import Nominal
 
 Array = NDArray[np.float64]
 Flavour = Literal["continuous", "discrete"]
 GainKind = Literal["riccati", "frozen", "constant"]
-
-
-class RiccatiFailure(RuntimeError):
-    """The Riccati solution could not be computed or is not positive definite."""
 
 
 @dataclass(frozen=True)

@@ -23,9 +23,9 @@ from typing import Any
 
 import numpy as np
 
-from ..core.closed_loop import Controller, Estimator, EstimatorStart, Model, Outcome, Plan, Trace
 from ..core.kinematics import wrap_angle
 from ..core.metrics import StepErrors, initial_spread
+from ..core.model import Controller, Estimator, EstimatorStart, Model, Outcome, Plan, Trace
 from ..core.noise import DETECTION, ESTIMATOR, INITIAL_TRUTH, SHADOWING, NoiseModel, child
 from .estimators import ESTIMATORS
 
@@ -47,7 +47,7 @@ def kernel_cache_dir() -> Path | None:
     if os.environ.get("NUMBA_CACHE_DIR"):
         root: Path | None = Path(os.environ["NUMBA_CACHE_DIR"])
     else:
-        from ..plan_cache import cache_dir
+        from ..paths import cache_dir
 
         root = cache_dir()
     return None if root is None else root / f"kernels-{source_digest()}"

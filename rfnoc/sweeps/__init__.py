@@ -32,13 +32,15 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from .. import __version__, budget
+from .. import budget
+from ..errors import DiskFull, ScenarioError, SweepError, SweepExists
 from ..experiment import Prepared
-from ..files import DiskFull, disk_full, raise_if_disk_full
+from ..files import disk_full, raise_if_disk_full
 from ..plan_cache import PLAN_FIELDS
 from ..provenance import provenance
-from ..scenario import Scenario, ScenarioError
+from ..scenario import Scenario
 from ..stats import aggregate
+from ..version import __version__
 from .batching import (
     OPEN_GROUPS,
     Chunk,
@@ -62,8 +64,6 @@ from .grid import (
     GridPoint,
     Point,
     SweepDefinition,
-    SweepError,
-    SweepExists,
     _coords_text,
     _without_description,
     check_axes,

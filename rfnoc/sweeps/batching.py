@@ -16,16 +16,15 @@ import numpy as np
 
 from .. import budget
 from .. import steps as step_stats
-from ..core.closed_loop import EstimatorStart, Model
 from ..core.metrics import METRICS, summarize
+from ..core.model import EstimatorStart, Model
 from ..core.noise import NoiseModel
-from ..core.riccati import RiccatiFailure
 from ..core.sensing import Sensing
+from ..errors import RiccatiFailure, ScenarioError, SweepError
 from ..experiment import Prepared, prepare, repetition_seed, repetition_stream, run_logged
 from ..provenance import provenance
-from ..scenario import ScenarioError
 from ..stats import RANGE_PATH
-from .grid import Point, SweepError, _coords_text
+from .grid import Point, _coords_text
 from .store import csv_lines
 
 

@@ -12,8 +12,9 @@ from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass
 from typing import Any, NamedTuple
 
+from ..errors import ScenarioError, SweepError
 from ..plan_cache import plan_key
-from ..scenario import Scenario, ScenarioError, set_path, validate_data
+from ..scenario import Scenario, set_path, validate_data
 
 NOT_SWEPT = {
     "seed": "repetitions draw their seeds from the root seed and the repetition number",
@@ -26,14 +27,6 @@ MAX_AXIS_VALUES = 1_000_000
 # A grid of more points streams: each point is validated when its runs are sent out, not all first (at
 # about a millisecond a point, a million would take a quarter of an hour before the first run).
 STREAMED = 10_000
-
-
-class SweepError(ValueError):
-    """A sweep that cannot run as asked (bad axis, invalid points, a directory in use)."""
-
-
-class SweepExists(SweepError):
-    """A sweep directory that holds this sweep already (resume it, or choose another directory)."""
 
 
 @dataclass(frozen=True)

@@ -12,8 +12,9 @@ from pathlib import Path
 from typing import Any
 
 from ..core.metrics import METRICS
+from ..errors import SweepError
 from ..files import raise_if_disk_full, write_file
-from .grid import SweepDefinition, SweepError
+from .grid import SweepDefinition
 
 LOCK_NAME = ".lock"
 

@@ -1,4 +1,5 @@
-"""Range-limited RF signal strength (paper eqs. 5-6) and its gradient.
+"""Range-limited RF signal strength (paper eqs. 5-6) and its gradient; the log-distance radio in
+:mod:`.log_distance`.
 
 Functions broadcast: positions ``[..., 2]`` against sensors ``[S, 2]`` give ``[..., S]``.
 """
@@ -10,6 +11,8 @@ from typing import Literal
 
 import numpy as np
 from numpy.typing import NDArray
+
+from .log_distance import PathLoss, half_heard_distance, mean_rss  # noqa: F401 - re-exported
 
 Array = NDArray[np.float64]
 
@@ -37,49 +40,6 @@ class Sensing:
     def model(self) -> str:
         """The scenario's ``sensing.model``: which of the compiled engine's models (``engine.sensing``)."""
         return "quartic" if self.path_loss is None else "log_distance"
-
-
-@dataclass(frozen=True)
-class PathLoss:
-    """The log-distance path-loss model (scenario ``sensing.model: log_distance``), in dBm.
-
-    Mean RSS of sensor j at 3-D distance D_j = sqrt(d^2 + h_j^2): ``rss_at_ref + offset_j - 10 n
-    log10(D_j / d0)``; a reading adds log-normal shadowing (std ``shadowing_std``, exponentially
-    correlated over ``correlation_distance`` m of path, 0: white); a packet is heard when its RSS is
-    at or above ``sensitivity`` and it is not lost (``packet_loss``), so P_d = (1 - loss) Phi((mean -
-    sensitivity) / std). Readings are rounded to ``quantization`` dB (0: not). ``offsets`` are the
-    sensors' known calibration offsets (the estimators use them); ``offset_std`` draws further,
-    unknown ones once per run."""
-
-    rss_at_ref: float
-    ref_distance: float
-    exponent: float
-    shadowing_std: float
-    correlation_distance: float
-    sensitivity: float
-    packet_loss: float
-    quantization: float
-    heights: Array  # [S], m
-    offsets: Array  # [S], dB, known
-    offset_std: float = 0.0
-
-    def reading_variance(self) -> float:
-        """What the estimators take for a reading's variance: shadowing, and the rounding's q^2 / 12."""
-        return self.shadowing_std**2 + self.quantization**2 / 12.0
-
-    def mean(self, d2: Array) -> Array:
-        """Mean RSS ``[..., S]`` at squared horizontal distances ``d2[..., S]``."""
-        D2 = d2 + self.heights**2
-        return self.rss_at_ref + self.offsets - 5.0 * self.exponent * np.log10(D2 / self.ref_distance**2)
-
-    def slope(self, d2: Array) -> Array:
-        """c with d mean / d(x, y) = c (x - x_j, y - y_j): -10 n / (ln 10 D^2)."""
-        return -10.0 * self.exponent / (np.log(10.0) * (d2 + self.heights**2))
-
-    def detection_probability(self, d2: Array) -> Array:
-        from scipy.special import ndtr
-
-        return (1.0 - self.packet_loss) * ndtr((self.mean(d2) - self.sensitivity) / self.shadowing_std)
 
 
 @dataclass(frozen=True)

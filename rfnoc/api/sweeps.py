@@ -1,20 +1,10 @@
-"""rfnoc from Python: load a scenario, run it, read a log, sweep a grid, open a sweep.
-
-Everything the command line does goes through these functions (the CLI only parses flags and
-prints). Nothing here prints; errors are :class:`~rfnoc.scenario.ScenarioError` (a bad scenario or
-override, naming the field), :class:`~rfnoc.sweeps.SweepError` (a bad grid or sweep directory),
-:class:`~rfnoc.budget.TooLarge` and :class:`~rfnoc.log.LogExists`.
-
-    import rfnoc
-    sc = rfnoc.load("configs/paper.yaml", {"sensing.range": 3.0})
-    result = rfnoc.run(sc)                       # arrays of one closed loop, no file written
-    s = rfnoc.sweep(sc, {"sensing.range": [2, 3, 4]}, seeds=20, out="runs/ranges")
-    df = s.to_pandas()                           # one row per run, swept values typed
-"""
+"""Sweeps: a scenario over a grid of fields x seeds, in parallel or on Dask, into a directory
+that can be resumed, read back and rerun row by row."""
 
 from __future__ import annotations
 
 import json
+import math
 import os
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
@@ -22,146 +12,15 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from . import checks
-from .experiment import RunResult, prepare, repetition_stream, run_logged, simulate_run
-from .provenance import provenance
-from .scenario import Scenario, load_scenario
+from .. import checks
+from ..experiment import Notify, RunResult, compile_kernels
+from ..scenario import Scenario
+from .runs import read, run
 
-if TYPE_CHECKING:  # loaded only when used: calibration needs scipy.optimize and scipy.stats, a run no sweep
-    from .calibration import Calibration
-    from .sweeps import Point
+if TYPE_CHECKING:
+    from ..sweeps import Point
 
 Progress = Callable[[int, int, Path], None]  # (runs done, runs in the sweep, its directory)
-
-
-def load(path: str | Path, overrides: Mapping[str, Any] | None = None) -> Scenario:
-    """A scenario file, with dotted-path ``overrides`` (``{"sensing.range": 3.0}``) re-validated."""
-    changes = checks.mapping(overrides, "overrides")
-    scenario = load_scenario(checks.path(path, "path"))
-    return scenario.override(changes) if changes else scenario
-
-
-def _scenario(value: Any, name: str = "scenario") -> Scenario:
-    if isinstance(value, Scenario):
-        return value
-    how = ""
-    if isinstance(value, (str, os.PathLike)):
-        how = "a file name: rfnoc.load(path) reads it"
-    elif isinstance(value, Mapping):
-        how = "a mapping: rfnoc.scenario.validate_data(d) validates it"
-    raise TypeError(f"{name} must be a Scenario (from rfnoc.load), not {type(value).__name__}"
-                    f"{' (' + how + ')' if how else ''}")  # fmt: skip
-
-
-def run(
-    scenario: Scenario, seed: int | None = None, rep: int | None = None, out: str | Path | None = None, *,
-    overrides: Mapping[str, Any] | None = None, force: bool = False, viz: bool = False,
-    scenario_file: tuple[str, bytes] | None = None,
-) -> RunResult:  # fmt: skip
-    """One closed loop: from ``SeedSequence(seed)`` (default: the scenario's seed), or with ``rep`` from
-    repetition ``rep``'s stream ``SeedSequence([seed, rep])`` (a sweep row's). Writes its MCAP log
-    only when ``out`` is given: a directory (the log is named ``NAME-seedS[-repR].mcap``) or a
-    ``.mcap`` path; ``force`` replaces an existing one, ``viz`` adds the Foxglove channels,
-    ``scenario_file`` (name, bytes) is attached. ``overrides`` (dotted paths) are applied to the
-    scenario and listed in the log's ``rfnoc.scenario`` record. The first run of an estimator kind
-    compiles its engine (tens of seconds, once per machine). Raises ``RiccatiFailure`` when the plan
-    cannot be solved."""
-    from .experiment import log_name
-
-    scenario, changes = _scenario(scenario), checks.mapping(overrides, "overrides")
-    seed, rep = checks.optional_integer(seed, "seed"), checks.optional_integer(rep, "rep")
-    out, force, viz = checks.optional_path(out, "out"), checks.flag(force, "force"), checks.flag(viz, "viz")
-    if changes:
-        scenario = scenario.override(changes)
-    seed = scenario.seed if seed is None else seed
-    p = prepare(scenario, cache=True)
-    if rep is None:
-        stream, record = np.random.SeedSequence(seed), {"seed": str(seed)}
-    else:
-        stream, record = repetition_stream(seed, rep)
-    if changes:
-        record["overrides"] = json.dumps(changes)
-    if out is None:
-        return simulate_run(p, stream)
-    path = out
-    if path.suffix != ".mcap":
-        checks.output_directory(path, "out")
-        path.mkdir(parents=True, exist_ok=True)
-        path = path / log_name(scenario, seed, rep)
-    return run_logged(p, stream, record, path, scenario_file, force, viz, provenance())
-
-
-def read_log(path: str | Path) -> RunResult:
-    """A run log read back as the :class:`RunResult` of :func:`run` (the same arrays, to the bit)."""
-    from .experiment import result_of_log
-
-    return result_of_log(checks.path(path, "path"))
-
-
-def replay(
-    log: str | Path, overrides: Mapping[str, Any] | None = None, out: str | Path | None = None, force: bool = False,
-    *, scenario: Scenario | str | Path | None = None, sensitivity: float | None = None, seed: int | None = None,
-    allow_large: bool = False,
-) -> RunResult:  # fmt: skip
-    """Run an estimator over a logged run (its heard sets, readings and applied controls, open loop,
-    scored against its truth): the log's own, or another through ``overrides`` such as
-    ``{"estimator.kind": "pf"}``. Writes ``<log>-<kind>[-neg].mcap`` into ``out`` (default: beside
-    the log) and returns its RunResult. Raises ``ReplayError`` for changes that alter what was
-    recorded (sensors, time grid).
-
-    ``log`` may also be a recording, a CSV (:mod:`rfnoc.recordings`; a log is told by its MCAP bytes,
-    whatever the names say), replayed with the
-    estimator of ``scenario`` (a Scenario or a scenario file; ``overrides`` applied to it), from
-    ``seed`` (default the scenario's), with the threshold raised to ``sensitivity`` dBm if given.
-    Raises ``CsvError`` for a recording that does not fit its format or the scenario (``allow_large``
-    reads one beyond the 256 MiB cap)."""
-    from .log import is_log
-
-    source, changes = checks.path(log, "log"), checks.mapping(overrides, "overrides")
-    out_dir, force = checks.output_directory(out, "out"), checks.flag(force, "force")
-    sensitivity, seed = checks.optional_number(sensitivity, "sensitivity"), checks.optional_integer(seed, "seed")
-    if not is_log(source):  # a recording, whatever its name says (.csv, .txt)
-        from .experiment import replay_recording
-
-        if scenario is None:
-            raise ValueError(f"{source}: not an MCAP log; a recording (CSV) is replayed with a scenario's estimator "
-                             "and model: give scenario")  # fmt: skip
-        if isinstance(scenario, (str, os.PathLike)):
-            sc = load_scenario(scenario)
-        else:
-            sc = _scenario(scenario)
-        if changes:
-            sc = sc.override(changes)
-        return replay_recording(source, sc, out_dir, force, sensitivity, seed, checks.flag(allow_large, "allow_large"))
-    if scenario is not None or sensitivity is not None or seed is not None:
-        raise ValueError(f"{source}: a run log is replayed with its own scenario (change it with overrides); "
-                         "scenario, sensitivity and seed are for recordings (.csv)")  # fmt: skip
-    from .experiment import replay as replay_log
-
-    return replay_log(source, changes, out_dir, force)
-
-
-def export(log: str | Path, out: str | Path | None = None, force: bool = False) -> list[Path]:
-    """A run log as CSV files in the recording, measurement and sensor formats of a real run
-    (:func:`rfnoc.experiment.export_csv`); returns their paths."""
-    from .experiment import export_csv
-
-    return export_csv(checks.path(log, "log"), checks.output_directory(out, "out"), checks.flag(force, "force"))
-
-
-def calibrate(
-    measurements: str | Path, sensors: str | Path, ref_distance: float = 1.0, quantization: float | None = None,
-    offsets: bool = False, *, allow_large: bool = False,
-) -> Calibration:  # fmt: skip
-    """Fit the log-distance and the quartic sensing models to RSS measurements (CSV files, see
-    :mod:`rfnoc.recordings`), the readings' rounding ``quantization`` dB (default: detected), with
-    ``offsets`` each sensor's calibration offset too: :class:`rfnoc.calibration.Calibration`.
-    ``allow_large`` reads files beyond the 256 MiB cap."""
-    from .calibration import calibrate as fit
-
-    m, s = checks.path(measurements, "measurements"), checks.path(sensors, "sensors")
-    d0, q = checks.number(ref_distance, "ref_distance"), checks.optional_number(quantization, "quantization")
-    return fit(m, s, d0, q, checks.flag(offsets, "offsets"), checks.flag(allow_large, "allow_large"))
 
 
 class Sweep:
@@ -171,7 +30,7 @@ class Sweep:
     swept values typed as they were given (numbers as numbers, lists as lists)."""
 
     def __init__(self, directory: str | Path):
-        from .sweeps import SweepDefinition, SweepError
+        from ..sweeps import SweepDefinition, SweepError
 
         self.directory = checks.path(directory, "directory")
         stored = self.directory / "sweep.json"
@@ -194,14 +53,14 @@ class Sweep:
 
     @property
     def points(self) -> list[Point]:
-        from .sweeps import expand
+        from ..sweeps import expand
 
         return expand(self.definition)
 
     @property
     def results(self) -> list[dict[str, Any]]:
         """The rows of ``results.csv`` (none before the first chunk finished), typed."""
-        from .sweeps import SweepError, read_results
+        from ..sweeps import SweepError, read_results
 
         if not self.directory.is_dir():
             raise SweepError(f"{self.directory}: the sweep's directory is gone")
@@ -213,7 +72,7 @@ class Sweep:
     def aggregate(self) -> list[dict[str, Any]]:
         """Per grid point: runs, failed share, and mean and 95 % t half-width of each aggregated metric
         over the ok runs (``rfnoc.stats.summarize_group``)."""
-        from .sweeps import aggregate
+        from ..sweeps import aggregate
 
         if self._aggregate is not None:
             return [dict(a) for a in self._aggregate]
@@ -224,10 +83,10 @@ class Sweep:
         per combination of the other axes (``rfnoc report --baseline``): one flat dict per comparison,
         the other axes' values, ``field``'s, and the statistics of ``rfnoc.stats.Paired`` (intervals
         split into ``_low`` and ``_high``)."""
-        from .core.metrics import METRICS
-        from .report import flat_rows
-        from .stats import paired_comparisons
-        from .sweeps import SweepError
+        from ..core.metrics import METRICS
+        from ..report import flat_rows
+        from ..stats import paired_comparisons
+        from ..sweeps import SweepError
 
         if field not in self.axes:
             raise SweepError(f"{field} is not an axis of the sweep (axes: {', '.join(self.axes)})")
@@ -237,6 +96,20 @@ class Sweep:
         if not any(_same(r[field], baseline) for r in rows):
             raise SweepError(f"{field} has no value {baseline!r} in the sweep")
         return flat_rows(paired_comparisons(rows, self.axes, field, baseline, metric))
+
+    def errors(self) -> tuple[int, int, str]:
+        """The runs in ``results.csv``, how many of them failed with an error (a fault of rfnoc or of the
+        machine, not of the scenario: rerun by resuming), and the first such error."""
+        from ..sweeps.store import count_errors
+
+        return count_errors(self.directory / "results.csv")
+
+    @property
+    def streamed(self) -> bool:
+        """Whether the grid has too many points for a table of them (their statistics are a file)."""
+        from .. import sweeps
+
+        return math.prod(len(a.values) for a in self.definition.axes) > sweeps.STREAMED
 
     def to_pandas(self) -> Any:
         """``results`` as a pandas DataFrame (pandas is an extra: ``pip install 'rfnoc[pandas]'``)."""
@@ -248,7 +121,7 @@ class Sweep:
 
     def point(self, point: str | int | Mapping[str, Any]) -> Point:
         """A grid point by its id, its index in grid order, or its coordinates ``{"sensing.range": 3}``."""
-        from .sweeps import SweepError
+        from ..sweeps import SweepError
 
         points = self.points
         if isinstance(point, int):
@@ -270,7 +143,7 @@ class Sweep:
 
     def run(self, point: str | int | Mapping[str, Any], rep: int, out: str | Path | None = None) -> RunResult:
         """Rerun one row with its full trace: the same numbers as its row in ``results``."""
-        from .sweeps import SweepError
+        from ..sweeps import SweepError
 
         rep = checks.integer(rep, "rep")
         if not rep < self.definition.seeds:
@@ -286,8 +159,8 @@ def _same(a: Any, b: Any) -> bool:
 def _typed(rows: list[dict[str, str]], axes: Sequence[str], path: Path) -> list[dict[str, Any]]:
     """results.csv rows with their values typed: axes as JSON values, metrics as floats, rep and seed as ints;
     a cell that is not what its column holds is a SweepError naming the file, line and column."""
-    from .core.metrics import METRICS
-    from .sweeps import SweepError, parse_cell
+    from ..core.metrics import METRICS
+    from ..sweeps import SweepError, parse_cell
 
     scalars: dict[str, Any] = {}  # an axis takes a few values: each parsed once (lists anew: rows own them)
     nan, out, line, column = float("nan"), [], 1, ""
@@ -320,16 +193,8 @@ def open_sweep(directory: str | Path) -> Sweep:
     return Sweep(directory)
 
 
-def _compile_quietly(kernels: list[tuple[str, str]]) -> None:
-    from .engine import needs_compile, warm_up
-
-    for kind, model in kernels:
-        if needs_compile(kind, False, model):
-            warm_up(kind, False, model)
-
-
 def sweep(
-    scenario: Scenario,
+    scenario: Scenario | str | Path,
     axes: Mapping[str, Sequence[Any]],
     seeds: int = 100,
     workers: int | None = None,
@@ -344,8 +209,7 @@ def sweep(
     viz: bool = False,
     allow_large: bool = False,
     progress: Progress | None = None,
-    scenario_text: bytes | None = None,
-    compile_kernels: Callable[[list[tuple[str, str]]], None] | None = None,
+    notify: Notify | None = None,
 ) -> Sweep:
     """Run ``scenario`` at every point of the grid ``axes`` (dotted path -> values) x ``seeds``
     repetitions, on ``workers`` processes (default: the number of cores; ``executor="dask"`` for a
@@ -354,14 +218,16 @@ def sweep(
     refused. ``logs``: MCAP logs to keep, ``none``, ``first`` (repetition 0 of each point) or
     ``all``. ``progress(done, total, directory)`` is called once the sweep is planned and as chunks
     finish. On Ctrl-C the finished runs are kept (the results table is complete up to them) and
-    KeyboardInterrupt propagates. ``compile_kernels(kernels)``, once the sweep is planned and before
-    any run, compiles the kernels of its (estimator kind, sensing model) pairs not cached yet (default:
-    quietly, here)."""
-    from . import budget, executors
-    from .engine.estimators import ESTIMATORS
-    from .sweeps import LOG_POLICIES, Axis, finish_sweep, plan_sweep
+    KeyboardInterrupt propagates. Once the sweep is planned and before any run, the kernels of its
+    (estimator kind, sensing model) pairs not cached yet are compiled, here, telling ``notify``.
+    ``scenario`` may be a file or a shipped scenario's name (then the file is kept in the sweep's
+    directory)."""
+    from .. import budget, executors
+    from ..engine.estimators import ESTIMATORS
+    from ..sweeps import LOG_POLICIES, Axis, finish_sweep, plan_sweep
 
-    scenario, seeds = _scenario(scenario), checks.integer(seeds, "seeds", 1)
+    scenario, file = read(scenario)
+    seeds = checks.integer(seeds, "seeds", 1)
     workers = checks.optional_integer(workers, "workers", 1) or os.cpu_count() or 1
     out, seed, chunk = checks.output_directory(out, "out"), checks.optional_integer(seed, "seed"), \
         checks.optional_integer(chunk, "chunk", 1)  # fmt: skip
@@ -379,11 +245,12 @@ def sweep(
         else:
             executors.start_local_workers()  # its start-up overlaps the planning below
     directory = Path(out) if out is not None else None
-    plan = plan_sweep(scenario, scenario_text, grid, seeds, scenario.seed if seed is None else seed, directory, logs,
-                      resume, workers, chunk, viz, allow_large)  # fmt: skip
+    text = None if file is None else file[1]
+    root = scenario.seed if seed is None else seed
+    plan = plan_sweep(scenario, text, grid, seeds, root, directory, logs, resume, workers, chunk, viz, allow_large)
     try:
         if plan.done < plan.total:  # compiled once, here, not in every worker
-            (compile_kernels or _compile_quietly)(sorted(plan.kinds))
+            compile_kernels(sorted(plan.kinds), False, notify)
         done = plan.done
         if progress:
             progress(done, plan.total, plan.out_dir)
