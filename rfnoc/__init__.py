@@ -31,7 +31,7 @@ if TYPE_CHECKING:
 # Loaded on first use, so that `import rfnoc` stays cheap and has no side effects.
 _EXPORTS = {
     "load": "api", "run": "api", "read_log": "api", "replay": "api", "sweep": "api", "open_sweep": "api",
-    "Sweep": "api", "calibrate": "api", "export": "api", "report": "api", "scenarios": "api", "init": "api",
+    "Sweep": "api", "calibrate": "api", "export": "api", "scenarios": "api", "init": "api",
     "RunResult": "experiment", "Scenario": "scenario", "ScenarioError": "errors", "SweepError": "errors",
 }  # fmt: skip
 __all__ = ["__version__", *_EXPORTS]

@@ -65,6 +65,18 @@ class Calibration:
         """``[M, S']``: the offset of each reading's sensor, the layout of ``rss``."""
         return np.broadcast_to(self.sensor_offsets()[self.measured], self.rss.shape)
 
+    def pit(self) -> np.ndarray:
+        """The heard readings' probability integral transform under the fitted truncated normal (uniform
+        on [0, 1] when the model holds; the KS p-value of the fit is of these), in reading order."""
+        from .core.calibration import probability_integral_transform
+
+        f = self.log_distance
+        if f is None:
+            raise ValueError("no log-distance fit: readings in mW with no dBm value")
+        D, z, offset = self.distance.ravel(), self.rss.ravel(), self.reading_offsets().ravel()
+        heard = np.isfinite(z)
+        return probability_integral_transform(f, D[heard], z[heard], offset[heard])
+
     def scenario_yaml(self, model: Literal["log_distance", "quartic"] = "log_distance") -> str:
         """The ``sensing:`` block (and the quartic's measurement noise, and the sensors in the order
         of the sensors file), as YAML to paste into a scenario."""

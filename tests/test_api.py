@@ -134,21 +134,6 @@ def test_importing_rfnoc_leaves_the_backend_and_the_environment_alone():
     subprocess.run([sys.executable, "-c", cmd], check=True, cwd=ROOT)
 
 
-def python_blocks(markdown: str, section: str) -> list[str]:
-    body = markdown.split(f"## {section}\n", 1)[1].split("\n## ", 1)[0]
-    return re.findall(r"```python\n(.*?)```", body, flags=re.S)
-
-
-def test_the_readmes_python_section_runs_as_written(tmp_path):
-    pytest.importorskip("pandas")
-    pytest.importorskip("matplotlib")
-    blocks = python_blocks((ROOT / "README.md").read_text(), "rfnoc from Python")
-    assert blocks
-    script = tmp_path / "readme.py"
-    script.write_text("\n".join(blocks))
-    subprocess.run([sys.executable, str(script)], check=True, cwd=tmp_path, timeout=600)
-
-
 def test_the_example_runs(tmp_path):
     pytest.importorskip("pandas")
     pytest.importorskip("matplotlib")

@@ -175,11 +175,11 @@ def test_the_oracle_refuses_what_it_does_not_model(changes, named):
 def test_each_seam_lists_its_kinds_once_and_the_schema_offers_exactly_those():
     from typing import get_args
 
-    from rfnoc import scenario
+    from rfnoc.scenario import schema, sensing
 
     k = engine._kernel()
     literal = lambda config, name: get_args(config.model_fields[name].annotation)  # noqa: E731
-    assert literal(scenario.EstimatorConfig, "kind") == engine.KINDS == tuple(engine.ESTIMATORS)
-    assert literal(scenario.SensingConfig, "model") == engine.SENSING_MODELS == tuple(k.sensing.MODELS)
-    assert literal(scenario.ControllerConfig, "law") == tuple(k.control.LAWS)
+    assert literal(schema.EstimatorConfig, "kind") == engine.KINDS == tuple(engine.ESTIMATORS)
+    assert literal(sensing.SensingConfig, "model") == engine.SENSING_MODELS == tuple(k.sensing.MODELS)
+    assert literal(schema.ControllerConfig, "law") == tuple(k.control.LAWS)
     assert len(engine.KERNELS) == len(engine.KINDS) * len(engine.SENSING_MODELS) * 2

@@ -338,8 +338,8 @@ def test_detection_is_drawn_from_its_probability(paper):
 
 def test_replaying_a_run_with_its_own_estimator_gives_its_logged_estimate(paper_prepared, tmp_path):
     from rfnoc.experiment import run
-    from rfnoc.replay import replay
     from rfnoc.log import read_run
+    from rfnoc.replays import replay
 
     logged = run(paper_prepared, 3, tmp_path, viz=False)
     again = replay(logged.path, {})

@@ -255,7 +255,7 @@ def sc():
 
 API_CASES = {
     "run(dict)": (lambda sc: rfnoc.run(sc.model_dump()), TypeError, "scenario must be a Scenario"),
-    "run(path)": (lambda sc: rfnoc.run(PAPER), TypeError, "rfnoc.load"),
+    "run(number)": (lambda sc: rfnoc.run(3), TypeError, "a scenario file or a shipped scenario's name"),
     "sweep(dict)": (lambda sc: rfnoc.sweep(sc.model_dump(), {}), TypeError, "scenario must be a Scenario"),
     "seed='7'": (lambda sc: rfnoc.run(sc, seed="7"), TypeError, "seed must be an integer"),
     "seed=7.5": (lambda sc: rfnoc.run(sc, seed=7.5), TypeError, "seed must be an integer"),

@@ -61,6 +61,28 @@ def test_mean_slope_and_detection_probability_are_the_closed_forms():
     assert e == pytest.approx(3.0 * math.log(10) / 25.0 * math.hypot(r, 1.5) ** 2 / r, rel=1e-12)
 
 
+def test_the_engines_jitted_mean_and_rim_are_the_cores():
+    """The compiled copy of the log-distance mean (rfnoc.engine.log_distance.mean) and its 50 % rim,
+    pinned to the one definition of the core (rfnoc.core.sensing.log_distance), which the scenario's
+    emergent range and calibration use too."""
+    from rfnoc.core.sensing import half_heard_distance, mean_rss
+
+    heights = list(np.linspace(0.0, 3.0, 25))
+    sc = scenario(sensing__height=heights, sensing__offsets=list(np.linspace(-3, 3, 25)))
+    pl = sc.path_loss()
+    f = field(sc, np.zeros(25), np.zeros(25))
+    rng = np.random.default_rng(4)
+    for j in range(25):
+        for d2 in rng.uniform(0.0, 100.0, 20):
+            D = np.sqrt(d2 + pl.heights[j] ** 2)
+            core = mean_rss(D, pl.rss_at_ref + pl.offsets[j], pl.exponent, pl.ref_distance)
+            assert sensing.mean(f, j, d2) == pytest.approx(float(core), rel=1e-13, abs=1e-12)
+        assert sensing.rim(f, j)[0] == pytest.approx(pl.horizontal_ranges()[j], rel=1e-12)
+    d50 = half_heard_distance(-40.0, -55.0, 2.5, 1.0)
+    assert mean_rss(d50, -40.0, 2.5, 1.0) == pytest.approx(-55.0, abs=1e-12)
+    assert sc.sensing.emergent_range() == pytest.approx(pl.horizontal_ranges().max(), rel=1e-15)
+
+
 def heard_against_predicted(results, pl, positions):
     """Each (sample, sensor) of the runs: whether it was heard, and the model's P_d at the truth."""
     heard, p = [], []

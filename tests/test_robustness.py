@@ -14,7 +14,7 @@ from mcap.reader import make_reader
 from typer.testing import CliRunner
 
 from rfnoc import cli
-from rfnoc import scenario as scenario_module
+from rfnoc.api import runs as api_runs
 from rfnoc.cli import app
 from rfnoc.core.closed_loop import simulate
 from rfnoc.errors import ScenarioError
@@ -150,7 +150,7 @@ def test_an_unexpected_error_is_one_line_unless_debug(monkeypatch, capsys):
     def boom(path):
         raise RuntimeError("boom")
 
-    monkeypatch.setattr(scenario_module, "read_scenario", boom)
+    monkeypatch.setattr(api_runs, "read_scenario", boom)
     for argv, expect_trace in ((["rfnoc", "run", "x.yaml"], False), (["rfnoc", "--debug", "run", "x.yaml"], True)):
         monkeypatch.setattr(sys, "argv", argv)
         if expect_trace:

@@ -15,7 +15,8 @@ from hypothesis import strategies as st
 from typer.testing import CliRunner
 
 from rfnoc import sweeps as sweep_mod
-from rfnoc.cli import app, parse_range, parse_set
+from rfnoc.cli import app
+from rfnoc.cli.options import parse_range, parse_set
 from rfnoc.core.closed_loop import simulate
 from rfnoc.core.metrics import METRICS, summarize
 from rfnoc.experiment import prepare
@@ -166,7 +167,7 @@ def test_the_plan_is_solved_once_per_distinct_plan(monkeypatch):
     real = batching.prepare
     monkeypatch.setattr(batching, "prepare", lambda sc, **kw: calls.append(sc) or real(sc, **kw))
     sc = load_scenario(PAPER)
-    axes = [parse_range("2:5:1"), Axis(*parse_set("noise.measurement.std=0.1,0.2"))]
+    axes = [Axis(*parse_range("2:5:1")), Axis(*parse_set("noise.measurement.std=0.1,0.2"))]
     defn = sweep_mod.SweepDefinition(sc.model_dump(mode="json"), tuple(axes), 2, 1)
     sweep_mod.prepare_points(sweep_mod.expand(defn))
     assert len(calls) == 1  # 8 points, one nominal and Riccati solve
@@ -212,7 +213,7 @@ def test_a_failing_chunk_becomes_error_rows_and_the_sweep_goes_on(reference):
     from rfnoc.executors import run_serial
 
     sc = load_scenario(PAPER)
-    defn = sweep_mod.SweepDefinition(sc.model_dump(mode="json"), (parse_range("3,4"),), 2, 1)
+    defn = sweep_mod.SweepDefinition(sc.model_dump(mode="json"), (Axis(*parse_range("3,4")),), 2, 1)
     points = sweep_mod.expand(defn)
     prepared, _ = sweep_mod.prepare_points(points)
     good = sweep_mod.Chunk(((points[1], 0), (points[1], 1)), prepared, 1, (), None)

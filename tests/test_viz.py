@@ -14,7 +14,7 @@ from rfnoc.log import read_run
 from rfnoc.scenario import validate_data
 from rfnoc.viz import SCHEMAS, TOPICS
 
-from .conftest import CONFIGS, scenario_dict
+from .conftest import CONFIGS, ROOT, scenario_dict
 
 runner = CliRunner()
 
@@ -120,7 +120,7 @@ def test_no_viz_logs_hold_no_viz_channels(tmp_path):
 
 
 def test_the_layout_names_topics_the_log_has():
-    layout = json.loads((CONFIGS / "foxglove-layout.json").read_text())
+    layout = json.loads((ROOT / "docs" / "foxglove-layout.json").read_text())
     text = json.dumps(layout["configById"])
     for path in ("/metrics.error_nominal", "/metrics.heard", "/scene", "/events"):
         assert path in text

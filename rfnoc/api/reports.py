@@ -127,13 +127,6 @@ def write_figures(
 
     plot = checks.optional_path(directory, "directory")
     gif = checks.optional_path(animate, "animate")
-    if gif is not None:
-        if len(result.runs) != 1:
-            raise ReportError(f"an animation replays one run log; {len(result.runs)} were given")
-        if gif.suffix.lower() != ".gif":
-            raise ReportError(f"an animation is a GIF: name the file .gif, not {gif.name!r}")
-        if not frame_every > 0:
-            raise ReportError("the simulated seconds between animation frames must be positive")
     drawn: list[tuple[str, Any]] = []  # (file name, figure maker), in the order they are listed
     for r in result.runs:
         drawn.append((f"{r.path.stem}-fig2.png", lambda r=r: figures.run_figure(read_run(r.path))))
@@ -147,6 +140,13 @@ def write_figures(
             drawn.append((f"{s.path.name}-paired.png", lambda s=s: figures.paired_figure(s)))
     targets = [plot / name for name, _ in drawn] if plot is not None else []
     check_targets([*targets, gif], force)
+    if gif is not None:
+        if len(result.runs) != 1:
+            raise ReportError(f"an animation replays one run log; {len(result.runs)} were given")
+        if gif.suffix.lower() != ".gif":
+            raise ReportError(f"an animation is a GIF: name the file .gif, not {gif.name!r}")
+        if not frame_every > 0:
+            raise ReportError("the simulated seconds between animation frames must be positive")
     written = []
     if plot is not None:
         plot.mkdir(parents=True, exist_ok=True)

@@ -184,12 +184,14 @@ def replay(
     that does not fit its format or the scenario (``allow_large`` reads one beyond the 256 MiB cap).
     A kernel compiled first tells ``notify``."""
     from ..log import is_log
-    from ..replay import replay as replay_log
-    from ..replay import replay_recording
+    from ..replays import replay as replay_log
+    from ..replays import replay_recording
 
     source, changes = checks.path(log, "log"), checks.mapping(overrides, "overrides")
     out_dir, force = checks.output_directory(out, "out"), checks.flag(force, "force")
     sensitivity, seed = checks.optional_number(sensitivity, "sensitivity"), checks.optional_integer(seed, "seed")
+    if scenario is not None and not isinstance(scenario, (str, os.PathLike)):
+        _scenario(scenario)
     if not source.is_file():
         raise ReplayError(f"{source}: no such file" if not source.exists() else f"{source}: not a file")
     if not is_log(source):  # a recording, whatever its name says (.csv, .txt)
@@ -211,14 +213,14 @@ def export(log: str | Path, out: str | Path | None = None, force: bool = False) 
     from ..experiment import result_of_log
     from ..recordings import export_run
 
-    source = checks.path(log, "log")
+    source, out_dir, force = checks.path(log, "log"), checks.output_directory(out, "out"), checks.flag(force, "force")
     try:
         run = result_of_log(source)
     except ScenarioError:
         raise
     except ValueError as e:  # not an rfnoc run log
         raise ReplayError(str(e)) from None
-    return export_run(run, source, checks.output_directory(out, "out"), checks.flag(force, "force"))
+    return export_run(run, source, out_dir, force)
 
 
 @dataclass(frozen=True)

@@ -57,7 +57,7 @@ class LogDistanceFit:
     offsets: tuple[float, ...] | None = None  # dB per sensor (summing to 0 over those fitted), when asked for
 
     def mean(self, D: Array, offset: Array | float = 0.0) -> Array:
-        return mean_rss(np.asarray(D) ** 2, self.rss_at_ref + offset, self.exponent, self.ref_distance)
+        return mean_rss(D, self.rss_at_ref + offset, self.exponent, self.ref_distance)
 
     def detection_probability(self, D: Array) -> Array:
         return (1.0 - self.packet_loss) * ndtr((self.mean(D) - self.sensitivity) / self.shadowing_std)
@@ -166,7 +166,7 @@ def fit_log_distance(
                                "more")  # fmt: skip
     if np.any(D <= 0):
         raise CalibrationError("a receiver position coincides with a sensor (distance 0, where the model has no mean)")
-    x = mean_rss(D * D, 0.0, 1.0, ref_distance)  # the loss per unit exponent: the mean is rss_at_ref + n x
+    x = mean_rss(D, 0.0, 1.0, ref_distance)  # the loss per unit exponent: the mean is rss_at_ref + n x
     xh, z, xm = x[heard], z_all[heard], x[~heard]
     s = float(z.min())
     # Start from least squares on the heard readings (biased by the censoring, but near).
@@ -309,3 +309,24 @@ def fit_quartic(distance: Array, power: Array) -> QuarticFit:
                                "fits these readings; not a result")  # fmt: skip
     return QuarticFit(peak, rng, float(np.sqrt(np.mean(res.fun**2))), int(np.sum(dh >= rng)),
                       int(np.sum(d[~heard] < rng)))  # fmt: skip
+
+
+def heard_share(D: np.ndarray, heard: np.ndarray) -> tuple[list[float], ...]:
+    """The share of readings heard in 20 distance bins of equal count: bin medians, shares, and the
+    distances from each share to its 95 % (Clopper-Pearson) interval's ends."""
+    from scipy import stats
+
+    edges = np.quantile(D, np.linspace(0, 1, 21))
+    which = np.clip(np.searchsorted(edges, D, side="right") - 1, 0, edges.size - 2)
+    mid, share, low, high = [], [], [], []
+    for i in range(edges.size - 1):
+        inside = which == i
+        n, k = int(inside.sum()), int(heard[inside].sum())
+        if n == 0:
+            continue
+        ci = stats.binomtest(k, n).proportion_ci()
+        mid.append(float(np.median(D[inside])))
+        share.append(k / n)
+        low.append(k / n - ci.low)
+        high.append(ci.high - k / n)
+    return mid, share, low, high

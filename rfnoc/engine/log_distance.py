@@ -2,7 +2,8 @@
 RSS of sensor j at horizontal squared distance d2, rss + offset_j - 5 n log10((d2 + h_j^2) / d0^2)
 (dBm), the slope factor c of its gradient, d mean / d(x, y) = c (dx, dy) = -10 n / (ln 10 D^2)
 (dx, dy), and the probability that its packet is heard, (1 - loss) Phi((mean - sensitivity) / std).
-The formulas of :class:`rfnoc.core.sensing.PathLoss`; the mean is computed as level_j - a ln D^2
+The formulas of :mod:`rfnoc.core.sensing.log_distance` (their one definition; this is the
+engine's compiled copy, pinned to it by a test); the mean is computed as level_j - a ln D^2
 (a = 5 n / ln 10, level_j = rss + offset_j + a ln d0^2), one natural logarithm (glibc's log10 is a
 log and more), :func:`rfnoc.engine.vector_math.log`, so that the loops over the sensors in reach and
 over a particle filter's particles vectorise.
@@ -97,6 +98,8 @@ def field(sx, sy, range_, peak, params):
 
 @step
 def mean(f, j, d2):
+    # The jitted copy of rfnoc.core.sensing.log_distance.mean_rss (the one definition), pinned to it by
+    # tests/test_radio.py::test_the_engines_jitted_mean_and_rim_are_the_cores.
     return f.level[j] - f.a * vector_math.log(d2 + f.h2[j])
 
 

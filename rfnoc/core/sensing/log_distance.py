@@ -12,11 +12,10 @@ from numpy.typing import NDArray
 Array = NDArray[np.float64]
 
 
-def mean_rss(D2: Array | float, level: Array | float, exponent: float, ref_distance: float) -> Array:
-    """The mean RSS (dBm) at squared 3-D distance ``D2``: ``level - 10 n log10(D / d0)``, written
-    ``level - 5 n log10(D^2 / d0^2)`` (no square root); ``level`` is the RSS at ``d0`` (plus a
-    sensor's offset)."""
-    return level - 5.0 * exponent * np.log10(np.asarray(D2) / ref_distance**2)
+def mean_rss(D: Array | float, level: Array | float, exponent: float, ref_distance: float) -> Array:
+    """The mean RSS (dBm) at 3-D distance ``D`` (m): ``level - 10 n log10(D / d0)``; ``level`` is the
+    RSS at ``d0`` (plus a sensor's offset)."""
+    return level - 10.0 * exponent * np.log10(np.asarray(D) / ref_distance)
 
 
 def half_heard_distance(level: Array | float, sensitivity: float, exponent: float, ref_distance: float) -> Array:
@@ -55,7 +54,8 @@ class PathLoss:
 
     def mean(self, d2: Array) -> Array:
         """Mean RSS ``[..., S]`` at squared horizontal distances ``d2[..., S]``."""
-        return mean_rss(d2 + self.heights**2, self.rss_at_ref + self.offsets, self.exponent, self.ref_distance)
+        D = np.sqrt(d2 + self.heights**2)
+        return mean_rss(D, self.rss_at_ref + self.offsets, self.exponent, self.ref_distance)
 
     def slope(self, d2: Array) -> Array:
         """c with d mean / d(x, y) = c (x - x_j, y - y_j): -10 n / (ln 10 D^2)."""

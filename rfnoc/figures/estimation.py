@@ -1,0 +1,84 @@
+"""Estimation: one run's estimate error with its band, and a sweep's RMSE against the PCRB and its
+consistency over time."""
+
+from __future__ import annotations
+
+import numpy as np
+from matplotlib.figure import Figure
+
+from ..core.kinematics import wrap_angle
+from ..log import RunLog
+from ..report import SweepReport
+from ..stats import RANGE_PATH
+from .sweep import by_others
+
+
+def estimation_figure(log: RunLog) -> Figure:
+    """Sensors heard against time, and the estimate's error with its 2-sigma band."""
+    fig = Figure(figsize=(10, 11), layout="constrained")
+    axes = fig.subplots(4, 1, sharex=True)
+    heard = np.array([len(v) for v in log.visible])
+    axes[0].step(log.t, heard, where="post", color="k", lw=1)
+    axes[0].fill_between(log.t, 0, heard, step="post", color="tab:orange", alpha=0.3)
+    axes[0].set_ylabel("sensors heard")
+    axes[0].set_title("sensors heard, and the estimate's error with its 2σ band")
+    err = log.truth - log.estimate
+    err[:, 2] = wrap_angle(err[:, 2])
+    for i, (ax, name, unit) in enumerate(zip(axes[1:], ("x", "y", "θ"), ("m", "m", "rad"), strict=True)):
+        sigma2 = 2 * np.sqrt(log.covariance[:, i, i])
+        ax.fill_between(log.t, -sigma2, sigma2, color="tab:green", alpha=0.25, label="±2σ")
+        ax.plot(log.t, err[:, i], color="k", lw=0.9, label="true − estimate")
+        ax.set_ylabel(f"{name} error ({unit})")
+        ax.legend(fontsize=8, loc="upper right")
+    axes[-1].set_xlabel("t (s)")
+    return fig
+
+
+def bound_figure(report: SweepReport) -> Figure:
+    """Median run RMSE (position) and the readings-only PCRB against sensing range, one colour per
+    combination of the other swept fields (e.g. the estimator): the bound dashed."""
+    fig = Figure(figsize=(7.5, 4.8), layout="constrained")
+    ax = fig.subplots()
+    for label, pts in by_others(report).items():
+        pts = sorted((p for p in pts if "pcrb_position" in p), key=lambda p: p[RANGE_PATH])
+        r = np.array([p[RANGE_PATH] for p in pts], dtype=float)
+        (line,) = ax.plot(r, [p["rmse_position_median"] for p in pts], "o-", ms=4, label=f"{label}: median RMSE")
+        ax.plot(r, [p["pcrb_position"] for p in pts], "--", color=line.get_color(), lw=1, label=f"{label}: PCRB")
+    ax.set_yscale("log")
+    ax.set_xlabel("sensing range d̄ (m)")
+    ax.set_ylabel("position error (m)")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=7)
+    ax.set_title("RMSE and the readings-only PCRB (the heard set can beat it)", fontsize=10)
+    return fig
+
+
+def consistency_figure(report: SweepReport) -> Figure:
+    """Per grid point (a row): the RMSE over its runs against time with the readings-only PCRB (over
+    the runs' truths, and along the nominal), and the run-averaged NEES and NIS per dof with their
+    95 % bands."""
+    tls = report.timelines or {}
+    pts = [p for p in report.points if p["point"] in tls]
+    fig = Figure(figsize=(16, 2.2 * max(1, len(pts)) + 0.6), layout="constrained")
+    axes = fig.subplots(max(1, len(pts)), 3, squeeze=False)
+    for row, p in zip(axes, pts, strict=False):
+        tl = tls[p["point"]]
+        name = ", ".join(f"{a.split('.')[-1]}={p[a]}" for a in report.axes)
+        ax = row[0]
+        ax.plot(tl.t, tl.rmse, color="k", lw=0.8, label="RMSE over the runs")
+        ax.plot(tl.t, tl.pcrb, color="tab:red", lw=1, ls="--", label="PCRB (runs' truths)")
+        ax.plot(tl.t, tl.pcrb_nominal, color="tab:blue", lw=1, ls=":", label="PCRB (nominal)")
+        ax.set_yscale("log")
+        ax.set_ylabel("position (m)")
+        ax.set_title(name, fontsize=8)
+        for ax, (label, (avg, lo, hi)) in zip(row[1:], (("NEES", tl.nees), ("NIS / dof", tl.nis)), strict=True):
+            ax.fill_between(tl.t, lo, hi, color="tab:green", alpha=0.25, lw=0, label="95 % band")
+            ax.plot(tl.t, avg, color="k", lw=0.8, label=f"run average ({p['runs']} runs)")
+            ax.set_yscale("log")
+            ax.set_ylabel(label)
+            ax.set_title(name, fontsize=8)
+    axes[0, 0].legend(fontsize=7)
+    axes[0, 1].legend(fontsize=7)
+    for ax in axes[-1]:
+        ax.set_xlabel("t (s)")
+    return fig
