@@ -5,7 +5,8 @@ interrupted write (Ctrl-C, SIGTERM, a full disk) never leaves a truncated file u
 
 Only a regular file is ever replaced (or, through a symlink that leads to one, its target); a device,
 a directory, a FIFO, a socket, a dangling symlink or a symlink loop is refused, with or without
-``force``. A leaf: nothing here imports the rest of rfnoc.
+``force``. A directory is held by one process at a time with :class:`DirectoryLock` (a sweep's). A
+leaf: nothing here imports the rest of rfnoc but its error types.
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import BinaryIO
 
-from .errors import DiskFull, FileExists, UnsafeTarget, disk_full
+from .errors import DiskFull, FileExists, SweepError, UnsafeTarget, disk_full
 
 
 def raise_if_disk_full(e: OSError, what: str) -> None:
@@ -129,3 +130,30 @@ def write_file(path: Path, data: str | bytes, force: bool = False) -> Path:
     with atomic_path(target, force) as part:
         part.write_bytes(data.encode("utf-8") if isinstance(data, str) else data)
     return target
+
+
+LOCK_NAME = ".lock"
+
+
+class DirectoryLock:
+    """An exclusive ``flock`` on ``DIR/.lock``: one sweep per directory at a time. The OS releases
+    it when the process dies, so a killed sweep never blocks its own ``--resume``."""
+
+    def __init__(self, directory: Path):
+        import fcntl
+
+        self._file = open(directory / LOCK_NAME, "a+")  # noqa: SIM115 - held for the sweep's life
+        try:
+            fcntl.flock(self._file.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            self._file.seek(0)
+            holder = self._file.read().strip() or "another process"
+            self._file.close()
+            raise SweepError(f"{directory} is in use by another rfnoc sweep ({holder}); wait for it to end") from None
+        self._file.truncate(0)
+        self._file.write(f"pid {os.getpid()}\n")
+        self._file.flush()
+
+    def release(self) -> None:
+        """Release the lock (again: a no-op)."""
+        self._file.close()  # closing the file releases the lock

@@ -254,7 +254,7 @@ def _lock_holder(path: Path) -> str | None:
     """Who holds the sweep directory's lock ("pid 123"), if a sweep is running in it now."""
     import fcntl
 
-    from .sweeps.store import LOCK_NAME
+    from .files import LOCK_NAME
 
     try:
         with open(path / LOCK_NAME) as f:
@@ -306,13 +306,13 @@ def _paired(
 def _timelines(
     path: Path, scenarios_: Callable[[], dict[str, Any]], points: list[dict[str, Any]]
 ) -> dict[str, PointTimeline]:
-    """Per-step statistics and the bound of each point, from ``steps/`` (none in sweeps of earlier versions);
-    adds to each point the time averages: RMSE and bound (RMS over time), the share of steps whose
-    run-averaged NEES and NIS lie in their bands."""
+    """Per-step statistics and the bound of each point, from ``steps/`` and the nominal stored there
+    (none in sweeps of earlier versions: no plan is solved again here); adds to each point the time
+    averages: RMSE and bound (RMS over time), the share of steps whose run-averaged NEES and NIS lie
+    in their bands."""
     from . import steps as step_stats
     from .core import pcrb
     from .core.consistency import inside
-    from .experiment import prepare
 
     stats = step_stats.read(path)
     if not stats:
@@ -321,12 +321,14 @@ def _timelines(
     out = {}
     for entry in points:
         pid = entry["point"]
-        if pid not in stats or pid not in scenarios:
+        if pid not in stats or pid not in scenarios or stats[pid].nominal is None:
             continue
-        st, p = stats[pid], prepare(scenarios[pid], cache=True)
-        nom, P0 = p.plan.nominal, np.asarray(p.start.covariance, dtype=float)
-        mc = pcrb.position_rms(pcrb.from_information(p.model, nom, P0, st.information()))
-        along = pcrb.position_rms(pcrb.along_nominal(p.model, nom, P0))
+        st, sc = stats[pid], scenarios[pid]
+        nom, model = st.nominal, sc.model()
+        assert nom is not None
+        P0 = np.asarray(sc.estimator_start().covariance, dtype=float)
+        mc = pcrb.position_rms(pcrb.from_information(model, nom, P0, st.information()))
+        along = pcrb.position_rms(pcrb.along_nominal(model, nom, P0))
         tl = PointTimeline(nom.t, st.rmse(), mc, along, st.nees_average(), st.nis_average())
         out[pid] = tl
         rms = lambda a: float(np.sqrt(np.mean(a * a)))  # noqa: E731

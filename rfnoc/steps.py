@@ -2,8 +2,9 @@
 bound need, which the per-run rows of ``results.csv`` do not hold.
 
 Each chunk writes ``steps/<chunk>.npz`` (atomically) before its rows are appended: for every
-grid point in it, sums over its runs at each step. A chunk cut short by a crash is run again on
-resume, so a file whose runs appear in a newer file is superseded and skipped when reading.
+grid point in it, sums over its runs at each step, and the point's nominal (what the bound is
+taken along: a report reads it, it never solves a plan again). A chunk cut short by a crash is run
+again on resume, so a file whose runs appear in a newer file is superseded and skipped when reading.
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ from numpy.typing import NDArray
 
 from .core.consistency import POSE_DOF, band, inside
 from .core.metrics import StepErrors
+from .core.nominal import Nominal
 from .files import atomic_path
 
 Array = NDArray[np.float64]
@@ -49,11 +51,17 @@ def sums(errors: StepErrors, rows: NDArray[np.int64]) -> dict[str, Array]:
     return out
 
 
-def write(path: Path, run_ids: list[str], by_point: dict[str, dict[str, Array]]) -> bool:
-    """One chunk's sums, by point id, atomically; False (and nothing left behind) if it cannot be
-    written: these statistics are auxiliary, so a full disk is met where the results rows are
-    appended, and the report says over how many runs its per-step statistics are."""
+NOMINAL = ("t", "desired", "pose", "u")  # stored as nominal_<field>, not summed
+
+
+def write(
+    path: Path, run_ids: list[str], by_point: dict[str, dict[str, Array]], nominals: dict[str, Nominal] | None = None
+) -> bool:
+    """One chunk's sums and its points' nominals, by point id, atomically; False (and nothing left
+    behind) if it cannot be written: these statistics are auxiliary, so a full disk is met where the
+    results rows are appended, and the report says over how many runs its per-step statistics are."""
     arrays = {f"{pid}/{name}": v for pid, s in by_point.items() for name, v in s.items()}
+    arrays |= {f"{pid}/nominal_{k}": getattr(n, k) for pid, n in (nominals or {}).items() for k in NOMINAL}
     try:
         with atomic_path(path, force=True) as part, open(part, "wb") as f:
             np.savez(f, run_ids=np.array(run_ids), **arrays)  # type: ignore[arg-type]
@@ -64,9 +72,11 @@ def write(path: Path, run_ids: list[str], by_point: dict[str, dict[str, Array]])
 
 @dataclass(frozen=True)
 class PointSteps:
-    """Per-step statistics of one grid point over its runs (sums; see the properties for the tests)."""
+    """Per-step statistics of one grid point over its runs (sums; see the properties for the tests),
+    and its nominal (None in sweeps of earlier versions)."""
 
     sums: dict[str, Array]
+    nominal: Nominal | None = None
 
     @property
     def runs(self) -> int:
@@ -106,6 +116,7 @@ def read(directory: Path) -> dict[str, PointSteps]:
     files = sorted((directory / "steps").glob("*.npz"), key=lambda p: p.stat().st_mtime_ns, reverse=True)
     seen: set[str] = set()
     total: dict[str, dict[str, Array]] = {}
+    nominals: dict[str, dict[str, Array]] = {}
     for f in files:
         with np.load(f) as data:
             ids = set(data["run_ids"].tolist())
@@ -116,6 +127,9 @@ def read(directory: Path) -> dict[str, PointSteps]:
                 if key == "run_ids":
                     continue
                 pid, name = key.split("/")
+                if name.startswith("nominal_"):  # the same in every chunk of the point
+                    nominals.setdefault(pid, {})[name.removeprefix("nominal_")] = data[key]
+                    continue
                 acc = total.setdefault(pid, {})
                 acc[name] = acc[name] + data[key] if name in acc else data[key].copy()
-    return {pid: PointSteps(s) for pid, s in total.items()}
+    return {pid: PointSteps(s, Nominal(**nominals[pid]) if pid in nominals else None) for pid, s in total.items()}

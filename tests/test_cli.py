@@ -117,3 +117,43 @@ def test_an_unreadable_scenario_file(make, expected, tmp_path):
     res = runner.invoke(app, ["run", str(path), "--out", str(tmp_path / "out")])
     assert res.exit_code == 2 and expected in res.stderr and str(path) in res.stderr
     assert "Traceback" not in res.output
+
+
+# ---------------------------------------------------------------- the shipped scenarios
+
+
+def test_a_shipped_scenario_runs_by_its_name_from_anywhere(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # no scenario file here: "paper" is the one shipped with rfnoc
+    res = runner.invoke(app, ["run", "paper", "--out", "logs", "--no-viz"])
+    assert res.exit_code == 0, res.output
+    log = read_run(tmp_path / "logs" / "paper-seed1.mcap")
+    assert log.attachments["paper.yaml"] == (CONFIGS / "paper.yaml").read_bytes()
+    assert f"{log.summary['E_nominal']:.4g}" == "5.802"  # the paper scenario's number, as the docs give it
+    (tmp_path / "paper").write_text("name: [not a scenario")  # a file of that name is what it names
+    mine = runner.invoke(app, ["run", "paper", "--out", "logs"])
+    assert mine.exit_code == 2 and "paper:1: invalid YAML" in mine.stderr
+    gone = runner.invoke(app, ["run", "papr", "--out", "logs"])
+    assert gone.exit_code == 2 and "papr: no such file (nor a scenario shipped with rfnoc: circle, figure8, paper" in (
+        gone.stderr
+    )
+
+
+def test_scenarios_lists_the_shipped_ones_and_init_copies_one_out(tmp_path):
+    import rfnoc
+
+    listed = runner.invoke(app, ["scenarios"])
+    assert listed.exit_code == 0
+    names = sorted(p.stem for p in CONFIGS.glob("*.yaml"))
+    assert list(rfnoc.scenarios()) == names == ["circle", "figure8", "paper", "radio", "sparse"]
+    for name, description in rfnoc.scenarios().items():
+        assert name in listed.stdout and description[:40] in listed.stdout.replace("\n", " ") or description == ""
+    out = runner.invoke(app, ["init", "radio", str(tmp_path / "mine")])
+    assert out.exit_code == 0, out.output
+    copy = tmp_path / "mine" / "radio.yaml"
+    assert copy.read_bytes() == (CONFIGS / "radio.yaml").read_bytes() and str(copy) in out.stdout
+    assert rfnoc.load(copy) == rfnoc.load("radio")
+    again = runner.invoke(app, ["init", "radio", str(tmp_path / "mine")])
+    assert again.exit_code == 2 and "--force" in again.stderr
+    assert runner.invoke(app, ["init", "radio", str(tmp_path / "mine"), "--force"]).exit_code == 0
+    unknown = runner.invoke(app, ["init", "nope", str(tmp_path)])
+    assert unknown.exit_code == 2 and "no scenario shipped with rfnoc is named 'nope': one of circle" in unknown.stderr

@@ -80,7 +80,10 @@ def test_the_engines_jitted_mean_and_rim_are_the_cores():
         assert sensing.rim(f, j)[0] == pytest.approx(pl.horizontal_ranges()[j], rel=1e-12)
     d50 = half_heard_distance(-40.0, -55.0, 2.5, 1.0)
     assert mean_rss(d50, -40.0, 2.5, 1.0) == pytest.approx(-55.0, abs=1e-12)
-    assert sc.sensing.emergent_range() == pytest.approx(pl.horizontal_ranges().max(), rel=1e-15)
+    level = scenario(sensing__height=heights)  # the scenario's range: no offset, the lowest sensor's
+    emergent = level.sensing.emergent_range()  # numpy's vectorised pow may differ from its scalar one by an ulp
+    assert emergent == pytest.approx(level.path_loss().horizontal_ranges().max(), rel=1e-15)
+    assert emergent == pytest.approx(sensing.rim(field(level, np.zeros(25), np.zeros(25)), 0)[0], rel=1e-12)
 
 
 def heard_against_predicted(results, pl, positions):

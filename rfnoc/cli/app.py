@@ -55,7 +55,7 @@ def _version(asked: bool) -> None:
     if asked:
         from .. import api
 
-        print(api.made_by(api.provenance()))
+        print(api.made_by(api.provenance([])))
         raise typer.Exit()
 
 

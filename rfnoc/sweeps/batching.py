@@ -163,9 +163,9 @@ def run_chunk(chunk: Chunk) -> str:
         for i, (pt, _) in enumerate(chunk.runs):
             by_point.setdefault(pt.point_id, []).append(i)
         sums = {pid: step_stats.sums(outcome.errors, np.array(idx)) for pid, idx in by_point.items()}
-        step_stats.write(
-            Path(chunk.steps_dir) / f"{chunk.key}.npz", [run_id(pt.point_id, r) for pt, r in chunk.runs], sums
-        )
+        nominals = {pid: chunk.prepared[pid].plan.nominal for pid in by_point}
+        ids = [run_id(pt.point_id, r) for pt, r in chunk.runs]
+        step_stats.write(Path(chunk.steps_dir) / f"{chunk.key}.npz", ids, sums, nominals)
     values = {k: np.asarray(v, dtype=float).tolist() for k, v in metrics.items()}  # Python floats, at once
     rows = [
         make_row(pt, rep, chunk.root_seed, outcome.status[i], {k: v[i] for k, v in values.items()}, outcome.reason[i])

@@ -12,11 +12,8 @@ from pathlib import Path
 from typing import Any
 
 from ..core.metrics import METRICS
-from ..errors import SweepError
-from ..files import raise_if_disk_full, write_file
+from ..files import LOCK_NAME, DirectoryLock, raise_if_disk_full, write_file  # noqa: F401 - re-exported
 from .grid import SweepDefinition
-
-LOCK_NAME = ".lock"
 
 
 def columns(defn: SweepDefinition) -> list[str]:
@@ -155,27 +152,3 @@ def write_atomic(path: Path, text: str) -> None:
     except OSError as e:
         raise_if_disk_full(e, str(path))
         raise
-
-
-class DirectoryLock:
-    """An exclusive ``flock`` on ``DIR/.lock``: one sweep per directory at a time. The OS releases
-    it when the process dies, so a killed sweep never blocks its own ``--resume``."""
-
-    def __init__(self, directory: Path):
-        import fcntl
-
-        self._file = open(directory / LOCK_NAME, "a+")  # noqa: SIM115 - held for the sweep's life
-        try:
-            fcntl.flock(self._file.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            self._file.seek(0)
-            holder = self._file.read().strip() or "another process"
-            self._file.close()
-            raise SweepError(f"{directory} is in use by another rfnoc sweep ({holder}); wait for it to end") from None
-        self._file.truncate(0)
-        self._file.write(f"pid {os.getpid()}\n")
-        self._file.flush()
-
-    def release(self) -> None:
-        """Release the lock (again: a no-op)."""
-        self._file.close()  # closing the file releases the lock
