@@ -31,6 +31,8 @@ markdown_extensions:
       permalink: true
   - pymdownx.highlight
   - pymdownx.superfences
+hooks:
+  - mkdocs_hooks.py
 plugins:
   - search
   - mkdocstrings:
