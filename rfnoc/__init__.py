@@ -3,9 +3,9 @@
 The Python API (the command line is a thin shell over it)::
 
     import rfnoc
-    sc = rfnoc.load("configs/paper.yaml", {"sensing.range": 3.0})   # a Scenario, re-validated
-    result = rfnoc.run(sc)                                           # RunResult: arrays and metrics
-    s = rfnoc.sweep(sc, {"sensing.range": [2, 3, 4]}, seeds=20)      # Sweep: results, aggregate()
+    sc = rfnoc.load("paper", {"sensing.range": 3.0})              # a shipped scenario or a file
+    result = rfnoc.run(sc)                                        # RunResult: arrays and metrics
+    s = rfnoc.sweep(sc, {"sensing.range": [2, 3, 4]}, seeds=20)   # Sweep: results, aggregate()
     df = s.to_pandas()
 
 ``rfnoc.read_log(path)`` reads a run log back as a RunResult, ``rfnoc.open_sweep(directory)`` a

@@ -23,7 +23,7 @@ RUNNABLE = ("python", "bash", "yaml")
 
 # Runs in the page's directory: each block as the page gives it.
 DRIVER = r"""
-import json, re, shlex, subprocess, sys
+import json, shlex, subprocess, sys
 blocks = json.load(open(sys.argv[1]))
 namespace = {"__name__": "__main__"}
 for lang, code in blocks:

@@ -25,6 +25,7 @@ if TYPE_CHECKING:
     from ..calibration import MAX_QUANTIZATION  # noqa: F401
     from ..core.metrics import METRICS, UNITS  # noqa: F401
     from ..log import is_log  # noqa: F401
+    from ..paths import RUNS_DIR  # noqa: F401
     from ..provenance import made_by, provenance  # noqa: F401
     from ..stats import AGGREGATED  # noqa: F401
     from ..sweeps import LOG_POLICIES  # noqa: F401
@@ -57,7 +58,7 @@ _EXPORTS = {
     **dict.fromkeys(["Sweep", "open_sweep", "sweep"], "api.sweeps"),
     "METRICS": "core.metrics", "UNITS": "core.metrics", "AGGREGATED": "stats", "MAX_AXIS_VALUES": "sweeps.grid",
     "MAX_QUANTIZATION": "calibration", "LOG_POLICIES": "sweeps", "made_by": "provenance",
-    "provenance": "provenance", "is_log": "log",
+    "provenance": "provenance", "is_log": "log", "RUNS_DIR": "paths",
 }  # fmt: skip
 __all__ = ["RANGE_PATH", *_EXPORTS]
 

@@ -7,6 +7,7 @@ from typing import Annotated
 
 import typer
 
+from .. import api
 from .app import fail, out, say, warn
 from .errors import command, said
 from .options import input_file, single_values
@@ -21,7 +22,7 @@ def run_command(
     seed: Annotated[
         int | None, typer.Option(min=0, help="seed of the run's random stream \\[default: the scenario's]")
     ] = None,
-    out_dir: Annotated[Path, typer.Option("--out", help="directory for the log")] = Path("runs"),
+    out_dir: Annotated[Path, typer.Option("--out", help="directory for the log")] = api.RUNS_DIR,
     force: Annotated[bool, typer.Option(help="overwrite an existing log of the same name")] = False,
     viz: Annotated[bool, typer.Option(help="add the Foxglove channels (/tf, /scene, /events, ...) to the log")] = True,
     allow_large: Annotated[bool, typer.Option(help=ALLOW_LARGE_HELP)] = False,
@@ -34,8 +35,6 @@ def run_command(
     ] = None,
 ) -> None:
     """Run the closed loop of SCENARIO once, write its MCAP log and print its metrics."""
-    from .. import api
-
     with said(scenario, writing="the log", stopped="no log written"):
         result = api.run(scenario, seed, rep, out_dir, overrides=single_values(set_), force=force, viz=viz,
                          allow_large=allow_large, notify=say)  # fmt: skip
@@ -69,8 +68,6 @@ def replay_command(
     Open loop, scored against the run's truth: estimators compared on the very same data.
     SOURCE is a log (its own estimator, or another with --set), or a recorded run in CSV with --scenario:
     t, uR, uL or dx, dy, dtheta, rss_0 .. rss_<S-1>, optionally x, y, theta (see the docs)."""
-    from .. import api
-
     input_file(source)
     recording = not api.is_log(source)  # by its first bytes, whatever its name (.csv, .txt)
     if recording and scenario is None:
@@ -101,8 +98,6 @@ def export_command(
 
     LOG.recording.csv is rfnoc replay's input, LOG.measurements.csv and LOG.sensors.csv rfnoc calibrate's:
     to check both on a run whose model is known."""
-    from .. import api
-
     input_file(log)
     with said(writing="the files"):
         paths = api.export(log, out_dir, force)
@@ -119,8 +114,6 @@ def recover_command(
     force: Annotated[bool, typer.Option(help="overwrite an existing output file")] = False,
 ) -> None:
     """Salvage the complete samples of a log that a crash cut short into a readable log."""
-    from .. import api
-
     input_file(part)
     with said(writing=f"the recovered log of {part}", values=True):
         r = api.recover(part, out_path, force)

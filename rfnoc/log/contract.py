@@ -1,7 +1,7 @@
-"""The run log: one MCAP file per run, JSON messages, written crash-safely; and its reader.
+"""The log contract and its writer: one MCAP file per run, JSON messages, written crash-safely.
 
-The topics, fields and metadata records are the log contract in the README: other
-tools read them, so extend, never break. Each writer writes its own ``NAME.XXXXXXXX.part``
+The topics, fields and metadata records (:mod:`.records`) are the log contract (docs: the log
+contract): other tools read them, so extend, never break. Each writer writes its own ``NAME.XXXXXXXX.part``
 (created exclusively, so two writers never share one) with every finished chunk flushed,
 and the file takes its final name only when complete, never replacing a log it did not
 expect. Reading checks every CRC: a damaged log is refused, never computed on.

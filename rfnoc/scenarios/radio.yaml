@@ -1,4 +1,4 @@
-# configs/paper.yaml with sensing.model: log_distance (README, "Sensing models"): the range emerges
+# The paper scenario with sensing.model: log_distance (docs: "Sensing models"): the range emerges
 # from the sensitivity (here d50 = 3.98 m, near the paper's 4 m). Units: m, s, rad, rad/s, dB, dBm.
 name: radio
 description: The paper's loop with a path-loss radio (BLE-like, -40 dBm at 1 m) in place of the quartic.

@@ -36,6 +36,7 @@ from .. import budget
 from ..errors import DiskFull, ScenarioError, SweepError, SweepExists
 from ..experiment import Prepared
 from ..files import disk_full, raise_if_disk_full
+from ..paths import RUNS_DIR
 from ..plan_cache import PLAN_FIELDS
 from ..provenance import provenance
 from ..scenario import Scenario
@@ -215,7 +216,7 @@ def _streamed(defn: SweepDefinition, reached: list[str]) -> tuple[Any, Any, Any]
 def default_directory(scenario: Scenario, axes: Sequence[Axis], seeds: int, root_seed: int) -> Path:
     """``runs/NAME-sweep-HASH``, HASH from the sweep's definition."""
     defn = SweepDefinition(scenario.model_dump(mode="json"), tuple(axes), seeds, root_seed)
-    return Path("runs") / f"{scenario.name}-sweep-{defn.digest()[:8]}"
+    return RUNS_DIR / f"{scenario.name}-sweep-{defn.digest()[:8]}"
 
 
 def _open_directory(
