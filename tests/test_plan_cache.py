@@ -54,3 +54,20 @@ def test_an_empty_cache_dir_switches_it_off(tmp_path, monkeypatch):
     sc = validate_data(scenario_dict())
     prepare(sc, cache=True)
     assert paths.cache_dir() is None and plan_cache.load(sc) is None
+
+
+def test_the_key_follows_the_solvers_version_and_the_code_that_converts_a_scenario(tmp_path, monkeypatch):
+    import scipy
+
+    from rfnoc.scenario import convert
+
+    sc = validate_data(scenario_dict())
+    key = plan_cache.plan_key(sc)
+    for patch in ((scipy, "__version__", "0.0.0"), (convert, "__file__", str(tmp_path / "convert.py"))):
+        (tmp_path / "convert.py").write_text("# another conversion\n")
+        with monkeypatch.context() as m:
+            m.setattr(*patch)
+            plan_cache._source_digest.cache_clear()
+            assert plan_cache.plan_key(sc) != key, patch[1]
+    plan_cache._source_digest.cache_clear()
+    assert plan_cache.plan_key(sc) == key
