@@ -9,7 +9,7 @@ from matplotlib.figure import Figure
 from ..core.kinematics import wrap_angle
 from ..log import RunLog
 from ..report import SweepReport
-from ..stats import RANGE_PATH
+from ..stats import RANGE_FIELDS, RANGE_PATH
 from .sweep import by_others
 
 
@@ -54,31 +54,35 @@ def bound_figure(report: SweepReport) -> Figure:
 
 
 def consistency_figure(report: SweepReport) -> Figure:
-    """Per grid point (a row): the RMSE over its runs against time with the readings-only PCRB (over
-    the runs' truths, and along the nominal), and the run-averaged NEES and NIS per dof with their
-    95 % bands."""
+    """One row per value of the swept fields other than the range (every grid point of a sweep
+    without a range axis; one row for a sweep of the range alone), one colour per range: the RMSE
+    over the runs against time with the readings-only PCRB (dashed: over the runs' truths; dotted:
+    along the nominal), and the run-averaged NEES and NIS per dof with their 95 % bands."""
     tls = report.timelines or {}
-    pts = [p for p in report.points if p["point"] in tls]
-    fig = Figure(figsize=(16, 2.2 * max(1, len(pts)) + 0.6), layout="constrained")
-    axes = fig.subplots(max(1, len(pts)), 3, squeeze=False)
-    for row, p in zip(axes, pts, strict=False):
-        tl = tls[p["point"]]
-        name = ", ".join(f"{a.split('.')[-1]}={p[a]}" for a in report.axes)
-        ax = row[0]
-        ax.plot(tl.t, tl.rmse, color="k", lw=0.8, label="RMSE over the runs")
-        ax.plot(tl.t, tl.pcrb, color="tab:red", lw=1, ls="--", label="PCRB (runs' truths)")
-        ax.plot(tl.t, tl.pcrb_nominal, color="tab:blue", lw=1, ls=":", label="PCRB (nominal)")
-        ax.set_yscale("log")
-        ax.set_ylabel("position (m)")
-        ax.set_title(name, fontsize=8)
-        for ax, (label, (avg, lo, hi)) in zip(row[1:], (("NEES", tl.nees), ("NIS / dof", tl.nis)), strict=True):
-            ax.fill_between(tl.t, lo, hi, color="tab:green", alpha=0.25, lw=0, label="95 % band")
-            ax.plot(tl.t, avg, color="k", lw=0.8, label=f"run average ({p['runs']} runs)")
+    ranges = [a for a in report.axes if a in RANGE_FIELDS]
+    groups = {label: [p for p in pts if p["point"] in tls] for label, pts in by_others(report).items()}
+    groups = {label: pts for label, pts in groups.items() if pts}
+    fig = Figure(figsize=(16, 2.4 * max(1, len(groups)) + 0.6), layout="constrained")
+    axes = fig.subplots(max(1, len(groups)), 3, squeeze=False)
+    for row, (group, pts) in zip(axes, groups.items(), strict=False):
+        for i, p in enumerate(pts):
+            tl, color = tls[p["point"]], f"C{i % 10}"
+            name = ", ".join(f"{a.split('.')[-1]}={p[a]}" for a in ranges) or f"{p['runs']} runs"
+            row[0].plot(tl.t, tl.rmse, color=color, lw=0.8, label=name)
+            row[0].plot(tl.t, tl.pcrb, color=color, lw=1, ls="--")
+            row[0].plot(tl.t, tl.pcrb_nominal, color=color, lw=1, ls=":")
+            for ax, (avg, lo, hi) in zip(row[1:], (tl.nees, tl.nis), strict=True):
+                ax.fill_between(tl.t, lo, hi, color=color, alpha=0.12, lw=0)
+                ax.plot(tl.t, avg, color=color, lw=0.8)
+        for ax, ylabel in zip(row, ("position RMSE, PCRB (m)", "NEES, run average", "NIS / dof, run average"),
+                              strict=True):  # fmt: skip
             ax.set_yscale("log")
-            ax.set_ylabel(label)
-            ax.set_title(name, fontsize=8)
-    axes[0, 0].legend(fontsize=7)
-    axes[0, 1].legend(fontsize=7)
+            ax.set_ylabel(ylabel)
+            ax.set_title(group, fontsize=8)
+        row[0].legend(fontsize=7, ncol=2)
+    axes[0, 0].set_title(f"{axes[0, 0].get_title()}\nsolid: RMSE; dashed: PCRB (runs' truths); dotted: PCRB (nominal)",
+                         fontsize=8)  # fmt: skip
+    axes[0, 1].set_title(f"{axes[0, 1].get_title()}\nshaded: the 95 % band of each run average", fontsize=8)
     for ax in axes[-1]:
         ax.set_xlabel("t (s)")
     return fig
