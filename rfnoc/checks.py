@@ -12,6 +12,8 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from .errors import ArgumentError
+
 
 def _type(value: Any) -> str:
     return type(value).__name__
@@ -22,7 +24,7 @@ def integer(value: Any, name: str, minimum: int | None = 0) -> int:
     if isinstance(value, bool) or not isinstance(value, numbers.Integral):
         raise TypeError(f"{name} must be an integer, not {_type(value)} {value!r}")
     if minimum is not None and value < minimum:
-        raise ValueError(f"{name} must be an integer of at least {minimum}, not {value}")
+        raise ArgumentError(f"{name} must be an integer of at least {minimum}, not {value}")
     return int(value)
 
 
@@ -35,7 +37,7 @@ def number(value: Any, name: str) -> float:
     if isinstance(value, bool) or not isinstance(value, numbers.Real):
         raise TypeError(f"{name} must be a number, not {_type(value)} {value!r}")
     if not math.isfinite(value):
-        raise ValueError(f"{name} must be a finite number, not {value}")
+        raise ArgumentError(f"{name} must be a finite number, not {value}")
     return float(value)
 
 
@@ -64,7 +66,7 @@ def output_directory(value: Any, name: str) -> Path | None:
     """A directory to write into (made if absent); an existing file there is refused."""
     out = optional_path(value, name)
     if out is not None and out.exists() and not out.is_dir():
-        raise ValueError(f"{name}: {out} exists and is not a directory")
+        raise ArgumentError(f"{name}: {out} exists and is not a directory")
     return out
 
 
@@ -91,11 +93,11 @@ def values(value: Any, name: str) -> tuple[Any, ...]:
         raise TypeError(f"{name} must be a list of values, e.g. [2, 3, 4], not {_type(value)} {value!r}")
     out = tuple(v.item() if isinstance(v, np.generic) else v for v in value)  # numpy scalars as Python's
     if not out:
-        raise ValueError(f"{name} is empty: give at least one value")
+        raise ArgumentError(f"{name} is empty: give at least one value")
     return out
 
 
 def choice(value: Any, name: str, options: Sequence[str]) -> str:
     if value not in options:
-        raise ValueError(f"{name} must be one of {', '.join(map(repr, options))}, not {value!r}")
+        raise ArgumentError(f"{name} must be one of {', '.join(map(repr, options))}, not {value!r}")
     return str(value)

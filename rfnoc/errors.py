@@ -21,6 +21,11 @@ class ScenarioError(ValueError):
         return self if self.source is not None else ScenarioError(self.message, source, self.field, self.line)
 
 
+class ArgumentError(ValueError):
+    """An argument that cannot be used (an output directory that is a file, a value out of its range),
+    named as the function names it."""
+
+
 class SweepError(ValueError):
     """A sweep that cannot run as asked (bad axis, invalid points, a directory in use)."""
 

@@ -157,3 +157,13 @@ def test_scenarios_lists_the_shipped_ones_and_init_copies_one_out(tmp_path):
     assert runner.invoke(app, ["init", "radio", str(tmp_path / "mine"), "--force"]).exit_code == 0
     unknown = runner.invoke(app, ["init", "nope", str(tmp_path)])
     assert unknown.exit_code == 2 and "no scenario shipped with rfnoc is named 'nope': one of circle" in unknown.stderr
+
+
+def test_an_output_directory_that_is_a_file_is_the_users_error_not_an_internal_one(tmp_path):
+    taken = tmp_path / "file"
+    taken.write_text("keep")
+    for args in (["run", "paper", "--out", str(taken)], ["sweep", "paper", "--range", "3", "--seeds", "2", "--out",
+                 str(taken)], ["init", "paper", str(taken)]):  # fmt: skip
+        res = runner.invoke(app, args)
+        assert res.exit_code == 2 and f"{taken} exists and is not a directory" in res.stderr, (args, res.output)
+    assert taken.read_text() == "keep"

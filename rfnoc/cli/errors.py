@@ -14,6 +14,7 @@ from typing import Any, NoReturn
 import typer
 
 from ..errors import (
+    ArgumentError,
     CalibrationError,
     CsvError,
     DiskFull,
@@ -33,7 +34,16 @@ from .app import STATE, app, err, fail
 
 ALLOW_LARGE = "pass --allow-large to run it anyway"
 # Said in their own words, exit 2: what the user gave cannot be used.
-USER_ERRORS = (SweepError, ReplayError, LogCorrupt, CsvError, ReportError, CalibrationError, UnsafeTarget)
+USER_ERRORS = (
+    ArgumentError,
+    SweepError,
+    ReplayError,
+    LogCorrupt,
+    CsvError,
+    ReportError,
+    CalibrationError,
+    UnsafeTarget,
+)
 
 
 class OptionError(ValueError):
