@@ -122,11 +122,12 @@ Notify = Callable[[str], None]  # told what is happening that takes a while (com
 
 def compile_kernels(kernels: Iterable[tuple[str, str]], for_replay: bool = False, notify: Notify | None = None) -> None:
     """Compile the engine's closed loop (``for_replay``: its replay kernel) for these (estimator kind,
-    sensing model) pairs now if they are not in the kernel cache yet, telling ``notify`` what is
-    compiled, where it is cached and how long it took (cached kernels load on first use)."""
-    if notify is None:
-        return  # the engine compiles what it lacks on first use anyway
+    sensing model) pairs now if they are not in the kernel cache yet (a sweep, once in its own process,
+    before any worker needs them), telling ``notify`` what is compiled, where it is cached and how long
+    it took (cached kernels load on first use)."""
     from . import engine
+
+    say = notify or (lambda message: None)
 
     for kind, model in sorted(set(kernels)):
         if kind in engine.KINDS and model in engine.SENSING_MODELS and engine.needs_compile(kind, for_replay, model):
@@ -134,10 +135,10 @@ def compile_kernels(kernels: Iterable[tuple[str, str]], for_replay: bool = False
             what = "replay of the" if for_replay else "engine for the"
             name = kind.upper() if len(kind) <= 3 else kind.replace("_", " ")  # EKF, UKF, PF; dead reckoning
             radio = " with the log-distance radio" if model == "log_distance" else ""
-            notify(f"compiling the {what} {name}{radio} once (cached in {where}) ...")
+            say(f"compiling the {what} {name}{radio} once (cached in {where}) ...")
             start = time.perf_counter()
             engine.warm_up(kind, for_replay, model)
-            notify(f"compiled in {time.perf_counter() - start:.0f} s")
+            say(f"compiled in {time.perf_counter() - start:.0f} s")
 
 
 def log_name(scenario: Scenario, seed: int, rep: int | None = None) -> str:

@@ -216,8 +216,6 @@ def export(log: str | Path, out: str | Path | None = None, force: bool = False) 
     source, out_dir, force = checks.path(log, "log"), checks.output_directory(out, "out"), checks.flag(force, "force")
     try:
         run = result_of_log(source)
-    except ScenarioError:
-        raise
     except ValueError as e:  # not an rfnoc run log
         raise ReplayError(str(e)) from None
     return export_run(run, source, out_dir, force)

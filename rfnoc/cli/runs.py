@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
 import typer
 
@@ -14,6 +14,12 @@ from .options import input_file, single_values
 from .tables import summary_table
 
 ALLOW_LARGE_HELP = "run even if the estimated memory or time is beyond the limits"
+
+
+def show(result: Any) -> None:
+    """A run's log and its metrics, as run and replay print them."""
+    out.print(str(result.path), highlight=False)
+    out.print(summary_table(result))
 
 
 @command("run")
@@ -38,8 +44,7 @@ def run_command(
     with said(scenario, writing="the log", stopped="no log written"):
         result = api.run(scenario, seed, rep, out_dir, overrides=single_values(set_), force=force, viz=viz,
                          allow_large=allow_large, notify=say)  # fmt: skip
-    out.print(str(result.path), highlight=False)
-    out.print(summary_table(result))
+    show(result)
 
 
 @command("replay")
@@ -79,8 +84,7 @@ def replay_command(
     with said(scenario, writing="the log", stopped="no log written"):
         result = api.replay(source, single_values(set_), out_dir, force, scenario=scenario, sensitivity=sensitivity,
                             seed=seed, allow_large=allow_large, notify=say)  # fmt: skip
-    out.print(str(result.path), highlight=False)
-    out.print(summary_table(result))
+    show(result)
 
 
 @command("export")
