@@ -121,10 +121,10 @@ Notify = Callable[[str], None]  # told what is happening that takes a while (com
 
 
 def compile_kernels(kernels: Iterable[tuple[str, str]], for_replay: bool = False, notify: Notify | None = None) -> None:
-    """Compile the engine's closed loop (``for_replay``: its replay kernel) for these (estimator kind,
-    sensing model) pairs now if they are not in the kernel cache yet (a sweep, once in its own process,
-    before any worker needs them), telling ``notify`` what is compiled, where it is cached and how long
-    it took (cached kernels load on first use)."""
+    """Compile the engine's closed loop (``for_replay``: its replay kernel) for these (estimator kernel,
+    ``Estimator.kernel``, and sensing model) pairs now if they are not in the kernel cache yet (a sweep,
+    once in its own process, before any worker needs them), telling ``notify`` what is compiled, where it
+    is cached and how long it took (cached kernels load on first use)."""
     from . import engine
 
     say = notify or (lambda message: None)
@@ -133,7 +133,10 @@ def compile_kernels(kernels: Iterable[tuple[str, str]], for_replay: bool = False
         if kind in engine.KINDS and model in engine.SENSING_MODELS and engine.needs_compile(kind, for_replay, model):
             where = engine.kernel_cache_dir() or "rfnoc/engine"
             what = "replay of the" if for_replay else "engine for the"
-            name = kind.upper() if len(kind) <= 3 else kind.replace("_", " ")  # EKF, UKF, PF; dead reckoning
+            base = kind.removesuffix("_biases")
+            name = (base.upper() if len(base) <= 3 else base.replace("_", " ")) + (
+                " with bias states" if base != kind else ""
+            )  # EKF, UKF, PF; dead reckoning
             radio = " with the log-distance radio" if model == "log_distance" else ""
             say(f"compiling the {what} {name}{radio} once (cached in {where}) ...")
             start = time.perf_counter()

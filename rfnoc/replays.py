@@ -47,7 +47,7 @@ def replay(
         raise ReplayError(f"{source}: the changes alter the sensors or the time grid of the logged run; "
                           "replay can change the estimator and its model, not what was recorded")  # fmt: skip
     seed = np.random.SeedSequence(json.loads(meta["seed_entropy"]) if "seed_entropy" in meta else int(meta["seed"]))
-    compile_kernels([(scenario.estimator.kind, scenario.sensing.model)], True, notify)
+    compile_kernels([(scenario.estimator_settings().kernel, scenario.sensing.model)], True, notify)
     heard, readings = log.heard_and_readings()
     errors, tr = replay_run(p.model, p.start, p.estimator, seed, log.desired, log.nominal, log.truth, heard,
                             readings, log.control)  # fmt: skip
@@ -98,7 +98,7 @@ def replay_recording(
     if sensitivity is not None:
         heard &= np.nan_to_num(z, nan=-np.inf) >= sensitivity
     readings = np.where(heard, z, 0.0)
-    compile_kernels([(scenario.estimator.kind, scenario.sensing.model)], True, notify)
+    compile_kernels([(scenario.estimator_settings().kernel, scenario.sensing.model)], True, notify)
     N1 = rec.t.size
     truth = rec.truth if rec.truth is not None else np.full((N1, 3), np.nan)
     unplanned = np.full((N1, 3), np.nan)

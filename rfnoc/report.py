@@ -111,7 +111,9 @@ def run_report(path: Path) -> RunReport:
 @dataclass(frozen=True)
 class PointTimeline:
     """Per step over a grid point's runs: RMSE, the readings-only bound (Monte Carlo over the runs'
-    truths, and along the nominal), the run-averaged NEES and NIS per dof with their 95 % bands."""
+    truths, and along the nominal), the run-averaged NEES and NIS per dof with their 95 % bands, and
+    for a radio whose readings carry biases (correlated shadowing, drawn offsets) the bound with them as
+    unknown states (along the nominal)."""
 
     t: np.ndarray
     rmse: np.ndarray
@@ -119,6 +121,7 @@ class PointTimeline:
     pcrb_nominal: np.ndarray
     nees: tuple[np.ndarray, np.ndarray, np.ndarray]
     nis: tuple[np.ndarray, np.ndarray, np.ndarray]
+    pcrb_biases: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -329,10 +332,15 @@ def _timelines(
         P0 = np.asarray(sc.estimator_start().covariance, dtype=float)
         mc = pcrb.position_rms(pcrb.from_information(model, nom, P0, st.information()))
         along = pcrb.position_rms(pcrb.along_nominal(model, nom, P0))
-        tl = PointTimeline(nom.t, st.rmse(), mc, along, st.nees_average(), st.nis_average())
+        pl = model.sensing.path_loss
+        biased = pl is not None and (pl.correlation_distance > 0.0 or pl.offset_std > 0.0)
+        with_biases = pcrb.position_rms(pcrb.with_biases(model, nom, P0)) if biased else None
+        tl = PointTimeline(nom.t, st.rmse(), mc, along, st.nees_average(), st.nis_average(), with_biases)
         out[pid] = tl
         rms = lambda a: float(np.sqrt(np.mean(a * a)))  # noqa: E731
         entry.update(rmse_time=rms(tl.rmse), pcrb_position=rms(mc), pcrb_nominal=rms(along))
+        if with_biases is not None:
+            entry["pcrb_biases"] = rms(with_biases)
         for name, (avg, lo, hi) in (("nees", tl.nees), ("nis", tl.nis)):
             judged = np.isfinite(lo)
             entry[f"{name}_avg_in_band"] = float(inside(avg, lo, hi)[judged].mean()) if judged.any() else float("nan")

@@ -153,7 +153,7 @@ def run(
         if path is not None:
             e.log = write_failed_run(sc, record, path, "riccati", str(e), file, force).path
         raise
-    compile_kernels([(sc.estimator.kind, sc.sensing.model)], False, notify)
+    compile_kernels([(sc.estimator_settings().kernel, sc.sensing.model)], False, notify)
     if path is None:
         return simulate_run(p, stream)
     return run_logged(p, stream, record, path, file, force, viz, provenance())

@@ -111,13 +111,15 @@ def sweep_tables(sr: Any) -> list[Table]:
     """A sweep report as two tables, tracking and estimation, one row per grid point each."""
     axes = sr.axes
     bound = bool(sr.timelines)
+    biased = any("pcrb_biases" in p for p in sr.points)
     keys = [a.split(".")[-1] for a in axes]
     ci = lambda p, m: f"{p[m]:.3g}±{p[m + '_ci95']:.1g}"  # noqa: E731
     track = Table(title=f"{sr.path}: tracking, mean ± 95 % CI over ok runs ({sr.seeds} seeds per point)")
     est = Table(title=f"{sr.path}: estimation, mean ± 95 % CI over ok runs")
     for name in [*keys, "runs", "failed", "diverged", "E_nom median", "E_nom", "E_des", "blind"]:
         track.add_column(name, justify="right", no_wrap=True)
-    for name in [*keys, "RMSE median", "RMSE_pos", *(["PCRB"] if bound else []), "NEES", "NEES in band",
+    for name in [*keys, "RMSE median", "RMSE_pos", *(["PCRB"] if bound else []),
+                 *(["PCRB biases"] if biased else []), "NEES", "NEES in band",
                  *(["NEES avg in band"] if bound else []), "NIS/dof", "NIS in band"]:  # fmt: skip
         est.add_column(name, justify="right", no_wrap=True)
     for p in sr.points:
@@ -134,6 +136,7 @@ def sweep_tables(sr: Any) -> list[Table]:
         )
         cells = [*coords, f"{p['rmse_position_median']:.3g}", ci(p, "rmse_position")]
         cells += [f"{p.get('pcrb_position', float('nan')):.3g}"] if bound else []
+        cells += [f"{p.get('pcrb_biases', float('nan')):.3g}"] if biased else []
         cells += [ci(p, "nees_mean"), ci(p, "nees_in_band")]
         cells += [f"{p.get('nees_avg_in_band', float('nan')):.0%}"] if bound else []
         cells += [ci(p, "nis_mean"), ci(p, "nis_in_band")]
@@ -165,7 +168,9 @@ def sweep_tables(sr: Any) -> list[Table]:
         "NEES: e' P^-1 e (3 when consistent); NIS/dof: 1 when consistent; in band: share of samples inside the "
         "95 % chi-square band" + ("; NEES avg in band: share of samples whose run-averaged NEES is inside its band; "
         "PCRB: the posterior Cramér-Rao bound from the readings alone (time RMS, over the runs' truths): an "
-        "estimator that uses the heard set can beat it" if bound else "")
+        "estimator that uses the heard set can beat it" if bound else "") + ("; PCRB biases: the bound with each "
+        "sensor's shadowing and unknown offset as unknown states (time RMS, along the nominal): what no estimator "
+        "of this radio can beat" if biased else "")
     )  # fmt: skip
     return [track, est]
 

@@ -10,6 +10,7 @@ from typing import Literal
 import numpy as np
 from numpy.typing import NDArray
 
+from .biases import BiasModel
 from .kinematics import Robot
 from .metrics import StepErrors
 from .noise import NoiseModel
@@ -64,6 +65,12 @@ class Estimator:
     particles: int = 1000
     resample_threshold: float = 0.5  # resample when the ESS falls below this share of the particles
     roughening: float = 0.2  # K of Gordon's roughening; 0: none
+    biases: BiasModel | None = None  # per-sensor bias states (rfnoc.core.biases), None: none
+
+    @property
+    def kernel(self) -> str:
+        """The engine's estimator module: the kind's own, or its variant with bias states."""
+        return f"{self.kind}_biases" if self.biases is not None else self.kind
 
 
 @dataclass(frozen=True)

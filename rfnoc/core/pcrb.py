@@ -10,6 +10,13 @@ along the nominal; J_z(q) = sum_j P_d(d_j) grad rho_j grad rho_j' / var_z (posit
 expected Fisher information of the readings. E[J_z] is J_z along the nominal, or its average over
 runs' truths (Monte Carlo). The bound is on readings only: the heard indicator is not a regular
 likelihood (its support moves with the pose), so an estimator that uses the heard set can beat it.
+
+:func:`with_biases` is the bound when each sensor's reading also carries an unknown bias that evolves
+as :mod:`rfnoc.core.biases` says (the simulator's correlated shadowing and drawn offsets): the same
+recursion on the pose augmented with every sensor's bias components, marginalised to the pose. It is
+written in covariance form, P+ = P - P G' (G P G' + D)^-1 G P with D = diag(var / P_d), the information
+form's (P^-1 + sum P_d g g' / var)^-1 by the matrix inversion lemma, so that a reading with no white
+noise left (fully correlated shadowing, no rounding) is no singular information.
 """
 
 from __future__ import annotations
@@ -18,6 +25,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..core.model import Model
+from .biases import BiasModel, of_truth
 from .kinematics import motion_jacobians
 from .nominal import Nominal
 from .sensing import detection_probability, range_terms, rho_slope
@@ -74,3 +82,48 @@ def along_nominal(model: Model, nominal: Nominal, P0: Array) -> Array:
 def position_rms(B: Array) -> Array:
     """sqrt(trace of the position block) of bounds ``[..., 3, 3]``: the bound on the position RMSE."""
     return np.sqrt(B[..., 0, 0] + B[..., 1, 1])
+
+
+def with_biases(model: Model, nominal: Nominal, P0: Array, biases: BiasModel | None = None) -> Array:
+    """The bound ``[N+1, 3, 3]`` on the pose along the nominal when the readings' biases are unknown states
+    (module docstring): ``biases`` their model, by default the simulator's (:func:`rfnoc.core.biases.of_truth`).
+    A model without bias components gives :func:`along_nominal`."""
+    pl = model.sensing.path_loss
+    if pl is None:
+        return along_nominal(model, nominal, P0)
+    m = biases or of_truth(pl.shadowing_std, pl.correlation_distance, pl.offset_std, pl.quantization)
+    pos, var = model.sensing.positions, np.asarray(m.components)
+    S, C = pos.shape[0], var.size
+    n = 3 + S * C
+    a = model.actuator_noise
+    u = nominal.u + np.asarray(a.mean)
+    F3, B = motion_jacobians(model.robot, nominal.pose[:-1], u, model.dt)
+    Q3 = float(a.variance(2)) * B @ np.swapaxes(B, -1, -2)
+    paths = np.hypot(*np.diff(nominal.pose[:, :2], axis=0).T)
+    bias_of = np.zeros((S, n))  # each sensor's bias: the sum of its components
+    for c in range(C):
+        bias_of[np.arange(S), 3 + np.arange(S) * C + c] = 1.0
+    P = np.zeros((n, n))
+    P[:3, :3] = P0
+    P[3:, 3:] = np.diag(np.tile(var, S))
+    out = np.empty((nominal.pose.shape[0], 3, 3))
+    for k in range(nominal.pose.shape[0]):
+        if k > 0:
+            rho, noise = m.transition(paths[k - 1])
+            F, Q = np.eye(n), np.zeros((n, n))
+            F[:3, :3], Q[:3, :3] = F3[k - 1], Q3[k - 1]
+            F[3:, 3:], Q[3:, 3:] = np.diag(np.tile(rho, S)), np.diag(np.tile(noise, S))
+            P = F @ P @ F.T + Q
+        delta = nominal.pose[k, :2] - pos
+        d2 = np.sum(delta * delta, axis=1)
+        p_d = pl.detection_probability(d2)
+        heard = p_d > 1e-12
+        if heard.any():
+            G = bias_of[heard].copy()
+            G[:, :2] = pl.slope(d2)[heard, None] * delta[heard]
+            PG = P @ G.T
+            D = np.diag(m.white_var / p_d[heard])
+            P = P - PG @ np.linalg.solve(G @ PG + D, PG.T)
+            P = 0.5 * (P + P.T)
+        out[k] = P[:3, :3]
+    return out

@@ -23,6 +23,7 @@ from typing import Any
 
 import numpy as np
 
+from ..core.biases import BiasModel
 from ..core.kinematics import wrap_angle
 from ..core.metrics import StepErrors, initial_spread
 from ..core.model import Controller, Estimator, EstimatorStart, Model, Outcome, Plan, Trace
@@ -71,7 +72,13 @@ KINDS = tuple(ESTIMATORS)  # estimator.kind
 SENSING_MODELS = ("quartic", "log_distance")
 # every kernel there is, as warm_up's (kind, for_replay, sensing): one per estimator, sensing model and use, a
 # pair's loop and replay side by side (.ci/run compiles each pair in one process)
-KERNELS = tuple((k, r, m) for k in KINDS for m in SENSING_MODELS for r in (False, True))
+KERNELS = tuple(
+    (k, r, m)
+    for k in KINDS
+    for m in SENSING_MODELS
+    for r in (False, True)
+    if m == "log_distance" or not ESTIMATORS[k].biases
+)  # bias states are in dB
 
 
 def _mark(kind: str, sensing: str, for_replay: bool) -> str:
@@ -136,7 +143,7 @@ def simulate(
     )  # fmt: skip
     k = _kernel()
     a, zm = model.actuator_noise, model.measurement_noise
-    kind, est = _settings(estimator)
+    kind, est = _settings(estimator, S)
     per_run = (rng, _per_run(sensing.peak, R), _per_run(a.mean, R), _per_run(a.scale, R), _per_run(zm.mean, R),
                _per_run(zm.scale, R))  # fmt: skip
     motion = (float(robot.wheel_radius), float(robot.wheel_base), _f64(robot.u_max), dt)
@@ -176,7 +183,7 @@ def replay(
                control[None], np.empty((1, N1, 3)), np.empty((1, N1, 3, 3)))  # fmt: skip
     k = _kernel()
     a, zm = model.actuator_noise, model.measurement_noise
-    kind, est = _settings(estimator)
+    kind, est = _settings(estimator, sensing.positions.shape[0])
     steps = np.full(N1 - 1, float(model.dt)) if dt is None else _f64(dt)
     scalars = (float(model.robot.wheel_radius), float(model.robot.wheel_base), float(sensing.range),
                float(sensing.peak), _noise_kind(k, a), float(a.mean), float(a.scale), _noise_kind(k, zm),
@@ -230,21 +237,26 @@ def _states(
 def _draws(model: Model, estimator: Estimator) -> tuple[bool, bool, bool]:
     """Whether a run draws from its detection stream, from its estimator stream, and from its radio stream."""
     detection, radio = _kernel().sensing.MODELS[model.sensing.model].draws(model)
-    return detection, ESTIMATORS[estimator.kind].draws, radio
+    return detection, ESTIMATORS[estimator.kernel].draws, radio
 
 
 def _noise_kind(k: Any, m: NoiseModel) -> int:
     return int(k.noise.BOUNDED if m.kind == "bounded" else k.noise.GAUSSIAN)
 
 
-def _settings(e: Estimator) -> tuple[str, tuple[bool, int, float, float]]:
-    """The estimator's kind (which kernels) and the kernels' ``est`` tuple."""
-    return e.kind, (
-        bool(e.negative_information),
-        int(e.particles),
-        float(e.resample_threshold),
-        float(e.roughening),
-    )
+# The most sensors whose biases the EKF carries at once (the one heard longest ago is dropped for another)
+MAX_BIAS_SLOTS = 32
+
+
+def _settings(e: Estimator, sensors: int) -> tuple[str, tuple[Any, ...]]:
+    """The estimator's kernel and the kernels' ``est`` tuple (with bias states: their model, appended)."""
+    est: tuple[Any, ...] = (bool(e.negative_information), int(e.particles), float(e.resample_threshold),
+                            float(e.roughening))  # fmt: skip
+    if e.biases is not None:
+        m = e.biases
+        est += ((sensors, min(sensors, MAX_BIAS_SLOTS), float(m.shadowing_var), float(m.correlation_distance),
+                 float(m.offset_var), float(m.white_var)),)  # fmt: skip
+    return e.kernel, est
 
 
 def _control(k: Any, c: Controller) -> tuple[int, int, tuple[float, float, float]]:
@@ -299,7 +311,8 @@ def warm_up(kind: str = "ekf", for_replay: bool = False, sensing: str = "quartic
     plan = Plan(Nominal(z(2), z((2, 3)), z((2, 3)), z((1, 2))), Gains(z((2, 3, 3)), z((1, 2, 3))))
     start = EstimatorStart(z(3), np.eye(3))
     one = np.zeros((2, 3))
-    est = Estimator(kind, particles=10)
+    est = Estimator(kind.removesuffix("_biases"), particles=10,
+                    biases=BiasModel(1.0, 1.0, 1.0, 1.0) if ESTIMATORS[kind].biases else None)  # fmt: skip
     if for_replay:
         replay(model, start, est, np.random.SeedSequence(0), one, one, one, np.zeros((2, 1), dtype=bool),
                np.zeros((2, 1)), np.zeros((1, 2)))  # fmt: skip

@@ -182,6 +182,11 @@ def bound_probability(f, j, d2):
     return probability_of_bound(f, mean(f, j, d2))
 
 
+@step
+def threshold(f):
+    return f.sensitivity, f.loss
+
+
 @inlined  # with observe: the loop's own arrays, its own code (jit.inlined)
 def start(f, st, tx, ty):
     """The run's radio: each sensor's shadowing, the path since it was last drawn (its correlation is

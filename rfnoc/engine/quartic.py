@@ -101,6 +101,11 @@ def bound_probability(f, j, d2):
 
 
 @step
+def threshold(f):
+    return np.nan, f.miss  # heard by distance, not by a reading's level
+
+
+@step
 def start(f, st, tx, ty):
     return ()  # nothing carried from sample to sample
 

@@ -16,7 +16,9 @@ not at run time):
 - ``reading_noise(f, kind, mean, scale, count) -> (bias, variance)``: what the estimators take for a
   reading's noise, given the scenario's measurement noise and the number heard;
 - ``bound_probability(f, j, d2)``: P_d as the bound's expected information weighs it (the radio's
-  Phi from a table, within 2e-10).
+  Phi from a table, within 2e-10);
+- ``threshold(f) -> (level, loss)``: for a model whose packet is heard when its reading clears a level
+  (and is not lost), that level and the loss (NaN: not such a model); what the bias states condition on.
 
 :func:`information` sums the readings' expected Fisher information from these, for replay.
 
@@ -89,6 +91,10 @@ def bound_probability(f, j, d2):
     raise NotImplementedError("compiled only")
 
 
+def threshold(f):
+    raise NotImplementedError("compiled only")
+
+
 @overload(mean, jit_options=_OPTIONS)
 def _mean(f, j, d2):
     impl = _model(f).mean
@@ -135,6 +141,12 @@ def _reading_noise(f, kind, mean, scale, count):
 def _bound_probability(f, j, d2):
     impl = _model(f).bound_probability
     return lambda f, j, d2: impl(f, j, d2)
+
+
+@overload(threshold, jit_options=_OPTIONS)
+def _threshold(f):
+    impl = _model(f).threshold
+    return lambda f: impl(f)
 
 
 @step

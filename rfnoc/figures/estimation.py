@@ -57,7 +57,8 @@ def consistency_figure(report: SweepReport) -> Figure:
     """One row per value of the swept fields other than the range (every grid point of a sweep
     without a range axis; one row for a sweep of the range alone), one colour per range: the RMSE
     over the runs against time with the readings-only PCRB (dashed: over the runs' truths; dotted:
-    along the nominal), and the run-averaged NEES and NIS per dof with their 95 % bands."""
+    along the nominal; dash-dotted: with the readings' biases as unknown states), and the run-averaged
+    NEES and NIS per dof with their 95 % bands."""
     tls = report.timelines or {}
     ranges = [a for a in report.axes if a in RANGE_FIELDS]
     groups = {label: [p for p in pts if p["point"] in tls] for label, pts in by_others(report).items()}
@@ -71,6 +72,8 @@ def consistency_figure(report: SweepReport) -> Figure:
             row[0].plot(tl.t, tl.rmse, color=color, lw=0.8, label=name)
             row[0].plot(tl.t, tl.pcrb, color=color, lw=1, ls="--")
             row[0].plot(tl.t, tl.pcrb_nominal, color=color, lw=1, ls=":")
+            if tl.pcrb_biases is not None:
+                row[0].plot(tl.t, tl.pcrb_biases, color=color, lw=1.2, ls="-.")
             for ax, (avg, lo, hi) in zip(row[1:], (tl.nees, tl.nis), strict=True):
                 ax.fill_between(tl.t, lo, hi, color=color, alpha=0.12, lw=0)
                 ax.plot(tl.t, avg, color=color, lw=0.8)
@@ -80,7 +83,8 @@ def consistency_figure(report: SweepReport) -> Figure:
             ax.set_ylabel(ylabel)
             ax.set_title(group, fontsize=8)
         row[0].legend(fontsize=7, ncol=2)
-    axes[0, 0].set_title(f"{axes[0, 0].get_title()}\nsolid: RMSE; dashed: PCRB (runs' truths); dotted: PCRB (nominal)",
+    axes[0, 0].set_title(f"{axes[0, 0].get_title()}\nsolid: RMSE; dashed: PCRB (runs' truths); dotted: PCRB (nominal); "
+                         "dash-dot: PCRB with biases",
                          fontsize=8)  # fmt: skip
     axes[0, 1].set_title(f"{axes[0, 1].get_title()}\nshaded: the 95 % band of each run average", fontsize=8)
     for ax in axes[-1]:

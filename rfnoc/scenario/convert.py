@@ -9,12 +9,14 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..core import trajectories as traj
+from ..core.biases import BiasModel
 from ..core.kinematics import Robot
 from ..core.model import Controller, Estimator, EstimatorStart, Model
 from ..core.noise import NoiseModel
 from ..core.nominal import TrackingGains
 from ..core.riccati import Weights
 from ..core.sensing import Detection, PathLoss, Sensing
+from .sensing import OffsetsConfig
 
 if TYPE_CHECKING:
     from .schema import Scenario
@@ -85,4 +87,17 @@ def controller_settings(sc: Scenario) -> Controller:
 
 def estimator_settings(sc: Scenario) -> Estimator:
     e = sc.estimator
-    return Estimator(e.kind, e.negative_information, e.particles, e.resample_threshold, e.roughening)
+    return Estimator(e.kind, e.negative_information, e.particles, e.resample_threshold, e.roughening, bias_model(sc))
+
+
+def bias_model(sc: Scenario) -> BiasModel | None:
+    """The estimator's bias states (:mod:`rfnoc.core.biases`), None when it has none."""
+    e, c = sc.estimator, sc.sensing
+    if e.shadowing == "white" and e.offsets == "known":
+        return None
+    assert c.shadowing_std is not None
+    s2, markov = c.shadowing_std**2, e.shadowing == "gauss_markov"
+    drawn = c.offsets.std if isinstance(c.offsets, OffsetsConfig) else 0.0
+    offset_std = (e.offset_std or drawn) if e.offsets == "estimate" else 0.0
+    return BiasModel((1.0 - e.white_fraction) * s2 if markov else 0.0, e.correlation_distance or c.correlation_distance,
+                     offset_std**2, (e.white_fraction if markov else 1.0) * s2 + c.quantization**2 / 12.0)  # fmt: skip

@@ -12,7 +12,7 @@ import yaml
 from pydantic import BaseModel, Field, field_validator, model_validator
 
 from .fields import MAX_STEPS, Matrix, Pair, Pos, Pose, _Strict
-from .sensing import NoisesConfig, SensingConfig, SensorsConfig
+from .sensing import NoisesConfig, OffsetsConfig, SensingConfig, SensorsConfig
 
 if TYPE_CHECKING:
     from ..core import trajectories as traj
@@ -187,6 +187,19 @@ class EstimatorConfig(_Strict):
     roughening: Annotated[float, Field(ge=0.0)] = Field(
         0.2, description="pf: K of roughening after resampling, jitter K E n^(-1/3); 0: none"
     )
+    shadowing: Literal["white", "gauss_markov"] = Field(
+        "white", description="log_distance: white, or each sensor's shadowing a Gauss-Markov state (ekf)"
+    )
+    correlation_distance: Pos | None = Field(
+        None, description="gauss_markov: m of path over which the shadowing decorrelates (default: the sensing's)"
+    )
+    offsets: Literal["known", "estimate"] = Field(
+        "known", description="log_distance: estimate each sensor's unknown offset as a constant state (ekf)"
+    )
+    offset_std: Pos | None = Field(None, description="estimate: the offsets' prior std, dB (default: the sensing's)")
+    white_fraction: Annotated[float, Field(ge=0.0, lt=1.0)] = Field(
+        0.4, description="gauss_markov: the share of the shadowing's variance taken as white, per reading"
+    )
 
     @field_validator("initial_covariance")
     @classmethod
@@ -216,6 +229,24 @@ class Scenario(_Strict):
         for name, value in (("height", c.height), ("offsets", c.offsets)):
             if isinstance(value, list) and len(value) != S:
                 raise ValueError(f"sensing.{name} lists {len(value)} values for {S} sensors: give one per sensor")
+        return self
+
+    @model_validator(mode="after")
+    def _bias_states(self) -> Scenario:
+        e, c = self.estimator, self.sensing
+        field = "estimator.shadowing" if e.shadowing == "gauss_markov" else "estimator.offsets"
+        if e.shadowing == "white" and e.offsets == "known":
+            return self
+        if c.model != "log_distance":
+            raise ValueError(f"{field}: bias states are in dB and need sensing.model: log_distance")
+        if e.kind != "ekf":
+            raise ValueError(f"{field}: bias states are built for estimator.kind ekf only, not {e.kind}")
+        if e.shadowing == "gauss_markov" and e.correlation_distance is None and c.correlation_distance == 0.0:
+            raise ValueError("estimator.correlation_distance: gauss_markov needs one (m), and "
+                             "sensing.correlation_distance is 0 (white)")  # fmt: skip
+        if e.offsets == "estimate" and e.offset_std is None and not isinstance(c.offsets, OffsetsConfig):
+            raise ValueError("estimator.offset_std: estimating offsets needs their prior std (dB), and "
+                             "sensing.offsets draws none")  # fmt: skip
         return self
 
     # -- conversion to the core (:mod:`.convert`), done once per scenario --

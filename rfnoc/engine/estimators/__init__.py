@@ -14,8 +14,10 @@ of its module, which the loop (:mod:`rfnoc.engine.kernel`) calls with the kind's
   all that metrics, logs and figures need.
 
 ``st`` is the run's estimator stream (PCG64 state), ``est`` = (negative information, particles,
-resample threshold, roughening). Adding an estimator: its file here, one line in :data:`ESTIMATORS`,
-the literal of ``estimator.kind`` in :mod:`rfnoc.scenario`, and its tests.
+resample threshold, roughening, and for a variant with bias states a fifth: (sensors, slots, shadowing
+variance, correlation distance, offset variance, white variance), :mod:`rfnoc.core.biases`). Adding an
+estimator: its file here, one line in :data:`ESTIMATORS`, the literal of ``estimator.kind`` in
+:mod:`rfnoc.scenario`, and its tests.
 """
 
 from __future__ import annotations
@@ -29,12 +31,14 @@ class Kind:
 
     draws: bool = False  # draws from the run's estimator stream (else it is not seeded)
     particles: bool = False  # sized by ``estimator.particles`` (its cost per step, for the size budget)
+    biases: bool = False  # a kind's variant with per-sensor bias states (core.model.Estimator.kernel): dB only
 
 
-# estimator.kind -> what it is; the module of the same name holds its compiled steps
+# estimator.kind, or its variant with bias states -> what it is; the module of the same name holds its steps
 ESTIMATORS = {
     "ekf": Kind(),
     "ukf": Kind(),
     "pf": Kind(draws=True, particles=True),
     "dead_reckoning": Kind(),
+    "ekf_biases": Kind(biases=True),
 }

@@ -1,0 +1,330 @@
+"""The EKF with per-sensor bias states (``estimator.shadowing: gauss_markov`` and/or ``estimator.offsets:
+estimate``; the model of :mod:`rfnoc.core.biases`), compiled: the pose augmented with the biases of
+the sensors in reach, one Gaussian over both.
+
+A reading is z_j = P_j(D) + b_j + v_j, b_j the sum of the sensor's components (correlated shadowing,
+constant offset). Bias states live in *slots*: a sensor gets one at its first reading (mean 0, the
+components' stationary variances, uncorrelated with the rest), and a slot whose components are all
+Gauss-Markov is given back once the path since its last reading exceeds :data:`FORGET` correlation
+distances (its correlation with the rest is then e^-10 of what it was: dropping it is marginalising it out). When every
+slot is taken, the one heard longest ago is dropped. So a step costs O(n²) in n = 3 + the slots in
+use, bounded by the sensors heard recently, never by all sensors.
+
+State ``b``: the mean (pose, then each slot's components), the covariance n_max x n_max (row-major,
+the slots in use first), each slot's sensor and path since its last reading, each sensor's slot (-1:
+none), the slots in use, then scratch. ``est[4]`` = (sensors, slots, shadowing variance, correlation
+distance, offset variance, white variance).
+
+Update: the heard readings one by one (scalar Kalman updates, exact for the batch when all are
+linearised at the prior mean, which they are), the NIS the sum of their squared standardised
+innovations (the batch's nu' S^-1 nu). Predict: the pose through the exact arc as the EKF; each
+shadowing component scaled by ρ = exp(-Δs / d_c) over the commanded path Δs = |v| dt, its variance
+topped back up by (1 - ρ²) σ_m². Negative information: a miss of sensor j says its reading fell
+below the sensitivity, y = P_j(D) + b_j + v < s; the belief is conditioned on that through the
+probit moments of y (:func:`.gaussian.probit_moments`), with the bias's current belief, gated and
+floored as the EKF's; a sensor without a slot whose miss is news (its prior gated in) gets one first.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .. import sensing
+from ..jit import step
+from ..motion import arc_with_jacobians, wrap_angle
+from .gaussian import GATE, VARIANCE_FLOOR, probit_moments
+
+__all__ = ["init", "predict", "size", "summary", "update"]
+
+FORGET = 10.0  # correlation distances of path after which a shadowing-only slot is given back (e^-10)
+
+
+@step
+def _dims(est):
+    """(S, K, C, n_max) and the offsets of the covariance, slot sensor, since, map, used, scratch."""
+    S, K, m_var, _, o_var, _ = est[4]
+    C = (1 if m_var > 0.0 else 0) + (1 if o_var > 0.0 else 0)
+    n = 3 + K * C
+    p = n
+    slot = p + n * n
+    since = slot + K
+    smap = since + K
+    used = smap + S
+    scratch = used + 1
+    return S, K, C, n, p, slot, since, smap, used, scratch
+
+
+@step
+def size(est) -> int:
+    S, K, C, n, p, slot, since, smap, used, scratch = _dims(est)
+    return scratch + 3 * n + n * n + 1  # the last: n_max, for summary
+
+
+@step
+def init(b: np.ndarray, x0: np.ndarray, P0: np.ndarray, st: np.ndarray, est) -> None:
+    S, K, C, n, p, slot, since, smap, used, scratch = _dims(est)
+    b[:] = 0.0
+    for i in range(3):
+        b[i] = x0[i]
+        for c in range(3):
+            b[p + i * n + c] = P0[i, c]
+    for j in range(S):
+        b[smap + j] = -1.0
+    b[b.shape[0] - 1] = n
+
+
+@step
+def summary(b: np.ndarray, out: np.ndarray) -> None:
+    """Pose mean and its covariance's upper triangle (the biases stay inside)."""
+    n = int(b[b.shape[0] - 1])  # n_max (summary has no est), which is also the covariance's offset
+    out[0], out[1], out[2] = b[0], b[1], b[2]
+    out[3], out[4], out[5] = b[n], b[n + 1], b[n + 2]
+    out[6], out[7], out[8] = b[2 * n + 1], b[2 * n + 2], b[3 * n + 2]
+
+
+@step
+def _components(est, c):
+    """Component c's stationary variance and whether it is shadowing (else a constant offset)."""
+    _, _, m_var, _, o_var, _ = est[4]
+    if c == 0 and m_var > 0.0:
+        return m_var, True
+    return o_var, False
+
+
+@step
+def _drop(b, est, s):
+    """Give slot s back: marginalise its components out (the last slot in use moves into its place)."""
+    S, K, C, n, p, slot, since, smap, used, scratch = _dims(est)
+    last = int(b[used]) - 1
+    b[smap + int(b[slot + s])] = -1.0
+    if s != last:
+        for c in range(C):
+            a, z = 3 + s * C + c, 3 + last * C + c
+            b[a] = b[z]
+            for i in range(n):
+                b[p + a * n + i] = b[p + z * n + i]
+            for i in range(n):
+                b[p + i * n + a] = b[p + i * n + z]
+            b[p + a * n + a] = b[p + z * n + z]
+        b[slot + s], b[since + s] = b[slot + last], b[since + last]
+        b[smap + int(b[slot + s])] = s
+    for c in range(C):
+        z = 3 + last * C + c
+        b[z] = 0.0
+        for i in range(n):
+            b[p + z * n + i] = 0.0
+            b[p + i * n + z] = 0.0
+    b[used] = last
+
+
+@step
+def _slot_of(b, est, j):
+    """Sensor j's slot, given one (its prior: mean 0, the stationary variances) if it has none."""
+    S, K, C, n, p, slot, since, smap, used, scratch = _dims(est)
+    s = int(b[smap + j])
+    if s >= 0:
+        return s
+    if int(b[used]) == K:  # full: drop the slot heard longest ago
+        oldest = 0
+        for t in range(K):
+            if b[since + t] > b[since + oldest]:
+                oldest = t
+        _drop(b, est, oldest)
+    s = int(b[used])
+    b[used] = s + 1
+    b[slot + s], b[since + s], b[smap + j] = j, 0.0, s
+    for c in range(C):
+        a = 3 + s * C + c
+        b[a] = 0.0
+        b[p + a * n + a] = _components(est, c)[0]
+    return s
+
+
+@step
+def _condition(b, n, m, p, g0, g1, base, C, shift, shrink, ph):
+    """Condition the belief (its first m entries in use) on a scalar y = g' x, g = (g0, g1, 0) on the pose
+    and 1 on the C components from ``base``: y's mean moves by ``shift``, its variance s2 shrinks by
+    ``shrink``."""
+    for i in range(m):
+        v = g0 * b[p + i * n] + g1 * b[p + i * n + 1]
+        for c in range(C):
+            v += b[p + i * n + base + c]
+        ph[i] = v
+    s2 = g0 * ph[0] + g1 * ph[1]
+    for c in range(C):
+        s2 += ph[base + c]
+    if not s2 > 0.0:
+        return
+    k, f = shift / s2, shrink / (s2 * s2)
+    for i in range(m):
+        b[i] += ph[i] * k
+    b[2] = wrap_angle(b[2])
+    for i in range(m):
+        for c in range(m):
+            b[p + i * n + c] -= f * ph[i] * ph[c]
+
+
+@step
+def _readings(b, est, f, z, heard_ids, count, z_mean, lx, ly):
+    """The sequential update (module docstring), the means linearised at the position (lx, ly); returns
+    the NIS (NaN when nothing is heard)."""
+    S, K, C, n, p, slot, since, smap, used, scratch = _dims(est)
+    r = est[4][5]
+    m = 3 + int(b[used]) * C
+    ph = b[scratch + n : scratch + 2 * n]
+    nis = 0.0
+    for a in range(count):
+        j = heard_ids[a]
+        if b[smap + j] < 0.0:
+            continue  # (more sensors heard at once than there are slots)
+        base = 3 + int(b[smap + j]) * C
+        dx, dy = lx - f.sx[j], ly - f.sy[j]
+        d2 = dx * dx + dy * dy
+        c_ = sensing.slope(f, j, d2)
+        g0, g1 = c_ * dx, c_ * dy
+        nu = z[j] - z_mean - sensing.mean(f, j, d2) - g0 * (b[0] - lx) - g1 * (b[1] - ly)
+        for c in range(C):
+            nu -= b[base + c]
+        for i in range(m):
+            v = g0 * b[p + i * n] + g1 * b[p + i * n + 1]
+            for c in range(C):
+                v += b[p + i * n + base + c]
+            ph[i] = v
+        s = g0 * ph[0] + g1 * ph[1] + r
+        for c in range(C):
+            s += ph[base + c]
+        nis += nu * nu / s
+        k = nu / s
+        for i in range(m):
+            b[i] += ph[i] * k
+        b[2] = wrap_angle(b[2])
+        inv = 1.0 / s
+        for i in range(m):
+            for c in range(i, m):
+                v = b[p + i * n + c] - ph[i] * ph[c] * inv
+                b[p + i * n + c] = v
+                b[p + c * n + i] = v
+    return nis if count > 0 else np.nan
+
+
+@step
+def _misses(b, est, f, heard):
+    """Negative information: condition on every sensor not heard (module docstring)."""
+    S, K, C, n, p, slot, since, smap, used, scratch = _dims(est)
+    level, loss = sensing.threshold(f)
+    e = math.sqrt(est[4][5])
+    m = 3 + int(b[used]) * C
+    ph = b[scratch + n : scratch + 2 * n]
+    prior = 0.0
+    for c in range(C):
+        prior += _components(est, c)[0]
+    for j in range(S):
+        if heard[j]:
+            continue
+        dx, dy = b[0] - f.sx[j], b[1] - f.sy[j]
+        d2 = dx * dx + dy * dy
+        c_ = sensing.slope(f, j, d2)
+        g0, g1 = c_ * dx, c_ * dy
+        mu = sensing.mean(f, j, d2)
+        s2 = g0 * (b[p] * g0 + b[p + 1] * g1) + g1 * (b[p + n] * g0 + b[p + n + 1] * g1)
+        s = int(b[smap + j])
+        if s < 0:  # its bias is its prior: is the miss news?
+            if not s2 + prior > 0.0 or (level - mu) > GATE * math.sqrt(s2 + prior + e * e):
+                continue
+            # a state for it, so that the miss is remembered (a sensor missed step after step is one
+            # bias that is low, not as many independent pieces of evidence)
+            s = _slot_of(b, est, j)
+            m = 3 + int(b[used]) * C
+        base = 3 + s * C
+        for c in range(C):
+            mu += b[base + c]
+            s2 += 2.0 * (g0 * b[p + base + c] + g1 * b[p + n + base + c])
+            for c2 in range(C):
+                s2 += b[p + (base + c) * n + base + c2]
+        if not s2 > 0.0 or (level - mu) > GATE * math.sqrt(s2 + e * e):
+            continue  # a miss is what the belief expects there
+        # y' = -y, heard when y' <= -level: the not-heard side of probit_moments' edge
+        mm, v = probit_moments(-mu, s2, -level, e, 1.0, loss)
+        v = max(v, VARIANCE_FLOOR * s2)
+        _condition(b, n, m, p, g0, g1, base, C, -(mm + mu), s2 - v, ph)
+
+
+@step
+def _keep(b, est, back):
+    """Keep the belief in the scratch (``back``: put the kept one back)."""
+    S, K, C, n, p, slot, since, smap, used, scratch = _dims(est)
+    m, keep, copy = 3 + int(b[used]) * C, scratch + 2 * n, scratch + 3 * n
+    for i in range(m):
+        if back:
+            b[i] = b[keep + i]
+        else:
+            b[keep + i] = b[i]
+        for c in range(m):
+            if back:
+                b[p + i * n + c] = b[copy + i * m + c]
+            else:
+                b[copy + i * m + c] = b[p + i * n + c]
+
+
+@step
+def update(b, st, f, z, heard, heard_ids, count, z_mean, z_var, est):
+    """The seam's update (:mod:`rfnoc.engine.estimators`): slots for the sensors heard, the misses
+    (with negative information), the readings; NIS against the prior."""
+    S, K, C, n, p, slot, since, smap, used, scratch = _dims(est)
+    for a in range(count):
+        _slot_of(b, est, heard_ids[a])
+    if est[0]:
+        _keep(b, est, False)
+    nis = _readings(b, est, f, z, heard_ids, count, z_mean, b[0], b[1])  # against the prior
+    if est[0]:
+        _keep(b, est, True)
+        _misses(b, est, f, heard)
+        _keep(b, est, False)
+        _readings(b, est, f, z, heard_ids, count, z_mean, b[0], b[1])
+    for a in range(count):
+        s = int(b[smap + heard_ids[a]])
+        if s >= 0:
+            b[since + s] = 0.0
+    return nis, np.nan
+
+
+@step
+def predict(b, st, r, l, uR, uL, dt, a_kind, a_mean, a_scale, q, est):  # noqa: E741
+    """The pose as the EKF's predict, the biases decorrelated over the commanded path (module docstring)."""
+    S, K, C, n, p, slot, since, smap, used, scratch = _dims(est)
+    _, _, m_var, corr, _, _ = est[4]
+    wR, wL = uR + a_mean, uL + a_mean
+    path = abs(0.5 * r * (wR + wL)) * dt
+    x, y, th, a02, a12, bxR, byR, bxL, byL, bt = arc_with_jacobians(r, l, b[0], b[1], b[2], wR, wL, dt)
+    m = 3 + int(b[used]) * C
+    for i in range(3, m):  # the cross-covariances: P_pb <- A P_pb (A: identity but its theta column)
+        b[p + i] += a02 * b[p + 2 * n + i]
+        b[p + n + i] += a12 * b[p + 2 * n + i]
+        b[p + i * n] = b[p + i]
+        b[p + i * n + 1] = b[p + n + i]
+    p00, p01, p02, p11, p12, p22 = b[p], b[p + 1], b[p + 2], b[p + n + 1], b[p + n + 2], b[p + 2 * n + 2]
+    b[0], b[1], b[2] = x, y, th
+    b[p] = p00 + 2.0 * a02 * p02 + a02 * a02 * p22 + q * (bxR * bxR + bxL * bxL)
+    b[p + 1] = b[p + n] = p01 + a02 * p12 + a12 * p02 + a02 * a12 * p22 + q * (bxR * byR + bxL * byL)
+    b[p + 2] = b[p + 2 * n] = p02 + a02 * p22 + q * bt * (bxR - bxL)
+    b[p + n + 1] = p11 + 2.0 * a12 * p12 + a12 * a12 * p22 + q * (byR * byR + byL * byL)
+    b[p + n + 2] = b[p + 2 * n + 1] = p12 + a12 * p22 + q * bt * (byR - byL)
+    b[p + 2 * n + 2] = p22 + q * 2.0 * bt * bt
+    if m_var > 0.0:  # the shadowing components (the first of each slot) decorrelate
+        rho = math.exp(-path / corr)
+        for s in range(int(b[used])):
+            a = 3 + s * C
+            b[a] *= rho
+            for i in range(m):
+                b[p + a * n + i] *= rho
+                b[p + i * n + a] *= rho
+            b[p + a * n + a] += (1.0 - rho * rho) * m_var
+    s = 0
+    while s < int(b[used]):
+        b[since + s] += path
+        if C == 1 and m_var > 0.0 and b[since + s] > FORGET * corr:
+            _drop(b, est, s)  # the last slot moves into s: look at s again
+        else:
+            s += 1

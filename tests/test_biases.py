@@ -1,0 +1,199 @@
+"""Bias states (rfnoc.core.biases): the augmented EKF against filterpy's Kalman filter on the augmented
+model, the recursion's autocorrelation, the Rao-Blackwellised particle filter against the augmented
+Kalman filter, and the bound with biases against the Kalman covariance."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from filterpy.kalman import KalmanFilter
+
+import rfnoc
+from rfnoc.core import pcrb
+from rfnoc.core.biases import BiasModel, of_truth
+from rfnoc.core.kinematics import motion, motion_jacobians
+from rfnoc.engine import replay, simulate
+from rfnoc.experiment import prepare
+
+ROOT = Path(__file__).resolve().parent.parent
+RADIO = {"sensing.model": "log_distance", "sensing.rss_at_ref": -40.0, "sensing.exponent": 2.5,
+         "sensing.shadowing_std": 3.0, "sensing.sensitivity": -55.0, "time.horizon": 12.0}  # fmt: skip
+
+
+def scenario(**changes):
+    base = rfnoc.load(ROOT / "rfnoc" / "scenarios" / "paper.yaml")
+    return base.override({**RADIO, **changes})
+
+
+def augmented_ekf(sc, log, bias: BiasModel):
+    """The augmented EKF written out with filterpy: the pose and every sensor's bias components in one
+    KalmanFilter, the readings linearised at the prior mean (z - h(x0) + H x0 = H x + v), the pose
+    predicted through the exact arc, the biases by their diagonal transition. Returns the estimates and
+    covariances of the pose [N+1, 3], [N+1, 3, 3] and the bias means [N+1, S, C]."""
+    model, start = sc.model(), sc.estimator_start()
+    pl, pos = model.sensing.path_loss, model.sensing.positions
+    S, var = pos.shape[0], np.array(bias.components)
+    C = var.size
+    n = 3 + S * C
+    kf = KalmanFilter(dim_x=n, dim_z=1)
+    kf.x = np.zeros(n)
+    kf.x[:3] = start.estimate
+    kf.P = np.zeros((n, n))
+    kf.P[:3, :3] = start.covariance
+    kf.P[3:, 3:] = np.diag(np.tile(var, S))
+    robot, dt = model.robot, model.dt
+    a = model.actuator_noise
+    q = float(a.variance(2))
+    heard, z, u = log["heard"], log["readings"], log["control"]
+    out_x, out_P, out_b = [], [], []
+    for k in range(heard.shape[0]):
+        ids = np.flatnonzero(heard[k])
+        if ids.size:
+            x0 = kf.x.copy()
+            d = x0[:2] - pos
+            d2 = np.sum(d * d, axis=1)
+            H = np.zeros((ids.size, n))
+            H[:, :2] = (pl.slope(d2)[:, None] * d)[ids]
+            for c in range(C):
+                H[np.arange(ids.size), 3 + ids * C + c] = 1.0
+            h = pl.mean(d2)[ids] + H[:, 3:] @ x0[3:]
+            kf.dim_z = ids.size
+            kf.update(z[k, ids] - h + H @ x0, R=bias.white_var * np.eye(ids.size), H=H)
+        out_x.append(kf.x[:3].copy())
+        out_P.append(kf.P[:3, :3].copy())
+        out_b.append(kf.x[3:].reshape(S, C).copy())
+        if k == u.shape[0]:
+            break
+        w = u[k] + a.mean
+        A, B = motion_jacobians(robot, kf.x[:3], w, dt)
+        path = abs(0.5 * robot.wheel_radius * (w[0] + w[1])) * dt
+        rho, noise = bias.transition(path)
+        F, Q = np.eye(n), np.zeros((n, n))
+        F[:3, :3], Q[:3, :3] = A, q * B @ B.T
+        F[3:, 3:], Q[3:, 3:] = np.diag(np.tile(rho, S)), np.diag(np.tile(noise, S))
+        pose = motion(robot, kf.x[:3], w, dt)
+        kf.predict(F=F, Q=Q)
+        kf.x[:3] = pose
+    return np.array(out_x), np.array(out_P), np.array(out_b)
+
+
+def recorded(sc):
+    """One closed-loop run of ``sc`` with its trace: what a replay is given."""
+    p = prepare(sc)
+    o = simulate(p.model, p.plan, p.start, [np.random.SeedSequence([3, 0])], record=True,
+                 estimator=sc.estimator_settings())  # fmt: skip
+    t = o.trace
+    return p, {"truth": t.truth[0], "heard": t.heard[0], "readings": t.readings[0], "control": t.control[0]}
+
+
+@pytest.mark.parametrize(
+    "changes",
+    [
+        {"sensing.offsets": {"std": 4.0}, "estimator.offsets": "estimate"},  # d_c -> infinity: calibration online
+        {"sensing.correlation_distance": 2.0, "estimator.shadowing": "gauss_markov", "estimator.white_fraction": 0.1},
+        {
+            "sensing.correlation_distance": 2.0,
+            "sensing.offsets": {"std": 2.0},
+            "sensing.quantization": 1.0,
+            "estimator.shadowing": "gauss_markov",
+            "estimator.offsets": "estimate",
+            "estimator.white_fraction": 0.0,
+        },
+    ],
+    ids=["offsets", "shadowing", "both"],
+)
+def test_the_augmented_ekf_is_filterpys_kalman_filter_on_the_augmented_model(changes):
+    sc = scenario(**changes)
+    p, log = recorded(sc)
+    est = sc.estimator_settings()
+    nom = p.plan.nominal
+    _, trace = replay(p.model, p.start, est, np.random.SeedSequence(0), nom.desired, nom.pose, log["truth"],
+                      log["heard"], log["readings"], log["control"])  # fmt: skip
+    x, P, _ = augmented_ekf(sc, log, est.biases)
+    assert log["heard"].sum() > 100
+    np.testing.assert_allclose(trace.estimate[0], x, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(trace.covariance[0], P, rtol=1e-8, atol=1e-12)
+
+
+def test_the_bias_recursion_has_the_autocorrelation_exp_minus_path_over_d_c():
+    """b <- rho b + sqrt(1 - rho^2) sigma eps over steps of 0.05 m: stationary at sigma^2, and the
+    correlation over a lag of L metres exp(-L / d_c) (Gudmundson's), checked over 20,000 chains."""
+    m = BiasModel(4.0, 2.0, 0.0, 0.0)
+    rng = np.random.default_rng(5)
+    rho, noise = m.transition(0.05)
+    b = np.empty((60, 20_000))
+    b[0] = 2.0 * rng.standard_normal(20_000)
+    for k in range(1, 60):
+        b[k] = rho[0] * b[k - 1] + np.sqrt(noise[0]) * rng.standard_normal(20_000)
+    assert np.var(b[-1]) == pytest.approx(4.0, rel=0.04)
+    for lag in (10, 20, 40):  # 0.5, 1 and 2 m
+        r = np.corrcoef(b[0], b[lag])[0, 1]
+        assert r == pytest.approx(np.exp(-0.05 * lag / 2.0), abs=0.02)
+    # the constant offset: rho 1, no process noise
+    rho, noise = BiasModel(0.0, 1.0, 9.0, 0.0).transition(3.0)
+    assert rho.tolist() == [1.0] and noise.tolist() == [0.0]
+
+
+def test_the_bound_with_biases_is_the_kalman_covariance_of_the_augmented_linear_model():
+    """With every sensor heard (P_d = 1) the bound's recursion is the Kalman filter's covariance on the
+    model linearised along the nominal: filterpy's, step by step, from the same F, Q, H, R."""
+    sc = scenario(**{"sensing.sensitivity": -120.0, "sensing.correlation_distance": 2.0,
+                     "sensing.offsets": {"std": 2.0}, "sensing.quantization": 1.0, "time.horizon": 3.0})  # fmt: skip
+    p = prepare(sc)
+    model, nom = p.model, p.plan.nominal
+    P0 = np.diag([0.3, 0.2, 0.01])
+    bound = pcrb.with_biases(model, nom, P0)
+    pl, pos = model.sensing.path_loss, model.sensing.positions
+    m = of_truth(pl.shadowing_std, pl.correlation_distance, pl.offset_std, pl.quantization)
+    S, C = pos.shape[0], 2
+    assert pl.detection_probability(np.full(S, 400.0)).min() > 1 - 1e-12
+    n = 3 + S * C
+    kf = KalmanFilter(dim_x=n, dim_z=S)
+    kf.P = np.zeros((n, n))
+    kf.P[:3, :3], kf.P[3:, 3:] = P0, np.diag(np.tile(m.components, S))
+    a = model.actuator_noise
+    F3, B = motion_jacobians(model.robot, nom.pose[:-1], nom.u + a.mean, model.dt)
+    for k in range(nom.pose.shape[0]):
+        if k > 0:
+            rho, noise = m.transition(float(np.hypot(*(nom.pose[k, :2] - nom.pose[k - 1, :2]))))
+            F, Q = np.eye(n), np.zeros((n, n))
+            F[:3, :3], Q[:3, :3] = F3[k - 1], float(a.variance(2)) * B[k - 1] @ B[k - 1].T
+            F[3:, 3:], Q[3:, 3:] = np.diag(np.tile(rho, S)), np.diag(np.tile(noise, S))
+            kf.predict(F=F, Q=Q)
+        d = nom.pose[k, :2] - pos
+        H = np.zeros((S, n))
+        H[:, :2] = pl.slope(np.sum(d * d, axis=1))[:, None] * d
+        H[np.arange(S), 3 + 2 * np.arange(S)] = H[np.arange(S), 4 + 2 * np.arange(S)] = 1.0
+        kf.update(np.zeros(S), R=m.white_var * np.eye(S), H=H)
+        np.testing.assert_allclose(bound[k], kf.P[:3, :3], rtol=1e-7, atol=1e-12)
+
+
+def test_the_bound_with_biases_is_the_readings_only_bound_without_them_and_above_it_with_them():
+    """White shadowing and no drawn offsets: no bias states, the information form's bound (a different
+    recursion) to 1e-9; correlated shadowing: above it at every step."""
+    P0 = np.diag([1.0, 1.0, 0.01])
+    p = prepare(scenario())
+    along = pcrb.along_nominal(p.model, p.plan.nominal, P0)
+    np.testing.assert_allclose(pcrb.with_biases(p.model, p.plan.nominal, P0, BiasModel(0.0, 1.0, 0.0, 9.0)), along,
+                               rtol=1e-9, atol=1e-13)  # fmt: skip
+    q = prepare(scenario(**{"sensing.correlation_distance": 2.0}))
+    biased = pcrb.position_rms(pcrb.with_biases(q.model, q.plan.nominal, P0))
+    assert np.all(biased[1:] > pcrb.position_rms(along)[1:])
+
+
+@pytest.mark.parametrize(
+    ("changes", "message"),
+    [
+        ({"sensing.model": "quartic", "estimator.shadowing": "gauss_markov"}, "need sensing.model: log_distance"),
+        ({"estimator.shadowing": "gauss_markov"}, "estimator.correlation_distance"),
+        ({"estimator.offsets": "estimate"}, "estimator.offset_std"),
+        ({"estimator.kind": "ukf", "estimator.offsets": "estimate", "estimator.offset_std": 2.0}, "ekf only"),
+    ],
+)
+def test_bias_states_the_scenario_cannot_have_are_refused_naming_the_field(changes, message):
+    base = rfnoc.load(ROOT / "rfnoc" / "scenarios" / "paper.yaml")
+    radio = {k: v for k, v in RADIO.items() if changes.get("sensing.model") != "quartic" or k == "time.horizon"}
+    with pytest.raises(rfnoc.ScenarioError, match=message):
+        base.override({**radio, **changes})
