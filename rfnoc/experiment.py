@@ -130,7 +130,7 @@ def compile_kernels(kernels: Iterable[tuple[str, str]], for_replay: bool = False
     say = notify or (lambda message: None)
 
     for kind, model in sorted(set(kernels)):
-        if kind in engine.KINDS and model in engine.SENSING_MODELS and engine.needs_compile(kind, for_replay, model):
+        if (kind, for_replay, model) in engine.KERNELS and engine.needs_compile(kind, for_replay, model):
             where = engine.kernel_cache_dir() or "rfnoc/engine"
             what = "replay of the" if for_replay else "engine for the"
             base = kind.removesuffix("_biases")

@@ -175,11 +175,20 @@ def test_the_oracle_refuses_what_it_does_not_model(changes, named):
 def test_each_seam_lists_its_kinds_once_and_the_schema_offers_exactly_those():
     from typing import get_args
 
+    from rfnoc.core.biases import BiasModel
     from rfnoc.scenario import schema, sensing
 
     k = engine._kernel()
     literal = lambda config, name: get_args(config.model_fields[name].annotation)  # noqa: E731
-    assert literal(schema.EstimatorConfig, "kind") == engine.KINDS == tuple(engine.ESTIMATORS)
+    variants = [k for k, kind in engine.ESTIMATORS.items() if kind.biases]
+    assert (
+        literal(schema.EstimatorConfig, "kind")
+        == engine.KINDS
+        == tuple(k for k in engine.ESTIMATORS if k not in variants)
+    )
+    assert all(
+        engine.Estimator(k.removesuffix("_biases"), biases=BiasModel(1.0, 1.0, 0.0, 1.0)).kernel == k for k in variants
+    )
     assert literal(sensing.SensingConfig, "model") == engine.SENSING_MODELS == tuple(k.sensing.MODELS)
     assert literal(schema.ControllerConfig, "law") == tuple(k.control.LAWS)
-    assert len(engine.KERNELS) == len(engine.KINDS) * len(engine.SENSING_MODELS) * 2
+    assert len(engine.KERNELS) == (len(engine.KINDS) * len(engine.SENSING_MODELS) + len(variants)) * 2

@@ -67,14 +67,14 @@ def _kernel() -> Any:
     return SimpleNamespace(kernel=kernel, noise=noise, random=random, sensing=sensing, control=control)
 
 
-KINDS = tuple(ESTIMATORS)  # estimator.kind
+KINDS = tuple(k for k, kind in ESTIMATORS.items() if not kind.biases)  # estimator.kind
 # sensing.model -> the file of that name (engine.sensing.MODELS imports them: listed here, numba-free)
 SENSING_MODELS = ("quartic", "log_distance")
 # every kernel there is, as warm_up's (kind, for_replay, sensing): one per estimator, sensing model and use, a
 # pair's loop and replay side by side (.ci/run compiles each pair in one process)
 KERNELS = tuple(
     (k, r, m)
-    for k in KINDS
+    for k in ESTIMATORS
     for m in SENSING_MODELS
     for r in (False, True)
     if m == "log_distance" or not ESTIMATORS[k].biases
