@@ -59,8 +59,18 @@ def augmented_ekf(sc, log, bias: BiasModel):
             for c in range(C):
                 H[np.arange(ids.size), 3 + ids * C + c] = 1.0
             h = pl.mean(d2)[ids] + H[:, 3:] @ x0[3:]
+            # the second-order terms: the mean's Hessian in the position, 1/2 tr(Hess P) and 1/2 tr((Hess P)^2)
+            D2 = d2[ids] + pl.heights[ids] ** 2
+            a_ = 10.0 * pl.exponent / np.log(10.0)  # mean = level - a_ ln D: grad -a_ d / D^2
+            c = -a_ / D2
+            hess = c[:, None, None] * np.eye(2) + (2.0 * a_ / D2**2)[:, None, None] * np.einsum(
+                "ki,kj->kij", d[ids], d[ids]
+            )
+            HP = hess @ kf.P[:2, :2]
+            curve = 0.5 * np.trace(HP, axis1=1, axis2=2)
+            spread = 0.5 * np.einsum("kij,kji->k", HP, HP)
             kf.dim_z = ids.size
-            kf.update(z[k, ids] - h + H @ x0, R=bias.white_var * np.eye(ids.size), H=H)
+            kf.update(z[k, ids] - h - curve + H @ x0, R=np.diag(bias.white_var + spread), H=H)
         out_x.append(kf.x[:3].copy())
         out_P.append(kf.P[:3, :3].copy())
         out_b.append(kf.x[3:].reshape(S, C).copy())
@@ -189,7 +199,7 @@ def test_the_bound_with_biases_is_the_readings_only_bound_without_them_and_above
         ({"sensing.model": "quartic", "estimator.shadowing": "gauss_markov"}, "need sensing.model: log_distance"),
         ({"estimator.shadowing": "gauss_markov"}, "estimator.correlation_distance"),
         ({"estimator.offsets": "estimate"}, "estimator.offset_std"),
-        ({"estimator.kind": "ukf", "estimator.offsets": "estimate", "estimator.offset_std": 2.0}, "ekf only"),
+        ({"estimator.kind": "ukf", "estimator.offsets": "estimate", "estimator.offset_std": 2.0}, "ekf and pf"),
     ],
 )
 def test_bias_states_the_scenario_cannot_have_are_refused_naming_the_field(changes, message):

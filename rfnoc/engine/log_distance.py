@@ -109,6 +109,12 @@ def slope(f, j, d2):
 
 
 @step
+def slope_derivative(f, j, d2):
+    D2 = d2 + f.h2[j]
+    return 2.0 * f.a / (D2 * D2)
+
+
+@step
 def probability(f, j, d2):
     return (1.0 - f.loss) * 0.5 * math.erfc(-(mean(f, j, d2) - f.sensitivity) / (f.sigma * SQRT2))
 

@@ -69,6 +69,11 @@ def slope(f, j, d2):
 
 
 @step
+def slope_derivative(f, j, d2):
+    return 4.0 * f.k if d2 <= f.range2 else 0.0
+
+
+@step
 def probability(f, j, d2):
     return detection.probability(f.detection, d2, f.range_, f.range2, f.width, f.miss)
 

@@ -7,6 +7,7 @@ not at run time):
 
 - ``mean(f, j, d2)``: sensor j's mean reading at squared horizontal distance d2;
 - ``slope(f, j, d2)``: c in d mean / d(x, y) = c (x - x_j, y - y_j);
+- ``slope_derivative(f, j, d2)``: dc / d d2 (the mean's Hessian is c I + 2 dc/dd2 d d');
 - ``probability(f, j, d2)``: P_d, the probability that it is heard;
 - ``log_heard_state(f, j, d2, heard)``: the log-likelihood of its heard state beside its reading's;
 - ``edge(f, j, heard) -> (edge, width, miss)``: that likelihood as the Gaussian filters condition on
@@ -67,6 +68,10 @@ def slope(f, j, d2):
     raise NotImplementedError("compiled only")
 
 
+def slope_derivative(f, j, d2):
+    raise NotImplementedError("compiled only")
+
+
 def probability(f, j, d2):
     raise NotImplementedError("compiled only")
 
@@ -104,6 +109,12 @@ def _mean(f, j, d2):
 @overload(slope, jit_options=_OPTIONS)
 def _slope(f, j, d2):
     impl = _model(f).slope
+    return lambda f, j, d2: impl(f, j, d2)
+
+
+@overload(slope_derivative, jit_options=_OPTIONS)
+def _slope_derivative(f, j, d2):
+    impl = _model(f).slope_derivative
     return lambda f, j, d2: impl(f, j, d2)
 
 

@@ -41,4 +41,5 @@ ESTIMATORS = {
     "pf": Kind(draws=True, particles=True),
     "dead_reckoning": Kind(),
     "ekf_biases": Kind(biases=True),
+    "pf_biases": Kind(draws=True, particles=True, biases=True),
 }

@@ -174,6 +174,7 @@ def _readings(b, est, f, z, heard_ids, count, z_mean, lx, ly):
     r = est[4][5]
     m = 3 + int(b[used]) * C
     ph = b[scratch + n : scratch + 2 * n]
+    q00, q01, q11 = b[p], b[p + 1], b[p + n + 1]  # the prior's position block, for the second-order terms
     nis = 0.0
     for a in range(count):
         j = heard_ids[a]
@@ -184,7 +185,17 @@ def _readings(b, est, f, z, heard_ids, count, z_mean, lx, ly):
         d2 = dx * dx + dy * dy
         c_ = sensing.slope(f, j, d2)
         g0, g1 = c_ * dx, c_ * dy
-        nu = z[j] - z_mean - sensing.mean(f, j, d2) - g0 * (b[0] - lx) - g1 * (b[1] - ly)
+        # the second-order terms of the mean about the position (a Gaussian second-order filter, all of
+        # them with the prior's P, as a batch): the Hessian c I + 2 c' d d' (c' = dc / d d2) gives the
+        # predicted reading 1/2 tr(H P) more and its variance 1/2 tr(H P H P) more, where the mean bends
+        # most: near a sensor
+        c2 = 2.0 * sensing.slope_derivative(f, j, d2)
+        h00, h01, h11 = c_ + c2 * dx * dx, c2 * dx * dy, c_ + c2 * dy * dy
+        a00, a01 = h00 * q00 + h01 * q01, h00 * q01 + h01 * q11  # H P
+        a10, a11 = h01 * q00 + h11 * q01, h01 * q01 + h11 * q11
+        curve = 0.5 * (a00 + a11)
+        spread = 0.5 * (a00 * a00 + 2.0 * a01 * a10 + a11 * a11)
+        nu = z[j] - z_mean - sensing.mean(f, j, d2) - curve - g0 * (b[0] - lx) - g1 * (b[1] - ly)
         for c in range(C):
             nu -= b[base + c]
         for i in range(m):
@@ -192,7 +203,7 @@ def _readings(b, est, f, z, heard_ids, count, z_mean, lx, ly):
             for c in range(C):
                 v += b[p + i * n + base + c]
             ph[i] = v
-        s = g0 * ph[0] + g1 * ph[1] + r
+        s = g0 * ph[0] + g1 * ph[1] + r + spread
         for c in range(C):
             s += ph[base + c]
         nis += nu * nu / s

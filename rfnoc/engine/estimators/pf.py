@@ -73,10 +73,14 @@ def _heading_mean(b: np.ndarray, n: int) -> float:
 
 @jit
 def summary(b: np.ndarray, out: np.ndarray) -> None:
-    """The weighted mean and covariance, in one pass over the particles: the moments of their offsets
+    summary_of(b, out, b.shape[0] // 8)
+
+
+@jit
+def summary_of(b: np.ndarray, out: np.ndarray, n: int) -> None:
+    """The weighted mean and covariance of the n particles, in one pass: the moments of their offsets
     from the first particle (headings: residuals wrapped, as in :func:`_heading_mean`), E[d] and
     E[d d'] - E[d] E[d]' (offsets within the cloud, so the difference loses no more than a few ulps)."""
-    n = b.shape[0] // 8
     x0, y0, t0 = b[0], b[n], b[2 * n]
     m0 = m1 = m2 = p0 = p1 = p2 = p3 = p4 = p5 = 0.0
     for i in range(n):
@@ -102,7 +106,7 @@ def update(
     vectorises), each particle's log-likelihood summed in the scratch in the same order as one by one."""
     negative, _, threshold, roughening = est
     n = b.shape[0] // 8
-    x, y, w, logw, ll = b[:n], b[n : 2 * n], b[3 * n : 4 * n], b[4 * n : 5 * n], b[7 * n : 8 * n]
+    x, y, w, ll = b[:n], b[n : 2 * n], b[3 * n : 4 * n], b[7 * n : 8 * n]
     h = np.empty((count, n))  # the particles' predicted readings
     half_w = 0.5 / z_var
     ll[:] = 0.0
@@ -116,11 +120,22 @@ def update(
             ll[i] -= half_w * nu * nu
     if negative:
         _add_heard_set(f, x, y, heard, ll)
+    nis = nis_of(h, w, z, heard_ids, count, z_mean, np.full(count, z_var)) if count > 0 else np.nan
+    ess, _ = reweigh(b, st, n, ll, threshold, roughening, b[:0])
+    return nis, ess
+
+
+@jit
+def reweigh(b: np.ndarray, st: np.ndarray, n: int, ll: np.ndarray, threshold: float, roughening: float,
+            ancestors: np.ndarray) -> tuple[float, bool]:  # fmt: skip
+    """Add each particle's log-likelihood ``ll`` to its log-weight, normalise, and resample when the ESS
+    falls below ``threshold`` x n (the resampled particles' ancestors into ``ancestors`` unless it is
+    empty); returns (ESS, whether it resampled)."""
+    w, logw = b[3 * n : 4 * n], b[4 * n : 5 * n]
     top = -np.inf
     for i in range(n):
         logw[i] += ll[i]
         top = max(top, logw[i])
-    nis = _nis(h, w, z, heard_ids, count, z_mean, z_var) if count > 0 else np.nan
     for i in range(n):  # (the sum apart: a loop that sums in order is not vectorised)
         w[i] = vector_math.exp_nonpositive(logw[i] - top)
     total = 0.0
@@ -133,8 +148,9 @@ def update(
         logw[i] -= shift  # normalised as the weights are
     ess = 1.0 / sq
     if ess < threshold * n:
-        resample(b, st, n, roughening)
-    return nis, ess
+        resample(b, st, n, roughening, ancestors)
+        return ess, True
+    return ess, False
 
 
 @jit
@@ -166,10 +182,10 @@ def _add_heard_set(f: Field, x: np.ndarray, y: np.ndarray, heard: np.ndarray, ll
 
 
 @jit
-def _nis(h: np.ndarray, w: np.ndarray, z: np.ndarray, heard_ids: np.ndarray, count: int, z_mean: float,
-         z_var: float) -> float:  # fmt: skip
+def nis_of(h: np.ndarray, w: np.ndarray, z: np.ndarray, heard_ids: np.ndarray, count: int, z_mean: float,
+           z_var: np.ndarray) -> float:  # fmt: skip
     """The readings' NIS against the cloud's predicted readings h (weights w): z_hat = sum w h,
-    S = sum w h h' - z_hat z_hat' + var I; NaN if S is not positive definite."""
+    S = sum w h h' - z_hat z_hat' + diag(z_var); NaN if S is not positive definite."""
     hw = h * w
     zhat = np.empty(count)
     E2 = np.zeros((count, count))  # (the lower triangle)
@@ -180,7 +196,7 @@ def _nis(h: np.ndarray, w: np.ndarray, z: np.ndarray, heard_ids: np.ndarray, cou
     for a in range(count):
         for c in range(a + 1):
             E2[a, c] -= zhat[a] * zhat[c]
-        E2[a, a] += z_var
+        E2[a, a] += z_var[a]
     if not linalg.cholesky(E2, count):
         return np.nan
     nu = np.empty(count)
@@ -194,10 +210,11 @@ def _nis(h: np.ndarray, w: np.ndarray, z: np.ndarray, heard_ids: np.ndarray, cou
 
 
 @jit
-def resample(b: np.ndarray, st: np.ndarray, n: int, roughening: float) -> None:
-    """Systematic resampling into the scratch half, copied back with equal weights; then roughening,
-    with the spread E of the cloud before resampling (so a cloud resampled onto one particle is still
-    jittered, and its covariance stays positive definite)."""
+def resample(b: np.ndarray, st: np.ndarray, n: int, roughening: float, ancestors: np.ndarray) -> None:
+    """Systematic resampling into the scratch half, copied back with equal weights (each one's ancestor
+    into ``ancestors`` unless it is empty); then roughening, with the spread E of the cloud before
+    resampling (so a cloud resampled onto one particle is still jittered, and its covariance stays
+    positive definite)."""
     mt = _heading_mean(b, n)
     lo = np.full(3, np.inf)
     hi = np.full(3, -np.inf)
@@ -214,6 +231,8 @@ def resample(b: np.ndarray, st: np.ndarray, n: int, roughening: float) -> None:
             i += 1
             cum += b[3 * n + i]
         b[5 * n + m], b[6 * n + m], b[7 * n + m] = b[i], b[n + i], b[2 * n + i]
+        if ancestors.shape[0] > 0:
+            ancestors[m] = i
     equal = -math.log(n)
     for m in range(n):
         b[m], b[n + m], b[2 * n + m] = b[5 * n + m], b[6 * n + m], b[7 * n + m]
