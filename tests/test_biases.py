@@ -207,3 +207,48 @@ def test_bias_states_the_scenario_cannot_have_are_refused_naming_the_field(chang
     radio = {k: v for k, v in RADIO.items() if changes.get("sensing.model") != "quartic" or k == "time.horizon"}
     with pytest.raises(rfnoc.ScenarioError, match=message):
         base.override({**radio, **changes})
+
+
+def test_the_rao_blackwellised_pf_converges_to_the_augmented_kalman_filter_as_particles_grow():
+    """One update with three sensors heard, a prior narrow enough (5 cm) that the mean is linear over it
+    to 1e-2 of the noise: the particles' weighted pose mean and bias means approach filterpy's Kalman
+    posterior on the augmented linearised model, closer with 100,000 particles than with 1,000."""
+    from rfnoc.engine import _kernel, _sensing
+    from rfnoc.engine import log_distance as radio
+    from rfnoc.engine.estimators import pf_biases
+
+    sc = scenario(**{"sensing.offsets": {"std": 2.0}, "estimator.offsets": "estimate", "estimator.kind": "pf"})
+    model = sc.model()
+    sx, sy, params = _sensing(_kernel(), model)
+    f = radio.field(sx, sy, 4.0, 1.0, params)
+    bias = sc.estimator_settings().biases
+    ids = np.array([6, 7, 11])  # (-4, -4), (0, -4), (-4, 0): 1.5 to 3.2 m from x0
+    x0, P0 = np.array([-2.8, -2.9, 0.3]), np.diag([0.05**2, 0.05**2, 0.01])
+    pl = model.sensing.path_loss
+    d = x0[:2] - model.sensing.positions
+    d2 = np.sum(d * d, axis=1)
+    z = np.zeros(25)
+    z[ids] = pl.mean(d2)[ids] + np.array([1.5, -2.0, 0.7])
+    heard = np.zeros(25, dtype=bool)
+    heard[ids] = True
+    n_b = 3 + ids.size
+    kf = KalmanFilter(dim_x=n_b, dim_z=ids.size)
+    kf.x, kf.P = np.concatenate([x0, np.zeros(ids.size)]), np.zeros((n_b, n_b))
+    kf.P[:3, :3], kf.P[3:, 3:] = P0, bias.offset_var * np.eye(ids.size)
+    H = np.zeros((ids.size, n_b))
+    H[:, :2], H[:, 3:] = (pl.slope(d2)[:, None] * d)[ids], np.eye(ids.size)
+    kf.update(z[ids] - pl.mean(d2)[ids] + H @ kf.x, R=bias.white_var * np.eye(ids.size), H=H)
+    errors = []
+    for n in (1_000, 100_000):
+        est = (False, n, 0.0, 0.0, (25, 25, 0.0, 1.0, bias.offset_var, bias.white_var))
+        b = np.empty(pf_biases.size(est))
+        st = np.array(_kernel().random.state_of(np.random.SeedSequence(n)), dtype=np.uint64)
+        pf_biases.init(b, x0, P0, st, est)
+        pf_biases.update(b, st, f, z, heard, ids, ids.size, 0.0, 9.0, est)
+        m = np.empty(9)
+        pf_biases.summary(b, m)
+        w = b[3 * n : 4 * n]
+        means = b[8 * n : 8 * n + 25 * n].reshape(25, n)[ids] @ w
+        errors.append((np.abs(m[:2] - kf.x[:2]).max(), np.abs(means - kf.x[3:]).max()))
+    assert errors[1][0] < 2e-3 and errors[1][1] < 0.02, errors
+    assert errors[1][0] < errors[0][0] and errors[1][1] < errors[0][1], errors
