@@ -250,5 +250,5 @@ def test_the_rao_blackwellised_pf_converges_to_the_augmented_kalman_filter_as_pa
         w = b[3 * n : 4 * n]
         means = b[8 * n : 8 * n + 25 * n].reshape(25, n)[ids] @ w
         errors.append((np.abs(m[:2] - kf.x[:2]).max(), np.abs(means - kf.x[3:]).max()))
-    assert errors[1][0] < 2e-3 and errors[1][1] < 0.02, errors
+    assert errors[1][0] < 5e-4 and errors[1][1] < 1e-3, errors
     assert errors[1][0] < errors[0][0] and errors[1][1] < errors[0][1], errors
