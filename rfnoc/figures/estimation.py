@@ -6,7 +6,9 @@ from __future__ import annotations
 import numpy as np
 from matplotlib.figure import Figure
 
+from ..core.consistency import POSE_DOF, band, nees_in_band, nis_in_band
 from ..core.kinematics import wrap_angle
+from ..core.metrics import StepErrors
 from ..log import RunLog
 from ..report import SweepReport
 from ..stats import RANGE_FIELDS, RANGE_PATH
@@ -14,9 +16,11 @@ from .sweep import by_others
 
 
 def estimation_figure(log: RunLog) -> Figure:
-    """Sensors heard against time, and the estimate's error with its 2-sigma band."""
-    fig = Figure(figsize=(10, 11), layout="constrained")
-    axes = fig.subplots(4, 1, sharex=True)
+    """Sensors heard against time, the estimate's error with its 2-sigma band, and the filter's
+    consistency: NEES and NIS per dof at each sample with their 95 % chi-square bands (a simulated run
+    or a replayed recording alike; samples without a truth are gaps)."""
+    fig = Figure(figsize=(10, 15), layout="constrained")
+    axes = fig.subplots(6, 1, sharex=True)
     heard = np.array([len(v) for v in log.visible])
     axes[0].step(log.t, heard, where="post", color="k", lw=1)
     axes[0].fill_between(log.t, 0, heard, step="post", color="tab:orange", alpha=0.3)
@@ -24,11 +28,26 @@ def estimation_figure(log: RunLog) -> Figure:
     axes[0].set_title("sensors heard, and the estimate's error with its 2σ band")
     err = log.truth - log.estimate
     err[:, 2] = wrap_angle(err[:, 2])
-    for i, (ax, name, unit) in enumerate(zip(axes[1:], ("x", "y", "θ"), ("m", "m", "rad"), strict=True)):
+    for i, (ax, name, unit) in enumerate(zip(axes[1:4], ("x", "y", "θ"), ("m", "m", "rad"), strict=True)):
         sigma2 = 2 * np.sqrt(log.covariance[:, i, i])
         ax.fill_between(log.t, -sigma2, sigma2, color="tab:green", alpha=0.25, label="±2σ")
         ax.plot(log.t, err[:, i], color="k", lw=0.9, label="true − estimate")
         ax.set_ylabel(f"{name} error ({unit})")
+        ax.legend(fontsize=8, loc="upper right")
+    errors = StepErrors.from_poses(log.desired, log.nominal, log.truth, log.estimate, log.covariance,
+                                   heard.astype(float), log.saturated(), log.nis)  # fmt: skip
+    nees, nis = errors.nees[0], log.nis / np.where(heard > 0, heard, np.nan)
+    lo, hi = band(POSE_DOF)
+    nis_lo, nis_hi = (b / np.where(heard > 0, heard, np.nan) for b in band(heard.astype(float)))
+    for ax, value, (low, high), name, share in (
+        (axes[4], nees, (np.full_like(nees, lo), np.full_like(nees, hi)), "NEES", nees_in_band(errors.nees)[0]),
+        (axes[5], nis, (nis_lo, nis_hi), "NIS / dof", nis_in_band(log.nis[None], heard[None].astype(float))[0]),
+    ):
+        ax.fill_between(log.t, low, high, color="tab:blue", alpha=0.15, lw=0, label="95 % band")
+        ax.plot(log.t, value, color="k", lw=0.7)
+        ax.set_yscale("log")
+        ax.set_ylabel(name)
+        ax.set_title(f"{name}: {share:.0%} of the samples inside the band", fontsize=9)
         ax.legend(fontsize=8, loc="upper right")
     axes[-1].set_xlabel("t (s)")
     return fig
