@@ -2,7 +2,7 @@
 E_nominal and NEES in band for white shadowing, correlated shadowing the EKF ignores, and the same with
 ``estimator.shadowing: gauss_markov``; unknown offsets told against estimated; the bounds; the cost.
 
-    python benchmarks/bench_biases.py [--seeds 200] [--figure docs/biases.png]
+    python benchmarks/bench_biases.py [--seeds 200] [--figure docs/screenshots/biases.png]
 
 Not a test. Offsets told and estimated are paired in distribution, not run by run: a told run draws its
 offsets from N(0, 4^2) itself and knows them (``sensing.offsets`` as a list), an estimating run has the
@@ -25,7 +25,7 @@ from rfnoc.experiment import prepare
 
 ROOT = Path(__file__).resolve().parent.parent
 RADIO = {"sensing.model": "log_distance", "sensing.rss_at_ref": -40.0, "sensing.exponent": 2.5,
-         "sensing.shadowing_std": 3.0}  # fmt: skip
+         "sensing.shadowing_std": 3.0, "sensing.sensitivity": -55.0}  # fmt: skip
 CORRELATED = {"sensing.correlation_distance": 2.0}
 MODELLED = {**CORRELATED, "estimator.shadowing": "gauss_markov"}
 OFFSETS = {"sensing.offsets": {"std": 4.0}, "estimator.offsets": "estimate"}
@@ -58,6 +58,7 @@ def told_offsets(sc, seeds, std):
 
 
 def rate(sc, seeds, repeat=3) -> float:
+    """Runs per second, the best of ``repeat`` (compiled first)."""
     p = prepare(sc)
     best = np.inf
     for _ in range(repeat):
@@ -72,37 +73,45 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, default=200)
     ap.add_argument("--figure", type=Path)
     a = ap.parse_args()
-    base = rfnoc.load(ROOT / "rfnoc" / "scenarios" / "paper.yaml").override(RADIO)
+    radio = rfnoc.load(ROOT / "rfnoc" / "scenarios" / "paper.yaml").override(RADIO)
     seeds = [np.random.SeedSequence([1, r]) for r in range(a.seeds)]
-    P0 = np.asarray(base.estimator_start().covariance)
+    P0 = np.asarray(radio.estimator_start().covariance)
     curves = {}
-    print("sensitivity | median RMSE: white, correlated, gauss_markov | E_nominal: same | NEES in band: same |"
-          " bound RMS: readings-only, with biases | offsets 4 dB: RMSE told, estimated")  # fmt: skip
-    for sens in (-62.0, -58.0, -55.0, -52.0, -50.0):
-        sc = base.override({"sensing.sensitivity": sens})
-        rows = {}
-        for name, changes in (("white", {}), ("correlated", CORRELATED), ("gauss_markov", MODELLED)):
-            o, p = outcome(sc.override(changes), seeds)
-            rows[name] = summary(o, sc)
-        corr = prepare(sc.override(CORRELATED))
-        rms = lambda b: float(np.sqrt(np.mean(b * b)))  # noqa: E731
-        plain = pcrb.position_rms(pcrb.along_nominal(corr.model, corr.plan.nominal, P0))
-        biased = pcrb.position_rms(pcrb.with_biases(corr.model, corr.plan.nominal, P0))
-        told = told_offsets(sc, seeds, 4.0)
-        est = summary(outcome(sc.override(OFFSETS), seeds)[0], sc)["rmse"]
-        print(f"{sens:6.0f} | " + " ".join(f"{rows[k]['rmse']:.3f}" for k in rows) + " | "
-              + " ".join(f"{rows[k]['E_nominal']:.1f}" for k in rows) + " | "
-              + " ".join(f"{rows[k]['nees_in_band']:.2f}" for k in rows)
-              + f" | {rms(plain):.3f} {rms(biased):.3f} | {told:.3f} {est:.3f} ({est / told:.2f}x)")  # fmt: skip
-        if sens == -55.0:
-            ratio = min(np.min(rows[k]["rmse_t"] / biased) for k in rows)
-            print(f"         lowest RMSE(t) / bound with biases at any t, any estimator: {ratio:.2f}")
-            curves = {**{k: rows[k]["rmse_t"] for k in rows}, "PCRB, readings only": plain,
-                      "PCRB with biases": biased, "t": sc.times()}  # fmt: skip
-    sc = base.override({"sensing.sensitivity": -55.0, **CORRELATED})
-    cost = [rate(sc, seeds[:100]), rate(sc.override({"estimator.shadowing": "gauss_markov"}), seeds[:100])]
-    print(f"cost per run-step, correlated radio: EKF {cost[0]:.0f} runs/s, with biases {cost[1]:.0f} runs/s "
-          f"({cost[0] / cost[1]:.2f}x)")  # fmt: skip
+    print("estimator sensitivity | median RMSE: white, correlated, gauss_markov | median E_nominal: same |"
+          " median NEES in band: same | bound RMS: readings only, with biases | offsets of 4 dB, median RMSE:"
+          " told, estimated")  # fmt: skip
+    for kind, sensitivities in (("ekf", (-62.0, -58.0, -55.0, -52.0, -50.0)), ("pf", (-55.0, -50.0))):
+        base = radio.override({"estimator.kind": kind})
+        for sens in sensitivities:
+            sc = base.override({"sensing.sensitivity": sens})
+            rows = {}
+            for name, changes in (("white", {}), ("correlated", CORRELATED), ("gauss_markov", MODELLED)):
+                rows[name] = summary(outcome(sc.override(changes), seeds)[0], sc)
+            corr = prepare(sc.override(CORRELATED))
+            rms = lambda b: float(np.sqrt(np.mean(b * b)))  # noqa: E731
+            plain = pcrb.position_rms(pcrb.along_nominal(corr.model, corr.plan.nominal, P0))
+            biased = pcrb.position_rms(pcrb.with_biases(corr.model, corr.plan.nominal, P0))
+            told = told_offsets(sc, seeds, 4.0)
+            offsets = summary(outcome(sc.override(OFFSETS), seeds)[0], sc)
+            est = offsets["rmse"]
+            off = prepare(sc.override(OFFSETS))
+            off_bound = pcrb.position_rms(pcrb.with_biases(off.model, off.plan.nominal, P0))
+            print(f"{kind} {sens:6.0f} | " + " ".join(f"{rows[k]['rmse']:.3f}" for k in rows) + " | "
+                  + " ".join(f"{rows[k]['E_nominal']:.1f}" for k in rows) + " | "
+                  + " ".join(f"{rows[k]['nees_in_band']:.2f}" for k in rows)
+                  + f" | {rms(plain):.3f} {rms(biased):.3f} | {told:.3f} {est:.3f} ({est / told:.2f}x;"
+                  f" bound {rms(off_bound):.3f})")  # fmt: skip
+            ratio = min(np.min(rows[k]["rmse_t"] / biased) for k in ("correlated", "gauss_markov"))
+            print(f"    RMSE over the runs / the bound with biases, lowest at any time: correlated {ratio:.2f}, "
+                  f"offsets {np.min(offsets['rmse_t'] / off_bound):.2f}")  # fmt: skip
+            if sens == -55.0:
+                curves[kind] = {**{k: rows[k]["rmse_t"] for k in rows}, "PCRB, readings only": plain,
+                                "PCRB with biases": biased, "t": sc.times()}  # fmt: skip
+    for kind, runs in (("ekf", 400), ("pf", 20)):
+        sc = radio.override({"sensing.sensitivity": -55.0, "estimator.kind": kind, **CORRELATED})
+        plain, biased = rate(sc, seeds[:runs]), rate(sc.override({"estimator.shadowing": "gauss_markov"}), seeds[:runs])
+        print(f"cost per run-step, correlated radio: {kind} {plain:.1f} runs/s, with biases {biased:.1f} runs/s "
+              f"({plain / biased:.2f}x)")  # fmt: skip
     if a.figure:
         _figure(curves, a.figure)
 
@@ -110,20 +119,20 @@ def main() -> None:
 def _figure(curves, path: Path) -> None:
     from matplotlib.figure import Figure
 
-    fig = Figure(figsize=(7.5, 4.2), layout="constrained")
-    ax = fig.subplots()
-    t = curves.pop("t")
+    fig = Figure(figsize=(11, 4.2), layout="constrained")
     labels = {"white": "white shadowing", "correlated": "correlated over 2 m, not modelled",
               "gauss_markov": "correlated, gauss_markov states"}  # fmt: skip
-    for k, y in curves.items():
-        ax.plot(t, y, lw=1.0 if k in labels else 1.4, ls="-" if k in labels else "--", label=labels.get(k, k))
-    ax.set_yscale("log")
-    ax.set_xlabel("t (s)")
-    ax.set_ylabel("position RMSE over runs (m)")
-    ax.set_title("EKF, paper scenario, radio at -55 dBm (d50 = 3.98 m)", fontsize=10)
-    ax.grid(alpha=0.3, which="both")
+    for ax, (kind, c) in zip(fig.subplots(1, len(curves), sharey=True), curves.items(), strict=True):
+        t = c.pop("t")
+        for k, y in c.items():
+            ax.plot(t, y, lw=1.0 if k in labels else 1.4, ls="-" if k in labels else "--", label=labels.get(k, k))
+        ax.set_yscale("log")
+        ax.set_xlabel("t (s)")
+        ax.set_title(f"{kind.upper()}, paper scenario, radio at -55 dBm (d50 = 3.98 m)", fontsize=10)
+        ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=8)
-    fig.savefig(path, dpi=120)
+    fig.axes[0].set_ylabel("position RMSE over the runs (m)")
+    fig.savefig(path, dpi=110)
 
 
 if __name__ == "__main__":
