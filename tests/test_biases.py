@@ -252,3 +252,43 @@ def test_the_rao_blackwellised_pf_converges_to_the_augmented_kalman_filter_as_pa
         errors.append((np.abs(m[:2] - kf.x[:2]).max(), np.abs(means - kf.x[3:]).max()))
     assert errors[1][0] < 5e-4 and errors[1][1] < 1e-3, errors
     assert errors[1][0] < errors[0][0] and errors[1][1] < errors[0][1], errors
+
+
+def test_a_dropped_bias_slot_is_marginalised_out_and_the_rest_of_the_belief_kept():
+    """With two slots and a third sensor heard, the slot heard longest ago is given back: the pose's and
+    the other slot's mean and covariance are those before, entry for entry (dropping a state of a
+    Gaussian is marginalising it); a shadowing slot unheard for 10 correlation distances goes too."""
+    from rfnoc.engine import _kernel, _sensing
+    from rfnoc.engine import log_distance as radio
+    from rfnoc.engine.estimators import ekf_biases as e
+
+    sc = scenario(**{"sensing.correlation_distance": 2.0, "estimator.shadowing": "gauss_markov"})
+    sx, sy, params = _sensing(_kernel(), sc.model())
+    f = radio.field(sx, sy, 4.0, 1.0, params)
+    bias = sc.estimator_settings().biases
+    est = (False, 0, 0.0, 0.0, (25, 2, bias.shadowing_var, 2.0, 0.0, bias.white_var))
+    S, K, C, n, p, slot, since, smap, used, scratch = e._dims(est)
+    b = np.empty(e.size(est))
+    st = np.zeros(4, dtype=np.uint64)
+    e.init(b, np.array([-2.8, -2.9, 0.3]), np.diag([0.3, 0.3, 0.01]), st, est)
+    z, heard = np.full(25, -50.0), np.zeros(25, dtype=bool)
+
+    def hear(ids):
+        heard[:] = False
+        heard[ids] = True
+        e.update(b, st, f, z, heard, np.array(ids + [0] * (25 - len(ids))), len(ids), 0.0, 9.0, est)
+
+    hear([6])
+    e.predict(b, st, 0.0825, 0.3, 2.0, 2.0, 0.1, 0, 0.0, 0.1, 0.01, est)  # 1.65 cm of path
+    hear([7])
+    P = b[p : p + n * n].reshape(n, n)
+    kept = [0, 1, 2, 3 + int(b[smap + 7])]
+    before_mean, before_cov = b[kept].copy(), P[np.ix_(kept, kept)].copy()
+    assert e._slot_of(b, est, 11) == 1 and b[smap + 6] == -1.0 and b[smap + 7] == 0.0  # 6: heard longest ago
+    np.testing.assert_array_equal(b[[0, 1, 2, 3]], before_mean)
+    np.testing.assert_array_equal(P[np.ix_([0, 1, 2, 3], [0, 1, 2, 3])], before_cov)
+    assert P[4, 4] == bias.shadowing_var and np.all(P[4, :4] == 0.0) and b[4] == 0.0  # 11's prior
+    for _ in range(int(10 * 2.0 / 0.0165) + 2):  # 10 d_c of path unheard: both slots given back
+        e.predict(b, st, 0.0825, 0.3, 2.0, 2.0, 0.1, 0, 0.0, 0.1, 0.01, est)
+    assert b[used] == 0 and b[smap + 7] == -1.0 and b[smap + 11] == -1.0
+    assert np.all(P[3:, :] == 0.0) and np.all(P[:, 3:] == 0.0)

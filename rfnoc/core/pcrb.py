@@ -16,7 +16,8 @@ as :mod:`rfnoc.core.biases` says (the simulator's correlated shadowing and drawn
 recursion on the pose augmented with every sensor's bias components, marginalised to the pose. It is
 written in covariance form, P+ = P - P G' (G P G' + D)^-1 G P with D = diag(var / P_d), the information
 form's (P^-1 + sum P_d g g' / var)^-1 by the matrix inversion lemma, so that a reading with no white
-noise left (fully correlated shadowing, no rounding) is no singular information.
+noise left (fully correlated shadowing, no rounding) is no singular information; P_d there is averaged
+over the drawn offsets too (a sensor with a high offset is heard from farther).
 """
 
 from __future__ import annotations
@@ -103,6 +104,9 @@ def with_biases(model: Model, nominal: Nominal, P0: Array, biases: BiasModel | N
     bias_of = np.zeros((S, n))  # each sensor's bias: the sum of its components
     for c in range(C):
         bias_of[np.arange(S), 3 + np.arange(S) * C + c] = 1.0
+    from scipy.special import ndtr
+
+    spread = np.sqrt(pl.shadowing_std**2 + pl.offset_std**2)  # of a reading about its mean, drawn offset included
     P = np.zeros((n, n))
     P[:3, :3] = P0
     P[3:, 3:] = np.diag(np.tile(var, S))
@@ -116,7 +120,7 @@ def with_biases(model: Model, nominal: Nominal, P0: Array, biases: BiasModel | N
             P = F @ P @ F.T + Q
         delta = nominal.pose[k, :2] - pos
         d2 = np.sum(delta * delta, axis=1)
-        p_d = pl.detection_probability(d2)
+        p_d = (1.0 - pl.packet_loss) * ndtr((pl.mean(d2) - pl.sensitivity) / spread)  # over the biases' prior too
         heard = p_d > 1e-12
         if heard.any():
             G = bias_of[heard].copy()
