@@ -112,7 +112,7 @@ def test_figures_are_written_with_the_expected_size(logs, sweep_dir, tmp_path):
     assert res.exit_code == 0, res.output
     fig = tmp_path / "fig"
     assert png_size(fig / "paper-seed1-fig2.png") == (1800, 2100)  # 12 x 14 in at 150 dpi
-    assert png_size(fig / "paper-seed1-estimation.png") == (1500, 1650)
+    assert png_size(fig / "paper-seed1-estimation.png") == (1500, 2250)  # 10 x 15 in: heard, errors, NEES, NIS
     assert png_size(fig / f"{sweep_dir.name}-sweep.png") == (2250, 690)
     assert all(p.stat().st_size > 20_000 for p in fig.iterdir())
 
