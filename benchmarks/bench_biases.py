@@ -80,7 +80,8 @@ def main() -> None:
     print("estimator sensitivity | median RMSE: white, correlated, gauss_markov | median E_nominal: same |"
           " median NEES in band: same | bound RMS: readings only, with biases | offsets of 4 dB, median RMSE:"
           " told, estimated")  # fmt: skip
-    for kind, sensitivities in (("ekf", (-62.0, -58.0, -55.0, -52.0, -50.0)), ("pf", (-55.0, -50.0))):
+    for kind, sensitivities in (("ekf", (-62.0, -58.0, -55.0, -52.0, -50.0)), ("ukf", (-55.0, -50.0)),
+                                ("pf", (-55.0, -50.0))):  # fmt: skip
         base = radio.override({"estimator.kind": kind})
         for sens in sensitivities:
             sc = base.override({"sensing.sensitivity": sens})
@@ -104,10 +105,10 @@ def main() -> None:
             ratio = min(np.min(rows[k]["rmse_t"] / biased) for k in ("correlated", "gauss_markov"))
             print(f"    RMSE over the runs / the bound with biases, lowest at any time: correlated {ratio:.2f}, "
                   f"offsets {np.min(offsets['rmse_t'] / off_bound):.2f}")  # fmt: skip
-            if sens == -55.0:
+            if sens == -55.0 and kind != "ukf":
                 curves[kind] = {**{k: rows[k]["rmse_t"] for k in rows}, "PCRB, readings only": plain,
                                 "PCRB with biases": biased, "t": sc.times()}  # fmt: skip
-    for kind, runs in (("ekf", 400), ("pf", 20)):
+    for kind, runs in (("ekf", 400), ("ukf", 100), ("pf", 20)):
         sc = radio.override({"sensing.sensitivity": -55.0, "estimator.kind": kind, **CORRELATED})
         plain, biased = rate(sc, seeds[:runs]), rate(sc.override({"estimator.shadowing": "gauss_markov"}), seeds[:runs])
         print(f"cost per run-step, correlated radio: {kind} {plain:.1f} runs/s, with biases {biased:.1f} runs/s "

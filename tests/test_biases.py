@@ -199,7 +199,10 @@ def test_the_bound_with_biases_is_the_readings_only_bound_without_them_and_above
         ({"sensing.model": "quartic", "estimator.shadowing": "gauss_markov"}, "need sensing.model: log_distance"),
         ({"estimator.shadowing": "gauss_markov"}, "estimator.correlation_distance"),
         ({"estimator.offsets": "estimate"}, "estimator.offset_std"),
-        ({"estimator.kind": "ukf", "estimator.offsets": "estimate", "estimator.offset_std": 2.0}, "ekf and pf"),
+        (
+            {"estimator.kind": "dead_reckoning", "estimator.offsets": "estimate", "estimator.offset_std": 2.0},
+            "no readings",
+        ),
     ],
 )
 def test_bias_states_the_scenario_cannot_have_are_refused_naming_the_field(changes, message):
@@ -292,3 +295,24 @@ def test_a_dropped_bias_slot_is_marginalised_out_and_the_rest_of_the_belief_kept
         e.predict(b, st, 0.0825, 0.3, 2.0, 2.0, 0.1, 0, 0.0, 0.1, 0.01, est)
     assert b[used] == 0 and b[smap + 7] == -1.0 and b[smap + 11] == -1.0
     assert np.all(P[3:, :] == 0.0) and np.all(P[:, 3:] == 0.0)
+
+
+def test_the_ukf_with_biases_is_the_ekf_with_biases_where_the_pose_is_nearly_certain():
+    """The UKF's statistical linearisations tend to the EKF's Jacobians (and the regression's residual
+    and the second-order terms to 0) as the pose's covariance does: with P(0) and the wheel noise tiny,
+    the two replay a run to 1e-6 of its metres, every state of its biases and the pose's covariance."""
+    sc = scenario(**{"sensing.correlation_distance": 2.0, "estimator.shadowing": "gauss_markov",
+                     "sensing.offsets": {"std": 2.0}, "estimator.offsets": "estimate",
+                     "estimator.initial_covariance": [1e-6, 1e-6, 1e-8], "noise.actuator.std": 1e-4})  # fmt: skip
+    p, log = recorded(sc)
+    nom = p.plan.nominal
+    out = {}
+    for kind in ("ekf", "ukf"):
+        est = sc.override({"estimator.kind": kind}).estimator_settings()
+        assert est.kernel == f"{kind}_biases"
+        _, trace = replay(p.model, p.start, est, np.random.SeedSequence(0), nom.desired, nom.pose, log["truth"],
+                          log["heard"], log["readings"], log["control"])  # fmt: skip
+        out[kind] = trace
+    assert log["heard"].sum() > 100
+    np.testing.assert_allclose(out["ukf"].estimate[0], out["ekf"].estimate[0], rtol=0, atol=1e-6)
+    np.testing.assert_allclose(out["ukf"].covariance[0], out["ekf"].covariance[0], rtol=1e-4, atol=1e-12)

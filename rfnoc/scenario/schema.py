@@ -188,13 +188,13 @@ class EstimatorConfig(_Strict):
         0.2, description="pf: K of roughening after resampling, jitter K E n^(-1/3); 0: none"
     )
     shadowing: Literal["white", "gauss_markov"] = Field(
-        "white", description="log_distance: white, or each sensor's shadowing a Gauss-Markov state (ekf, pf)"
+        "white", description="log_distance: white, or each sensor's shadowing a Gauss-Markov state"
     )
     correlation_distance: Pos | None = Field(
         None, description="gauss_markov: m of path over which the shadowing decorrelates (default: the sensing's)"
     )
     offsets: Literal["known", "estimate"] = Field(
-        "known", description="log_distance: estimate each sensor's unknown offset as a constant state (ekf, pf)"
+        "known", description="log_distance: estimate each sensor's unknown offset as a constant state"
     )
     offset_std: Pos | None = Field(None, description="estimate: the offsets' prior std, dB (default: the sensing's)")
     white_fraction: Annotated[float, Field(ge=0.0, lt=1.0)] = Field(
@@ -239,8 +239,8 @@ class Scenario(_Strict):
             return self
         if c.model != "log_distance":
             raise ValueError(f"{field}: bias states are in dB and need sensing.model: log_distance")
-        if e.kind not in ("ekf", "pf"):
-            raise ValueError(f"{field}: bias states are built for estimator.kind ekf and pf, not {e.kind}")
+        if e.kind == "dead_reckoning":
+            raise ValueError(f"{field}: dead reckoning has no readings to estimate biases from")
         if e.shadowing == "gauss_markov" and e.correlation_distance is None and c.correlation_distance == 0.0:
             raise ValueError("estimator.correlation_distance: gauss_markov needs one (m), and "
                              "sensing.correlation_distance is 0 (white)")  # fmt: skip

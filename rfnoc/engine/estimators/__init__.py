@@ -41,5 +41,6 @@ ESTIMATORS = {
     "pf": Kind(draws=True, particles=True),
     "dead_reckoning": Kind(),
     "ekf_biases": Kind(biases=True),
+    "ukf_biases": Kind(biases=True),
     "pf_biases": Kind(draws=True, particles=True, biases=True),
 }

@@ -59,7 +59,7 @@ def _dims(est):
 @step
 def size(est) -> int:
     S, K, C, n, p, slot, since, smap, used, scratch = _dims(est)
-    return scratch + 3 * n + n * n + 1  # the last: n_max, for summary
+    return scratch + 3 * n + n * n + 5 * S + 1  # scratch: x0, ph, a kept mean and covariance, rows; n_max
 
 
 @step
@@ -167,43 +167,58 @@ def _condition(b, n, m, p, g0, g1, base, C, shift, shrink, ph):
 
 
 @step
-def _readings(b, est, f, z, heard_ids, count, z_mean, lx, ly):
-    """The sequential update (module docstring), the means linearised at the position (lx, ly); returns
-    the NIS (NaN when nothing is heard)."""
+def _rows(b, est, f, heard_ids, count):
+    """Each heard reading linearised at the belief's mean, into the scratch's rows (:func:`readings`):
+    its gradient in the pose (g0, g1, 0), its predicted reading and, from the mean's second-order terms
+    (a Gaussian second-order filter, all with this P, as a batch), the variance it adds: the Hessian
+    c I + 2 c' d d' (c' = dc / d d2) gives the predicted reading 1/2 tr(H P) more and its variance
+    1/2 tr(H P H P) more, where the mean bends most: near a sensor."""
+    S, K, C, n, p, slot, since, smap, used, scratch = _dims(est)
+    rows = scratch + 3 * n + n * n
+    q00, q01, q11 = b[p], b[p + 1], b[p + n + 1]
+    for a in range(count):
+        j = heard_ids[a]
+        dx, dy = b[0] - f.sx[j], b[1] - f.sy[j]
+        d2 = dx * dx + dy * dy
+        c_ = sensing.slope(f, j, d2)
+        c2 = 2.0 * sensing.slope_derivative(f, j, d2)
+        h00, h01, h11 = c_ + c2 * dx * dx, c2 * dx * dy, c_ + c2 * dy * dy
+        a00, a01 = h00 * q00 + h01 * q01, h00 * q01 + h01 * q11  # H P
+        a10, a11 = h01 * q00 + h11 * q01, h01 * q01 + h11 * q11
+        w = rows + 5 * a
+        b[w], b[w + 1], b[w + 2] = c_ * dx, c_ * dy, 0.0
+        b[w + 3] = sensing.mean(f, j, d2) + 0.5 * (a00 + a11)
+        b[w + 4] = 0.5 * (a00 * a00 + 2.0 * a01 * a10 + a11 * a11)
+
+
+@step
+def readings(b, est, z, heard_ids, count, z_mean):
+    """The sequential update (module docstring) with the rows in the scratch: reading a is h_a + g_a'
+    (q - q0) + 1'b_j + v, v of variance r + extra_a, q0 the pose on entry (where the rows were made).
+    Returns the NIS (NaN when nothing is heard)."""
     S, K, C, n, p, slot, since, smap, used, scratch = _dims(est)
     r = est[4][5]
+    rows = scratch + 3 * n + n * n
     m = 3 + int(b[used]) * C
-    ph = b[scratch + n : scratch + 2 * n]
-    q00, q01, q11 = b[p], b[p + 1], b[p + n + 1]  # the prior's position block, for the second-order terms
+    x0, ph = b[scratch : scratch + n], b[scratch + n : scratch + 2 * n]
+    x0[0], x0[1], x0[2] = b[0], b[1], b[2]
     nis = 0.0
     for a in range(count):
         j = heard_ids[a]
         if b[smap + j] < 0.0:
             continue  # (more sensors heard at once than there are slots)
         base = 3 + int(b[smap + j]) * C
-        dx, dy = lx - f.sx[j], ly - f.sy[j]
-        d2 = dx * dx + dy * dy
-        c_ = sensing.slope(f, j, d2)
-        g0, g1 = c_ * dx, c_ * dy
-        # the second-order terms of the mean about the position (a Gaussian second-order filter, all of
-        # them with the prior's P, as a batch): the Hessian c I + 2 c' d d' (c' = dc / d d2) gives the
-        # predicted reading 1/2 tr(H P) more and its variance 1/2 tr(H P H P) more, where the mean bends
-        # most: near a sensor
-        c2 = 2.0 * sensing.slope_derivative(f, j, d2)
-        h00, h01, h11 = c_ + c2 * dx * dx, c2 * dx * dy, c_ + c2 * dy * dy
-        a00, a01 = h00 * q00 + h01 * q01, h00 * q01 + h01 * q11  # H P
-        a10, a11 = h01 * q00 + h11 * q01, h01 * q01 + h11 * q11
-        curve = 0.5 * (a00 + a11)
-        spread = 0.5 * (a00 * a00 + 2.0 * a01 * a10 + a11 * a11)
-        nu = z[j] - z_mean - sensing.mean(f, j, d2) - curve - g0 * (b[0] - lx) - g1 * (b[1] - ly)
+        w = rows + 5 * a
+        g0, g1, g2 = b[w], b[w + 1], b[w + 2]
+        nu = z[j] - z_mean - b[w + 3] - g0 * (b[0] - x0[0]) - g1 * (b[1] - x0[1]) - g2 * wrap_angle(b[2] - x0[2])
         for c in range(C):
             nu -= b[base + c]
         for i in range(m):
-            v = g0 * b[p + i * n] + g1 * b[p + i * n + 1]
+            v = g0 * b[p + i * n] + g1 * b[p + i * n + 1] + g2 * b[p + i * n + 2]
             for c in range(C):
                 v += b[p + i * n + base + c]
             ph[i] = v
-        s = g0 * ph[0] + g1 * ph[1] + r + spread
+        s = g0 * ph[0] + g1 * ph[1] + g2 * ph[2] + r + b[w + 4]
         for c in range(C):
             s += ph[base + c]
         nis += nu * nu / s
@@ -221,7 +236,7 @@ def _readings(b, est, f, z, heard_ids, count, z_mean, lx, ly):
 
 
 @step
-def _misses(b, est, f, heard):
+def misses(b, est, f, heard):
     """Negative information: condition on every sensor not heard (module docstring)."""
     S, K, C, n, p, slot, since, smap, used, scratch = _dims(est)
     level, loss = sensing.threshold(f)
@@ -263,7 +278,7 @@ def _misses(b, est, f, heard):
 
 
 @step
-def _keep(b, est, back):
+def keep(b, est, back):
     """Keep the belief in the scratch (``back``: put the kept one back)."""
     S, K, C, n, p, slot, since, smap, used, scratch = _dims(est)
     m, keep, copy = 3 + int(b[used]) * C, scratch + 2 * n, scratch + 3 * n
@@ -283,38 +298,44 @@ def _keep(b, est, back):
 def update(b, st, f, z, heard, heard_ids, count, z_mean, z_var, est):
     """The seam's update (:mod:`rfnoc.engine.estimators`): slots for the sensors heard, the misses
     (with negative information), the readings; NIS against the prior."""
-    S, K, C, n, p, slot, since, smap, used, scratch = _dims(est)
+    give_slots(b, est, heard_ids, count)
+    if est[0]:
+        keep(b, est, False)
+    _rows(b, est, f, heard_ids, count)
+    nis = readings(b, est, z, heard_ids, count, z_mean)  # against the prior
+    if est[0]:
+        keep(b, est, True)
+        misses(b, est, f, heard)
+        _rows(b, est, f, heard_ids, count)
+        readings(b, est, z, heard_ids, count, z_mean)
+    heard_now(b, est, heard_ids, count)
+    return nis, np.nan
+
+
+@step
+def give_slots(b, est, heard_ids, count):
+    """A slot for each sensor heard that has none."""
     for a in range(count):
         _slot_of(b, est, heard_ids[a])
-    if est[0]:
-        _keep(b, est, False)
-    nis = _readings(b, est, f, z, heard_ids, count, z_mean, b[0], b[1])  # against the prior
-    if est[0]:
-        _keep(b, est, True)
-        _misses(b, est, f, heard)
-        _keep(b, est, False)
-        _readings(b, est, f, z, heard_ids, count, z_mean, b[0], b[1])
+
+
+@step
+def heard_now(b, est, heard_ids, count):
+    """The heard sensors' paths since their last reading back to 0."""
+    S, K, C, n, p, slot, since, smap, used, scratch = _dims(est)
     for a in range(count):
         s = int(b[smap + heard_ids[a]])
         if s >= 0:
             b[since + s] = 0.0
-    return nis, np.nan
 
 
 @step
 def predict(b, st, r, l, uR, uL, dt, a_kind, a_mean, a_scale, q, est):  # noqa: E741
     """The pose as the EKF's predict, the biases decorrelated over the commanded path (module docstring)."""
     S, K, C, n, p, slot, since, smap, used, scratch = _dims(est)
-    _, _, m_var, corr, _, _ = est[4]
     wR, wL = uR + a_mean, uL + a_mean
-    path = abs(0.5 * r * (wR + wL)) * dt
     x, y, th, a02, a12, bxR, byR, bxL, byL, bt = arc_with_jacobians(r, l, b[0], b[1], b[2], wR, wL, dt)
-    m = 3 + int(b[used]) * C
-    for i in range(3, m):  # the cross-covariances: P_pb <- A P_pb (A: identity but its theta column)
-        b[p + i] += a02 * b[p + 2 * n + i]
-        b[p + n + i] += a12 * b[p + 2 * n + i]
-        b[p + i * n] = b[p + i]
-        b[p + i * n + 1] = b[p + n + i]
+    biases_across(b, est, (1.0, 0.0, a02, 0.0, 1.0, a12, 0.0, 0.0, 1.0))
     p00, p01, p02, p11, p12, p22 = b[p], b[p + 1], b[p + 2], b[p + n + 1], b[p + n + 2], b[p + 2 * n + 2]
     b[0], b[1], b[2] = x, y, th
     b[p] = p00 + 2.0 * a02 * p02 + a02 * a02 * p22 + q * (bxR * bxR + bxL * bxL)
@@ -323,7 +344,30 @@ def predict(b, st, r, l, uR, uL, dt, a_kind, a_mean, a_scale, q, est):  # noqa: 
     b[p + n + 1] = p11 + 2.0 * a12 * p12 + a12 * a12 * p22 + q * (byR * byR + byL * byL)
     b[p + n + 2] = b[p + 2 * n + 1] = p12 + a12 * p22 + q * bt * (byR - byL)
     b[p + 2 * n + 2] = p22 + q * 2.0 * bt * bt
-    if m_var > 0.0:  # the shadowing components (the first of each slot) decorrelate
+    biases_along(b, est, abs(0.5 * r * (wR + wL)) * dt)
+
+
+@step
+def biases_across(b, est, A):
+    """The pose-bias covariances through a step whose pose transition is (linearised as) A (row-major
+    3 x 3): P_pb <- A P_pb."""
+    S, K, C, n, p, slot, since, smap, used, scratch = _dims(est)
+    for i in range(3, 3 + int(b[used]) * C):
+        v0, v1, v2 = b[p + i], b[p + n + i], b[p + 2 * n + i]
+        for row in range(3):
+            v = A[3 * row] * v0 + A[3 * row + 1] * v1 + A[3 * row + 2] * v2
+            b[p + row * n + i] = v
+            b[p + i * n + row] = v
+
+
+@step
+def biases_along(b, est, path):
+    """The biases over ``path`` m: the shadowing components decorrelate (the first of each slot), the
+    slots' paths since their last readings grow, and those past :data:`FORGET` are given back."""
+    S, K, C, n, p, slot, since, smap, used, scratch = _dims(est)
+    _, _, m_var, corr, _, _ = est[4]
+    m = 3 + int(b[used]) * C
+    if m_var > 0.0:
         rho = math.exp(-path / corr)
         for s in range(int(b[used])):
             a = 3 + s * C
