@@ -6,8 +6,8 @@ A reading is z_j = P_j(D) + b_j + v_j, b_j the sum of the sensor's components (c
 constant offset). Bias states live in *slots*: a sensor gets one at its first reading (mean 0, the
 components' stationary variances, uncorrelated with the rest), and a slot whose components are all
 Gauss-Markov is given back once the path since its last reading exceeds :data:`FORGET` correlation
-distances (its correlation with the rest is then e^-10 of what it was: dropping it is marginalising it out). When every
-slot is taken, the one heard longest ago is dropped. So a step costs O(n²) in n = 3 + the slots in
+distances (its correlation with the rest is then e^-10 of what it was: dropping it is marginalising
+it out). When every slot is taken, the one heard longest ago is dropped. So a step costs O(n²) in n = 3 + the slots in
 use, bounded by the sensors heard recently, never by all sensors.
 
 State ``b``: the mean (pose, then each slot's components), the covariance n_max x n_max (row-major,
@@ -16,7 +16,8 @@ none), the slots in use, then scratch. ``est[4]`` = (sensors, slots, shadowing v
 distance, offset variance, white variance).
 
 Update: the heard readings one by one (scalar Kalman updates, exact for the batch when all are
-linearised at the prior mean, which they are), the NIS the sum of their squared standardised
+linearised at the prior mean, which they are: :func:`_rows`, with the mean's second-order terms;
+:mod:`.ukf_biases` makes the rows by the UKF's regression instead), the NIS the sum of their squared standardised
 innovations (the batch's nu' S^-1 nu). Predict: the pose through the exact arc as the EKF; each
 shadowing component scaled by ρ = exp(-Δs / d_c) over the commanded path Δs = |v| dt, its variance
 topped back up by (1 - ρ²) σ_m². Negative information: a miss of sensor j says its reading fell
