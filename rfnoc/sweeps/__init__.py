@@ -161,9 +161,8 @@ def plan_sweep(
     sensors = max(pt.scenario.sensors.count() for pt in points)
     estimate(steps, sensors, max(pt.scenario.particles() for pt in points))  # an axis may change them
     # the grid is a product, so its kernels are too (streamed points vary one axis at a time)
-    kernels = sorted({pt.scenario.estimator_settings().kernel for pt in points})
-    kinds = tuple((k, m) for k, m in itertools.product(kernels, sorted({pt.scenario.sensing.model for pt in points}))
-                  if m == "log_distance" or not k.endswith("_biases"))  # fmt: skip
+    kinds = tuple(itertools.product(sorted({pt.scenario.estimator_settings().kernel for pt in points}),
+                                    sorted({pt.scenario.sensing.model for pt in points})))  # fmt: skip
     listed = None if streamed else _listed(points)
     out = out_dir or default_directory(scenario, axes, seeds, root_seed)
     out.mkdir(parents=True, exist_ok=True)

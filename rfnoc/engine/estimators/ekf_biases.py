@@ -45,8 +45,8 @@ FORGET = 10.0  # correlation distances of path after which a shadowing-only slot
 @step
 def _dims(est):
     """(S, K, C, n_max) and the offsets of the covariance, slot sensor, since, map, used, scratch."""
-    S, K, m_var, _, o_var, _ = est[4]
-    C = (1 if m_var > 0.0 else 0) + (1 if o_var > 0.0 else 0)
+    S, K = est[4][0], est[4][1]
+    C = components(est)
     n = 3 + K * C
     p = n
     slot = p + n * n
@@ -86,12 +86,17 @@ def summary(b: np.ndarray, out: np.ndarray) -> None:
 
 
 @step
-def _components(est, c):
-    """Component c's stationary variance and whether it is shadowing (else a constant offset)."""
+def components(est):
+    """How many bias components each sensor has: the shadowing's (first), the offset's."""
     _, _, m_var, _, o_var, _ = est[4]
-    if c == 0 and m_var > 0.0:
-        return m_var, True
-    return o_var, False
+    return (1 if m_var > 0.0 else 0) + (1 if o_var > 0.0 else 0)
+
+
+@step
+def component_variance(est, c):
+    """Component c's stationary variance (the shadowing's first, if it has one)."""
+    _, _, m_var, _, o_var, _ = est[4]
+    return m_var if (c == 0 and m_var > 0.0) else o_var
 
 
 @step
@@ -139,7 +144,7 @@ def _slot_of(b, est, j):
     for c in range(C):
         a = 3 + s * C + c
         b[a] = 0.0
-        b[p + a * n + a] = _components(est, c)[0]
+        b[p + a * n + a] = component_variance(est, c)
     return s
 
 
@@ -246,7 +251,7 @@ def misses(b, est, f, heard):
     ph = b[scratch + n : scratch + 2 * n]
     prior = 0.0
     for c in range(C):
-        prior += _components(est, c)[0]
+        prior += component_variance(est, c)
     for j in range(S):
         if heard[j]:
             continue

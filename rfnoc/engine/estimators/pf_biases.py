@@ -28,7 +28,7 @@ import numpy as np
 
 from .. import detection, sensing
 from ..jit import jit
-from . import pf
+from . import ekf_biases, pf
 from .gaussian import VARIANCE_FLOOR, probit_moments
 
 __all__ = ["init", "predict", "size", "summary", "update"]
@@ -37,9 +37,7 @@ __all__ = ["init", "predict", "size", "summary", "update"]
 @jit
 def _dims(est):
     """(n, S, C) and the offsets of the means, covariances, since, used, ancestors."""
-    n = est[1]
-    S, _, m_var, _, o_var, _ = est[4]
-    C = (1 if m_var > 0.0 else 0) + (1 if o_var > 0.0 else 0)
+    n, S, C = est[1], est[4][0], ekf_biases.components(est)
     means = 8 * n
     cov = means + C * S * n
     since = cov + C * C * S * n
@@ -55,19 +53,13 @@ def size(est) -> int:
 
 
 @jit
-def _variance(est, c):
-    _, _, m_var, _, o_var, _ = est[4]
-    return m_var if (c == 0 and m_var > 0.0) else o_var
-
-
-@jit
 def init(b, x0, P0, st, est) -> None:
     n, S, C, means, cov, since, used, anc = _dims(est)
     pf.init(b[:means], x0, P0, st, est)
     b[means:] = 0.0
     for c in range(C):
         for j in range(S):
-            b[cov + ((c * C + c) * S + j) * n : cov + ((c * C + c) * S + j + 1) * n] = _variance(est, c)
+            _cov(b, est, c, c, j)[:] = ekf_biases.component_variance(est, c)
     b[b.shape[0] - 1] = n
 
 
@@ -162,7 +154,7 @@ def _condition(b, est, j, shift, shrink, s2):
             s = _cov(b, est, c, c2, j)
             for i in range(n):
                 s[i] -= g[c, i] * g[c2, i] * shrink[i] / (s2[i] * s2[i])
-    b[_dims(est)[6] + j] = 1.0
+    b[used + j] = 1.0
 
 
 @jit
