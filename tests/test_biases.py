@@ -15,6 +15,7 @@ from rfnoc.core import pcrb
 from rfnoc.core.biases import BiasModel, of_truth
 from rfnoc.core.kinematics import motion, motion_jacobians
 from rfnoc.engine import replay, simulate
+from rfnoc.engine.estimators.ekf_biases import NEAR
 from rfnoc.experiment import prepare
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -69,6 +70,21 @@ def augmented_ekf(sc, log, bias: BiasModel):
             HP = hess @ kf.P[:2, :2]
             curve = 0.5 * np.trace(HP, axis1=1, axis2=2)
             spread = 0.5 * np.einsum("kij,kji->k", HP, HP)
+            # sensors within NEAR position std: the mean's statistical linear regression on the UKF's
+            # 7 sigma points instead (row, predicted reading, the variance it leaves)
+            near = d2[ids] <= NEAR**2 * np.trace(kf.P[:2, :2])
+            if near.any():
+                L = np.linalg.cholesky(kf.P[:3, :3]) * np.sqrt(3.0)
+                X = np.vstack([x0[:3], x0[:3] + L.T, x0[:3] - L.T])
+                wm, wc = np.r_[0.0, np.full(6, 1 / 6)], np.r_[2.0, np.full(6, 1 / 6)]
+                for i in np.flatnonzero(near):
+                    Z = np.array([pl.mean(np.sum((xi[:2] - pos) ** 2, axis=1))[ids[i]] for xi in X])
+                    zhat = wm @ Z
+                    cross = (wc * (Z - zhat)) @ (X - x0[:3])
+                    H[i, :3] = np.linalg.solve(kf.P[:3, :3], cross)
+                    h[i] = zhat + H[i, 3:] @ x0[3:]
+                    curve[i] = 0.0
+                    spread[i] = max(wc @ (Z - zhat) ** 2 - H[i, :3] @ cross, 0.0)
             kf.dim_z = ids.size
             kf.update(z[k, ids] - h - curve + H @ x0, R=np.diag(bias.white_var + spread), H=H)
         out_x.append(kf.x[:3].copy())
@@ -263,6 +279,7 @@ def test_a_dropped_bias_slot_is_marginalised_out_and_the_rest_of_the_belief_kept
     Gaussian is marginalising it); a shadowing slot unheard for 10 correlation distances goes too."""
     from rfnoc.engine import _kernel, _sensing
     from rfnoc.engine import log_distance as radio
+    from rfnoc.engine.estimators import bias_slots as slots
     from rfnoc.engine.estimators import ekf_biases as e
 
     sc = scenario(**{"sensing.correlation_distance": 2.0, "estimator.shadowing": "gauss_markov"})
@@ -270,7 +287,7 @@ def test_a_dropped_bias_slot_is_marginalised_out_and_the_rest_of_the_belief_kept
     f = radio.field(sx, sy, 4.0, 1.0, params)
     bias = sc.estimator_settings().biases
     est = (False, 0, 0.0, 0.0, (25, 2, bias.shadowing_var, 2.0, 0.0, bias.white_var))
-    S, K, C, n, p, slot, since, smap, used, scratch = e._dims(est)
+    S, K, C, n, p, slot, since, smap, used, scratch = slots.dims(est)
     b = np.empty(e.size(est))
     st = np.zeros(4, dtype=np.uint64)
     e.init(b, np.array([-2.8, -2.9, 0.3]), np.diag([0.3, 0.3, 0.01]), st, est)
@@ -287,7 +304,7 @@ def test_a_dropped_bias_slot_is_marginalised_out_and_the_rest_of_the_belief_kept
     P = b[p : p + n * n].reshape(n, n)
     kept = [0, 1, 2, 3 + int(b[smap + 7])]
     before_mean, before_cov = b[kept].copy(), P[np.ix_(kept, kept)].copy()
-    assert e._slot_of(b, est, 11) == 1 and b[smap + 6] == -1.0 and b[smap + 7] == 0.0  # 6: heard longest ago
+    assert slots.slot_of(b, est, 11) == 1 and b[smap + 6] == -1.0 and b[smap + 7] == 0.0  # 6: heard longest ago
     np.testing.assert_array_equal(b[[0, 1, 2, 3]], before_mean)
     np.testing.assert_array_equal(P[np.ix_([0, 1, 2, 3], [0, 1, 2, 3])], before_cov)
     assert P[4, 4] == bias.shadowing_var and np.all(P[4, :4] == 0.0) and b[4] == 0.0  # 11's prior

@@ -3,21 +3,12 @@ estimate``; the model of :mod:`rfnoc.core.biases`), compiled: the pose augmented
 the sensors in reach, one Gaussian over both.
 
 A reading is z_j = P_j(D) + b_j + v_j, b_j the sum of the sensor's components (correlated shadowing,
-constant offset). Bias states live in *slots*: a sensor gets one at its first reading (mean 0, the
-components' stationary variances, uncorrelated with the rest), and a slot whose components are all
-Gauss-Markov is given back once the path since its last reading exceeds :data:`FORGET` correlation
-distances (its correlation with the rest is then e^-10 of what it was: dropping it is marginalising
-it out). When every slot is taken, the one heard longest ago is dropped. So a step costs O(n²) in n = 3 + the slots in
-use, bounded by the sensors heard recently, never by all sensors.
-
-State ``b``: the mean (pose, then each slot's components), the covariance n_max x n_max (row-major,
-the slots in use first), each slot's sensor and path since its last reading, each sensor's slot (-1:
-none), the slots in use, then scratch. ``est[4]`` = (sensors, slots, shadowing variance, correlation
-distance, offset variance, white variance).
+constant offset); the state's layout and its slots are :mod:`.bias_slots`'.
 
 Update: the heard readings one by one (scalar Kalman updates, exact for the batch when all are
-linearised at the prior mean, which they are: :func:`_rows`, with the mean's second-order terms;
-:mod:`.ukf_biases` makes the rows by the UKF's regression instead), the NIS the sum of their squared standardised
+linearised at the prior mean, which they are: :func:`_rows`, with the mean's second-order terms, and
+by the UKF's regression for sensors within :data:`NEAR` position std of the mean, where the mean bends
+too much for that; :mod:`.ukf_biases` makes every row by the regression), the NIS the sum of their squared standardised
 innovations (the batch's nu' S^-1 nu). Predict: the pose through the exact arc as the EKF; each
 shadowing component scaled by ρ = exp(-Δs / d_c) over the commanded path Δs = |v| dt, its variance
 topped back up by (1 - ρ²) σ_m². Negative information: a miss of sensor j says its reading fell
@@ -33,119 +24,28 @@ import math
 import numpy as np
 
 from .. import sensing
-from ..jit import step
+from ..jit import jit, step
 from ..motion import arc_with_jacobians, wrap_angle
+from . import ukf
+from .bias_slots import (
+    biases_across,
+    biases_along,
+    component_variance,
+    dims,
+    give_slots,
+    heard_now,
+    init,
+    keep,
+    pose,
+    size,
+    slot_of,
+    summary,
+)
 from .gaussian import GATE, VARIANCE_FLOOR, probit_moments
 
 __all__ = ["init", "predict", "size", "summary", "update"]
 
-FORGET = 10.0  # correlation distances of path after which a shadowing-only slot is given back (e^-10)
-
-
-@step
-def _dims(est):
-    """(S, K, C, n_max) and the offsets of the covariance, slot sensor, since, map, used, scratch."""
-    S, K = est[4][0], est[4][1]
-    C = components(est)
-    n = 3 + K * C
-    p = n
-    slot = p + n * n
-    since = slot + K
-    smap = since + K
-    used = smap + S
-    scratch = used + 1
-    return S, K, C, n, p, slot, since, smap, used, scratch
-
-
-@step
-def size(est) -> int:
-    S, K, C, n, p, slot, since, smap, used, scratch = _dims(est)
-    return scratch + 3 * n + n * n + 5 * S + 1  # scratch: x0, ph, a kept mean and covariance, rows; n_max
-
-
-@step
-def init(b: np.ndarray, x0: np.ndarray, P0: np.ndarray, st: np.ndarray, est) -> None:
-    S, K, C, n, p, slot, since, smap, used, scratch = _dims(est)
-    b[:] = 0.0
-    for i in range(3):
-        b[i] = x0[i]
-        for c in range(3):
-            b[p + i * n + c] = P0[i, c]
-    for j in range(S):
-        b[smap + j] = -1.0
-    b[b.shape[0] - 1] = n
-
-
-@step
-def summary(b: np.ndarray, out: np.ndarray) -> None:
-    """Pose mean and its covariance's upper triangle (the biases stay inside)."""
-    n = int(b[b.shape[0] - 1])  # n_max (summary has no est), which is also the covariance's offset
-    out[0], out[1], out[2] = b[0], b[1], b[2]
-    out[3], out[4], out[5] = b[n], b[n + 1], b[n + 2]
-    out[6], out[7], out[8] = b[2 * n + 1], b[2 * n + 2], b[3 * n + 2]
-
-
-@step
-def components(est):
-    """How many bias components each sensor has: the shadowing's (first), the offset's."""
-    _, _, m_var, _, o_var, _ = est[4]
-    return (1 if m_var > 0.0 else 0) + (1 if o_var > 0.0 else 0)
-
-
-@step
-def component_variance(est, c):
-    """Component c's stationary variance (the shadowing's first, if it has one)."""
-    _, _, m_var, _, o_var, _ = est[4]
-    return m_var if (c == 0 and m_var > 0.0) else o_var
-
-
-@step
-def _drop(b, est, s):
-    """Give slot s back: marginalise its components out (the last slot in use moves into its place)."""
-    S, K, C, n, p, slot, since, smap, used, scratch = _dims(est)
-    last = int(b[used]) - 1
-    b[smap + int(b[slot + s])] = -1.0
-    if s != last:
-        for c in range(C):
-            a, z = 3 + s * C + c, 3 + last * C + c
-            b[a] = b[z]
-            for i in range(n):
-                b[p + a * n + i] = b[p + z * n + i]
-            for i in range(n):
-                b[p + i * n + a] = b[p + i * n + z]
-            b[p + a * n + a] = b[p + z * n + z]
-        b[slot + s], b[since + s] = b[slot + last], b[since + last]
-        b[smap + int(b[slot + s])] = s
-    for c in range(C):
-        z = 3 + last * C + c
-        b[z] = 0.0
-        for i in range(n):
-            b[p + z * n + i] = 0.0
-            b[p + i * n + z] = 0.0
-    b[used] = last
-
-
-@step
-def _slot_of(b, est, j):
-    """Sensor j's slot, given one (its prior: mean 0, the stationary variances) if it has none."""
-    S, K, C, n, p, slot, since, smap, used, scratch = _dims(est)
-    s = int(b[smap + j])
-    if s >= 0:
-        return s
-    if int(b[used]) == K:  # full: drop the slot heard longest ago
-        oldest = 0
-        for t in range(K):
-            if b[since + t] > b[since + oldest]:
-                oldest = t
-        _drop(b, est, oldest)
-    s = int(b[used])
-    b[used] = s + 1
-    b[slot + s], b[since + s], b[smap + j] = j, 0.0, s
-    for c in range(C):
-        a = 3 + s * C + c
-        b[a] = 0.0
-        b[p + a * n + a] = component_variance(est, c)
-    return s
+NEAR = 4.0  # position std within which a sensor's reading is linearised by regression (:func:`_rows`)
 
 
 @step
@@ -172,20 +72,82 @@ def _condition(b, n, m, p, g0, g1, base, C, shift, shrink, ph):
             b[p + i * n + c] -= f * ph[i] * ph[c]
 
 
-@step
+@jit
+def inverse(g):
+    """P_pp⁻¹ of the Gaussian layout's covariance (3 x 3)."""
+    P = np.empty((3, 3))
+    P[0, 0], P[0, 1], P[0, 2], P[1, 1], P[1, 2], P[2, 2] = g[3], g[4], g[5], g[6], g[7], g[8]
+    P[1, 0], P[2, 0], P[2, 1] = g[4], g[5], g[7]
+    return np.linalg.inv(P)
+
+
+@jit
+def regression(b, f, j, X, g, Pinv, w):
+    """Sensor j's reading as the statistical linear regression of its mean on the pose's sigma points X
+    (:mod:`.ukf_biases`), into the row at ``w``: ẑ = Σ W_m h(X_i), row P_pp⁻¹ Σ W_c (X_i - x̂)(h(X_i) - ẑ),
+    and the variance the regression leaves."""
+    Z = np.empty(ukf.POINTS)
+    zhat = 0.0
+    for i in range(ukf.POINTS):
+        dx, dy = X[i, 0] - f.sx[j], X[i, 1] - f.sy[j]
+        Z[i] = sensing.mean(f, j, dx * dx + dy * dy)
+        zhat += ukf.W_MEAN[i] * Z[i]
+    c = np.zeros(3)
+    szz = 0.0
+    for i in range(ukf.POINTS):
+        dz = Z[i] - zhat
+        c[0] += ukf.W_COV[i] * (X[i, 0] - g[0]) * dz
+        c[1] += ukf.W_COV[i] * (X[i, 1] - g[1]) * dz
+        c[2] += ukf.W_COV[i] * wrap_angle(X[i, 2] - g[2]) * dz
+        szz += ukf.W_COV[i] * dz * dz
+    row = Pinv @ c
+    b[w], b[w + 1], b[w + 2], b[w + 3] = row[0], row[1], row[2], zhat
+    b[w + 4] = max(szz - (row[0] * c[0] + row[1] * c[1] + row[2] * c[2]), 0.0)
+
+
+@jit
+def regressions(b, est, f, heard_ids, count, near):
+    """The rows of the heard readings by :func:`regression` (``near``: only those of sensors within
+    :data:`NEAR` position std of the mean). False when the pose has no sigma points (rows NaN)."""
+    S, K, C, n, p, slot, since, smap, used, scratch = dims(est)
+    rows = scratch + 3 * n + n * n
+    g = pose(b, est)
+    b[scratch], b[scratch + 1], b[scratch + 2] = g[0], g[1], g[2]  # where the rows are made
+    X = np.empty((ukf.POINTS, 3))
+    if not ukf.sigma_points(g, X):
+        for a in range(count):
+            b[rows + 5 * a : rows + 5 * a + 5] = np.nan
+        return
+    Pinv = inverse(g)
+    reach = NEAR * NEAR * (g[3] + g[6])
+    for a in range(count):
+        j = heard_ids[a]
+        dx, dy = g[0] - f.sx[j], g[1] - f.sy[j]
+        if near and dx * dx + dy * dy > reach:
+            continue
+        regression(b, f, j, X, g, Pinv, rows + 5 * a)
+
+
+@jit
 def _rows(b, est, f, heard_ids, count):
     """Each heard reading linearised at the belief's mean, into the scratch's rows (:func:`readings`):
     its gradient in the pose (g0, g1, 0), its predicted reading and, from the mean's second-order terms
     (a Gaussian second-order filter, all with this P, as a batch), the variance it adds: the Hessian
     c I + 2 c' d d' (c' = dc / d d2) gives the predicted reading 1/2 tr(H P) more and its variance
-    1/2 tr(H P H P) more, where the mean bends most: near a sensor."""
-    S, K, C, n, p, slot, since, smap, used, scratch = _dims(est)
+    1/2 tr(H P H P) more. Where the sensor is within :data:`NEAR` position std of the mean the mean
+    bends too much within the belief for that (the belief would settle on one side of the ring of
+    likely positions around it): those readings are linearised by :func:`regression` instead."""
+    S, K, C, n, p, slot, since, smap, used, scratch = dims(est)
     rows = scratch + 3 * n + n * n
+    b[scratch], b[scratch + 1], b[scratch + 2] = b[0], b[1], b[2]  # where the rows are made
     q00, q01, q11 = b[p], b[p + 1], b[p + n + 1]
+    reach = NEAR * NEAR * (q00 + q11)
+    near = False
     for a in range(count):
         j = heard_ids[a]
         dx, dy = b[0] - f.sx[j], b[1] - f.sy[j]
         d2 = dx * dx + dy * dy
+        near = near or d2 <= reach
         c_ = sensing.slope(f, j, d2)
         c2 = 2.0 * sensing.slope_derivative(f, j, d2)
         h00, h01, h11 = c_ + c2 * dx * dx, c2 * dx * dy, c_ + c2 * dy * dy
@@ -195,6 +157,8 @@ def _rows(b, est, f, heard_ids, count):
         b[w], b[w + 1], b[w + 2] = c_ * dx, c_ * dy, 0.0
         b[w + 3] = sensing.mean(f, j, d2) + 0.5 * (a00 + a11)
         b[w + 4] = 0.5 * (a00 * a00 + 2.0 * a01 * a10 + a11 * a11)
+    if near:
+        regressions(b, est, f, heard_ids, count, True)
 
 
 @step
@@ -202,12 +166,11 @@ def readings(b, est, z, heard_ids, count, z_mean):
     """The sequential update (module docstring) with the rows in the scratch: reading a is h_a + g_a'
     (q - q0) + 1'b_j + v, v of variance r + extra_a, q0 the pose on entry (where the rows were made).
     Returns the NIS (NaN when nothing is heard)."""
-    S, K, C, n, p, slot, since, smap, used, scratch = _dims(est)
+    S, K, C, n, p, slot, since, smap, used, scratch = dims(est)
     r = est[4][5]
     rows = scratch + 3 * n + n * n
     m = 3 + int(b[used]) * C
-    x0, ph = b[scratch : scratch + n], b[scratch + n : scratch + 2 * n]
-    x0[0], x0[1], x0[2] = b[0], b[1], b[2]
+    x0, ph = b[scratch : scratch + n], b[scratch + n : scratch + 2 * n]  # x0: where the rows were made
     nis = 0.0
     for a in range(count):
         j = heard_ids[a]
@@ -244,7 +207,7 @@ def readings(b, est, z, heard_ids, count, z_mean):
 @step
 def misses(b, est, f, heard):
     """Negative information: condition on every sensor not heard (module docstring)."""
-    S, K, C, n, p, slot, since, smap, used, scratch = _dims(est)
+    S, K, C, n, p, slot, since, smap, used, scratch = dims(est)
     level, loss = sensing.threshold(f)
     e = math.sqrt(est[4][5])
     m = 3 + int(b[used]) * C
@@ -267,7 +230,7 @@ def misses(b, est, f, heard):
                 continue
             # a state for it, so that the miss is remembered (a sensor missed step after step is one
             # bias that is low, not as many independent pieces of evidence)
-            s = _slot_of(b, est, j)
+            s = slot_of(b, est, j)
             m = 3 + int(b[used]) * C
         base = 3 + s * C
         for c in range(C):
@@ -283,24 +246,7 @@ def misses(b, est, f, heard):
         _condition(b, n, m, p, g0, g1, base, C, -(mm + mu), s2 - v, ph)
 
 
-@step
-def keep(b, est, back):
-    """Keep the belief in the scratch (``back``: put the kept one back)."""
-    S, K, C, n, p, slot, since, smap, used, scratch = _dims(est)
-    m, keep, copy = 3 + int(b[used]) * C, scratch + 2 * n, scratch + 3 * n
-    for i in range(m):
-        if back:
-            b[i] = b[keep + i]
-        else:
-            b[keep + i] = b[i]
-        for c in range(m):
-            if back:
-                b[p + i * n + c] = b[copy + i * m + c]
-            else:
-                b[copy + i * m + c] = b[p + i * n + c]
-
-
-@step
+@jit
 def update(b, st, f, z, heard, heard_ids, count, z_mean, z_var, est):
     """The seam's update (:mod:`rfnoc.engine.estimators`): slots for the sensors heard, the misses
     (with negative information), the readings; NIS against the prior."""
@@ -319,26 +265,9 @@ def update(b, st, f, z, heard, heard_ids, count, z_mean, z_var, est):
 
 
 @step
-def give_slots(b, est, heard_ids, count):
-    """A slot for each sensor heard that has none."""
-    for a in range(count):
-        _slot_of(b, est, heard_ids[a])
-
-
-@step
-def heard_now(b, est, heard_ids, count):
-    """The heard sensors' paths since their last reading back to 0."""
-    S, K, C, n, p, slot, since, smap, used, scratch = _dims(est)
-    for a in range(count):
-        s = int(b[smap + heard_ids[a]])
-        if s >= 0:
-            b[since + s] = 0.0
-
-
-@step
 def predict(b, st, r, l, uR, uL, dt, a_kind, a_mean, a_scale, q, est):  # noqa: E741
     """The pose as the EKF's predict, the biases decorrelated over the commanded path (module docstring)."""
-    S, K, C, n, p, slot, since, smap, used, scratch = _dims(est)
+    S, K, C, n, p, slot, since, smap, used, scratch = dims(est)
     wR, wL = uR + a_mean, uL + a_mean
     x, y, th, a02, a12, bxR, byR, bxL, byL, bt = arc_with_jacobians(r, l, b[0], b[1], b[2], wR, wL, dt)
     biases_across(b, est, (1.0, 0.0, a02, 0.0, 1.0, a12, 0.0, 0.0, 1.0))
@@ -351,41 +280,3 @@ def predict(b, st, r, l, uR, uL, dt, a_kind, a_mean, a_scale, q, est):  # noqa: 
     b[p + n + 2] = b[p + 2 * n + 1] = p12 + a12 * p22 + q * bt * (byR - byL)
     b[p + 2 * n + 2] = p22 + q * 2.0 * bt * bt
     biases_along(b, est, abs(0.5 * r * (wR + wL)) * dt)
-
-
-@step
-def biases_across(b, est, A):
-    """The pose-bias covariances through a step whose pose transition is (linearised as) A (row-major
-    3 x 3): P_pb <- A P_pb."""
-    S, K, C, n, p, slot, since, smap, used, scratch = _dims(est)
-    for i in range(3, 3 + int(b[used]) * C):
-        v0, v1, v2 = b[p + i], b[p + n + i], b[p + 2 * n + i]
-        for row in range(3):
-            v = A[3 * row] * v0 + A[3 * row + 1] * v1 + A[3 * row + 2] * v2
-            b[p + row * n + i] = v
-            b[p + i * n + row] = v
-
-
-@step
-def biases_along(b, est, path):
-    """The biases over ``path`` m: the shadowing components decorrelate (the first of each slot), the
-    slots' paths since their last readings grow, and those past :data:`FORGET` are given back."""
-    S, K, C, n, p, slot, since, smap, used, scratch = _dims(est)
-    _, _, m_var, corr, _, _ = est[4]
-    m = 3 + int(b[used]) * C
-    if m_var > 0.0:
-        rho = math.exp(-path / corr)
-        for s in range(int(b[used])):
-            a = 3 + s * C
-            b[a] *= rho
-            for i in range(m):
-                b[p + a * n + i] *= rho
-                b[p + i * n + a] *= rho
-            b[p + a * n + a] += (1.0 - rho * rho) * m_var
-    s = 0
-    while s < int(b[used]):
-        b[since + s] += path
-        if C == 1 and m_var > 0.0 and b[since + s] > FORGET * corr:
-            _drop(b, est, s)  # the last slot moves into s: look at s again
-        else:
-            s += 1

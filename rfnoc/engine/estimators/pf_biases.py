@@ -28,7 +28,7 @@ import numpy as np
 
 from .. import detection, sensing
 from ..jit import jit
-from . import ekf_biases, pf
+from . import bias_slots, pf
 from .gaussian import VARIANCE_FLOOR, probit_moments
 
 __all__ = ["init", "predict", "size", "summary", "update"]
@@ -37,7 +37,7 @@ __all__ = ["init", "predict", "size", "summary", "update"]
 @jit
 def _dims(est):
     """(n, S, C) and the offsets of the means, covariances, since, used, ancestors."""
-    n, S, C = est[1], est[4][0], ekf_biases.components(est)
+    n, S, C = est[1], est[4][0], bias_slots.components(est)
     means = 8 * n
     cov = means + C * S * n
     since = cov + C * C * S * n
@@ -59,7 +59,7 @@ def init(b, x0, P0, st, est) -> None:
     b[means:] = 0.0
     for c in range(C):
         for j in range(S):
-            _cov(b, est, c, c, j)[:] = ekf_biases.component_variance(est, c)
+            _cov(b, est, c, c, j)[:] = bias_slots.component_variance(est, c)
     b[b.shape[0] - 1] = n
 
 
