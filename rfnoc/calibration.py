@@ -83,12 +83,11 @@ class Calibration:
         doc: dict[str, Any] = {"sensing": self.sensing_block(model)}
         if model == "quartic":
             doc["noise"] = {"measurement": {"model": "gaussian", "mean": 0.0, "std": _g(self.quartic.residual_std)}}
-        doc["sensors"] = {"positions": [[_g(x), _g(y)] for x, y in self.sensors.positions]}
-        prefix = prefix_of("mW" if model == "quartic" else "dBm")  # the unit of each model's readings
-        order = ", ".join(f"{i} = {prefix}{j}" for j, i in enumerate(self.sensors.ids))
+        doc["sensors"] = {"positions": [[_g(x), _g(y)] for x, y in self.sensors.positions],
+                          "ids": list(self.sensors.ids)}  # fmt: skip
         head = (f"# rfnoc calibrate {self.measurements.name}: {model} fitted to {self.heard:,} readings "
-                f"heard and {self.missed:,} missed.\n# Sensors in the order of the sensors file "
-                f"(a recording names them by index: {order}).\n")  # fmt: skip
+                f"heard and {self.missed:,} missed.\n# Sensors in the order of the sensors file, by their ids "
+                "(a recording's reading columns name them so).\n")  # fmt: skip
         return head + yaml.safe_dump(doc, sort_keys=False)
 
     def write_block(self, path: Path, model: Literal["log_distance", "quartic"] = "log_distance",

@@ -231,6 +231,7 @@ def write_logged(
             view = RunView(
                 nom.t, nom.desired, nom.pose, tr.truth[0], tr.estimate[0], tr.covariance[0], tr.heard[0],
                 errors.saturated[0], p.model.sensing.positions, float(p.model.sensing.range), status, reason,
+                p.scenario.sensors.id_list(),
             )  # fmt: skip
             topics = {topic: (name, SCHEMAS[name]) for topic, name in VIZ_TOPICS.items()}
             extra = Painter(view).messages

@@ -7,7 +7,7 @@ and ``rfnoc export`` writes (the formats are in the README's "Sensing models").
   sensor (empty or NaN: not heard) and optionally the true pose ``x, y, theta``.
 - **Measurements**: ``x, y`` (receiver position, m) and the reading columns; a recording with its
   truth is also a measurement file (its other columns are ignored).
-- **Sensors**: ``id, x, y[, z]`` (z: height above the receiver's antenna, m).
+- **Sensors**: ``id, x, y[, z]`` (z: height above the receiver's antenna, m; negative below it).
 
 Readings are ``rss_<id>`` in dBm (what radios report) or ``mw_<id>`` in mW (a linear power, the
 unit of the paper's quartic model, which may be negative with its Gaussian noise), never both in
@@ -32,6 +32,7 @@ import numpy as np
 from .core.kinematics import Robot, odometry_wheel_speeds
 from .errors import CsvError, ReplayError
 from .files import destination, write_file
+from .scenario.sensing import ID
 
 WHEELS, ODOMETRY, TRUTH = ("uR", "uL"), ("dx", "dy", "dtheta"), ("x", "y", "theta")
 UNITS = {"rss_": "dBm", "mw_": "mW"}  # a reading column's prefix names its unit
@@ -188,10 +189,10 @@ class Recording:
         return np.diff(self.t)
 
 
-def read_recording(path: Path, robot: Robot, sensors: int, allow_large: bool = False) -> Recording:
-    """Read a recording for a scenario with ``sensors`` sensors, whose ids are their indices 0..S-1
-    (the scenario's order); odometry increments are turned into wheel speeds with ``robot``, and wheel
-    speeds beyond ``robot``'s limits are refused."""
+def read_recording(path: Path, robot: Robot, ids: Sequence[str], allow_large: bool = False) -> Recording:
+    """Read a recording for a scenario whose sensors are ``ids`` (in its order: ``sensors.ids``, or the
+    indices 0..S-1), each reading column ``rss_<id>`` matched to its sensor; odometry increments are
+    turned into wheel speeds with ``robot``, and wheel speeds beyond ``robot``'s limits are refused."""
     table, _ = read_table(path, ("t", *WHEELS, *ODOMETRY, *TRUTH), "a recording", allow_large=allow_large)
     cols = table.columns
     if "t" not in cols:
@@ -226,12 +227,16 @@ def read_recording(path: Path, robot: Robot, sensors: int, allow_large: bool = F
     if given:
         table.require_complete(TRUTH)
         truth = np.column_stack([cols[c] for c in TRUTH])
-    ids, prefix = table.rss_ids, table.prefix
-    want = [str(j) for j in range(sensors)]
-    if sorted(ids, key=lambda i: (len(i), i)) != want:
-        raise CsvError(f"{path}: reading columns {', '.join(prefix + i for i in ids) or 'none'}; the scenario has "
-                       f"{sensors} sensors, named by their index: {prefix}0 .. {prefix}{sensors - 1}")  # fmt: skip
-    readings = np.column_stack([cols[f"{prefix}{j}"] for j in want])
+    given, prefix = table.rss_ids, table.prefix
+    unknown, missing = [i for i in given if i not in ids], [i for i in ids if i not in given]
+    if unknown or missing:
+        named = "named by their index" if list(ids) == [str(j) for j in range(len(ids))] else "with ids"
+        listed = f"{prefix}{ids[0]} .. {prefix}{ids[-1]}" if len(ids) > 4 else ", ".join(prefix + i for i in ids)
+        what = (f"column(s) {', '.join(prefix + i for i in unknown[:5])} name no sensor of the scenario"
+                if unknown else f"no column for sensor(s) {', '.join(missing[:5])}")  # fmt: skip
+        raise CsvError(f"{path}: {what}; the scenario has {len(ids)} sensors, {named}: {listed} (sensors.ids "
+                       "names them)")  # fmt: skip
+    readings = np.column_stack([cols[f"{prefix}{j}"] for j in ids])
     return Recording(path, t, control, readings, truth, inputs, table.unit)
 
 
@@ -250,7 +255,7 @@ def _check_wheel_limits(path: Path, control: np.ndarray, robot: Robot, inputs: s
 class Sensors:
     ids: list[str]
     positions: np.ndarray  # [S, 2], m
-    heights: np.ndarray  # [S], m above the receiver's antenna
+    heights: np.ndarray  # [S], m above the receiver's antenna (negative: below it)
 
 
 def read_sensors(path: Path, allow_large: bool = False) -> Sensors:
@@ -265,14 +270,15 @@ def read_sensors(path: Path, allow_large: bool = False) -> Sensors:
         raise CsvError(f"{path}: lists no sensor")
     if "" in ids:
         raise CsvError(f"{path}:{ids.index('') + 2}: column 'id' is empty")
+    bad = [k for k, i in enumerate(ids) if not ID.fullmatch(i)]
+    if bad:
+        raise CsvError(f"{path}:{bad[0] + 2}: sensor id {ids[bad[0]]!r} is not a name a reading column rss_<id> can "
+                       "carry (letters, digits, '-', '_', '.', ':')")  # fmt: skip
     dup = sorted({i for i in ids if ids.count(i) > 1})
     if dup:
         raise CsvError(f"{path}: sensor id(s) {', '.join(dup)} listed twice")
     table.require_complete([c for c in ("x", "y", "z") if c in cols])
     z = cols.get("z", np.zeros(len(ids)))
-    if np.any(z < 0):
-        raise CsvError(f"{path}:{int(np.argmax(z < 0)) + 2}: column 'z' is negative; it is the sensor's height "
-                       "above the receiver's antenna")  # fmt: skip
     xyz = np.column_stack([cols["x"], cols["y"], z])
     _, first, count = np.unique(xyz, axis=0, return_index=True, return_counts=True)
     if np.any(count > 1):
@@ -308,11 +314,11 @@ def _cell(v: float) -> str:
 
 
 def recording_csv(t: np.ndarray, control: np.ndarray, readings: np.ndarray, heard: np.ndarray,
-                  truth: np.ndarray | None, unit: str = "dBm") -> str:  # fmt: skip
+                  truth: np.ndarray | None, unit: str = "dBm", ids: Sequence[str] | None = None) -> str:  # fmt: skip
     """A run as a recording: wheel speeds (the last row's empty), readings (in ``unit``) where heard,
-    the truth."""
-    S = readings.shape[1]
-    header = ["t", *WHEELS, *(f"{prefix_of(unit)}{j}" for j in range(S)), *(TRUTH if truth is not None else ())]
+    in columns named by the sensors' ``ids`` (default: their indices), the truth."""
+    ids = _ids(ids, readings.shape[1])
+    header = ["t", *WHEELS, *(f"{prefix_of(unit)}{i}" for i in ids), *(TRUTH if truth is not None else ())]
     lines = [",".join(header)]
     for k in range(t.size):
         u = control[k] if k < control.shape[0] else (math.nan, math.nan)
@@ -322,18 +328,22 @@ def recording_csv(t: np.ndarray, control: np.ndarray, readings: np.ndarray, hear
     return "\n".join(lines) + "\n"
 
 
-def measurements_csv(position: np.ndarray, readings: np.ndarray, heard: np.ndarray, unit: str = "dBm") -> str:
-    S = readings.shape[1]
-    lines = [",".join(["x", "y", *(f"{prefix_of(unit)}{j}" for j in range(S))])]
+def measurements_csv(position: np.ndarray, readings: np.ndarray, heard: np.ndarray, unit: str = "dBm",
+                     ids: Sequence[str] | None = None) -> str:  # fmt: skip
+    lines = [",".join(["x", "y", *(f"{prefix_of(unit)}{i}" for i in _ids(ids, readings.shape[1]))])]
     for p, z, h in zip(position, readings, heard, strict=True):
         lines.append(",".join(_cell(v) for v in (*p, *np.where(h, z, math.nan))))
     return "\n".join(lines) + "\n"
 
 
-def sensors_csv(positions: np.ndarray, heights: np.ndarray) -> str:
-    lines = ["id,x,y,z"] + [f"{j},{_cell(p[0])},{_cell(p[1])},{_cell(h)}" for j, (p, h) in
-                            enumerate(zip(positions, heights, strict=True))]  # fmt: skip
+def sensors_csv(positions: np.ndarray, heights: np.ndarray, ids: Sequence[str] | None = None) -> str:
+    lines = ["id,x,y,z"] + [f"{i},{_cell(p[0])},{_cell(p[1])},{_cell(h)}" for i, p, h in
+                            zip(_ids(ids, len(positions)), positions, heights, strict=True)]  # fmt: skip
     return "\n".join(lines) + "\n"
+
+
+def _ids(ids: Sequence[str] | None, S: int) -> list[str]:
+    return list(ids) if ids is not None else [str(j) for j in range(S)]
 
 
 def export_run(run: Any, source: Path, out_dir: Path | None = None, force: bool = False) -> list[Path]:
@@ -349,11 +359,13 @@ def export_run(run: Any, source: Path, out_dir: Path | None = None, force: bool 
     scored = bool(np.all(np.isfinite(run.truth)))
     stem, where = source.name.removesuffix(".mcap"), out_dir or source.parent
     unit = "dBm" if run.scenario.sensing.model == "log_distance" else "mW"
+    ids = run.scenario.sensors.id_list()
     files = {where / f"{stem}.recording.csv": recording_csv(run.t, run.control, run.readings, run.heard,
-                                                            run.truth if scored else None, unit),
-             where / f"{stem}.sensors.csv": sensors_csv(sensors, heights)}  # fmt: skip
+                                                            run.truth if scored else None, unit, ids),
+             where / f"{stem}.sensors.csv": sensors_csv(sensors, heights, ids)}  # fmt: skip
     if scored:
-        files[where / f"{stem}.measurements.csv"] = measurements_csv(run.truth[:, :2], run.readings, run.heard, unit)
+        files[where / f"{stem}.measurements.csv"] = measurements_csv(run.truth[:, :2], run.readings, run.heard, unit,
+                                                                     ids)  # fmt: skip
     for path in files:
         destination(path, force)  # every target checked before any is written
     for path, text in files.items():

@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from .core.kinematics import saturated
+from .core.kinematics import odometry_noise_scale, saturated
 from .core.metrics import initial_spread, summarize
 from .errors import CsvError, ReplayError
 from .experiment import Notify, RunResult, compile_kernels, prepare, write_logged
@@ -84,8 +84,7 @@ def replay_recording(
                               "be raised (nothing below the receiver's threshold was recorded)")  # fmt: skip
         scenario = scenario.override({"sensing.sensitivity": sensitivity})
     model = scenario.model()
-    S = model.sensing.positions.shape[0]
-    rec = read_recording(source, model.robot, S, allow_large)
+    rec = read_recording(source, model.robot, scenario.sensors.id_list(), allow_large)
     z = to_unit(rec.readings, rec.unit, model_unit(scenario), str(source))
     if given is not None:  # below the receiver's own threshold nothing can be heard: a wrong scenario or file
         below = np.isfinite(z) & (z < given - 0.5 * scenario.sensing.quantization - 1e-9)
@@ -104,8 +103,13 @@ def replay_recording(
     unplanned = np.full((N1, 3), np.nan)
     start, estimator = scenario.estimator_start(), scenario.estimator_settings()
     stream = np.random.SeedSequence(scenario.seed if seed is None else seed)
+    spread = None
+    if rec.inputs == "odometry":  # noise per increment, not per second held over each step
+        o, q = scenario.noise.odometry, float(model.actuator_noise.variance(2))
+        wheel = o.wheel_std**2 if o.wheel_std is not None else q * scenario.time.dt**2
+        spread = odometry_noise_scale(rec.control, rec.dt, wheel, o.per_radian, q)
     errors, tr = replay_run(model, start, estimator, stream, unplanned, unplanned, truth, heard, readings,
-                            rec.control, rec.dt)  # fmt: skip
+                            rec.control, rec.dt, spread)  # fmt: skip
     errors.saturated[0] = saturated(rec.control, np.asarray(model.robot.u_max))
     # No plan, so the verdict looks at the estimate alone (and at its error where there is truth).
     judged = replace(

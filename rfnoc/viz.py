@@ -192,6 +192,7 @@ class RunView:
     sensing_range: float
     status: str
     reason: str
+    sensor_ids: list[str] | None = None  # the labels (default: the indices)
 
 
 class Painter:
@@ -288,8 +289,9 @@ def static_entities(v: RunView, ns: int) -> list[dict[str, Any]]:
     idx = np.r_[np.arange(0, v.t.size, step), v.t.size - 1]
     xy = [(float(x), float(y)) for x, y in v.sensors]
     sensors = [{"pose": _pose(x, y), "size": {"x": 0.25, "y": 0.25, "z": 0.25}, "color": GREY} for x, y in xy]
+    ids = v.sensor_ids or [str(j) for j in range(len(xy))]
     labels = [{"pose": _pose(x, y + 0.45, z=0.1), "billboard": True, "font_size": 14.0, "scale_invariant": True,
-               "color": GREY, "text": str(j)} for j, (x, y) in enumerate(xy)]  # fmt: skip
+               "color": GREY, "text": ids[j]} for j, (x, y) in enumerate(xy)]  # fmt: skip
     disk = {"pose": _pose(0.0, 0.0), "size": {"x": 2 * v.sensing_range, "y": 2 * v.sensing_range, "z": 0.01},
             "bottom_scale": 1.0, "top_scale": 1.0, "color": _color(1.0, 0.6, 0.0, 0.12)}  # fmt: skip
     return [

@@ -47,7 +47,7 @@ def calibrate_cli(m, s, *extra):
     [
         ("ref distance 1e-300", "rss_at_ref stopped on its bound (1000)"),
         ("constant readings", "shadowing_std stopped on its bound (0.001)"),
-        ("heights of 1e6 m", "stopped on its bound"),
+        ("heights of 1e6 m", "reaches its optimiser's bound"),
         ("three readings, stronger further away", "exponent"),
     ],
 )

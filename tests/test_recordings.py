@@ -230,7 +230,7 @@ def test_irregular_steps_are_predicted_over_each_gap(tmp_path):
     ("text", "expected"),
     [
         ("uR,uL,rss_0\n1,1,\n", "no column 't'"),
-        ("t,uR,uL\n0,1,1\n0.1,1,1\n", "reading columns none"),
+        ("t,uR,uL\n0,1,1\n0.1,1,1\n", "no column for sensor(s) 0"),
         ("t,uR,uL,rss_0\n0,1,1,\n0,1,1,\n", "must increase"),
         ("t,uR,uL,dx,dy,dtheta,rss_0\n0,1,1,0,0,0,\n1,1,1,0,0,0,\n", "one of the two"),
         ("t,uR,rss_0\n0,1,\n1,1,\n", "one of the two"),

@@ -226,6 +226,13 @@ def fit_log_distance(
     stderr = _standard_errors(
         lambda th: _negative_log_likelihood(th, xh, z, xm, s, quantization, oh, om), polished.x[:4], sigma, q
     )
+    # Stopped short of its bound on a ridge the data leave nearly flat: its 95 % interval still reaches
+    # the bound, so the bound, not the data, holds it there (which of the two depends on the optimiser).
+    for name, v, (lo, hi) in zip(("rss_at_ref", "exponent"), (a, n), bounds[:2], strict=True):
+        if not lo < v - 2.0 * stderr[name] < v + 2.0 * stderr[name] < hi:
+            raise CalibrationError(f"the fit of {name} is not set by the data: {v:.6g} ± {stderr[name]:.3g} reaches "
+                                   f"its optimiser's bound ({lo:g} to {hi:g}) at ref_distance {ref_distance:g} m: "
+                                   f"{_HINT[name]}; not a result")  # fmt: skip
     # Each miss: P(lost | missed) = q / (q + (1 - q) Phi((s - mu) / sigma)).
     censored = (1.0 - q) * ndtr((s - (a + om + n * xm)) / sigma)
     lost = float(np.sum(q / (q + censored))) if xm.size else 0.0

@@ -63,6 +63,19 @@ def odometry_wheel_speeds(robot: Robot, increments: Array, dt: Array | float) ->
     return wheel_speeds(robot, chord / (dt * np.sinc(half / np.pi)), dth / dt)
 
 
+def odometry_noise_scale(control: Array, dt: Array, wheel_variance: float, per_radian: float,
+                         wheel_speed_variance: float) -> Array:  # fmt: skip
+    """``[N]``: for the steps of a recording given as odometry increments (``control`` ``[N, 2]`` their
+    wheel speeds over ``dt`` ``[N]``), the factor c on the wheel noise's spread (its mean and scale;
+    its variance ``wheel_speed_variance`` c²) that makes each wheel's rotation noise over the step,
+    the wheel speed's held over it, (c dt)² ``wheel_speed_variance``, the increment's own:
+    ``wheel_variance`` + ``per_radian`` |Δφ|, |Δφ| the wheels' mean rotation over the step. So a
+    step's noise depends on its increment, not on how long it took (a robot standing still for 20 s
+    has not turned its wheels 20 s worth of noise)."""
+    turned = 0.5 * (np.abs(control[:, 0]) + np.abs(control[:, 1])) * dt
+    return np.sqrt((wheel_variance + per_radian * turned) / wheel_speed_variance) / dt
+
+
 def saturate(robot: Robot, u: Array) -> Array:
     """Clip each wheel to its own limit (paper eq. 3)."""
     u_max = np.asarray(robot.u_max)

@@ -171,10 +171,14 @@ def replay(
     readings: np.ndarray,
     control: np.ndarray,
     dt: np.ndarray | None = None,
+    noise_scale: np.ndarray | None = None,
 ) -> tuple[StepErrors, Trace]:
     """Run an estimator over one logged run: ``heard``, ``readings`` ``[N+1, S]`` and the applied
     ``control`` ``[N, 2]``, scored against the logged ``truth`` ``[N+1, 3]`` (open loop; NaN where
-    there is no truth). ``dt`` ``[N]``: the length of each step (default: the model's)."""
+    there is no truth). ``dt`` ``[N]``: the length of each step (default: the model's);
+    ``noise_scale`` ``[N]``: a factor on the wheel noise's spread over each step (default 1: the
+    noise held over the step, as simulated; odometry increments:
+    :func:`rfnoc.core.kinematics.odometry_noise_scale`)."""
     sensing, N1 = model.sensing, truth.shape[0]
     x0, P0 = _start(start, 1)
     err = np.zeros((ROWS, 1, N1))
@@ -185,6 +189,7 @@ def replay(
     a, zm = model.actuator_noise, model.measurement_noise
     kind, est = _settings(estimator, sensing.positions.shape[0])
     steps = np.full(N1 - 1, float(model.dt)) if dt is None else _f64(dt)
+    spread = np.ones(N1 - 1) if noise_scale is None else _f64(noise_scale)
     scalars = (float(model.robot.wheel_radius), float(model.robot.wheel_base), float(sensing.range),
                float(sensing.peak), _noise_kind(k, a), float(a.mean), float(a.scale), _noise_kind(k, zm),
                float(zm.scale), float(zm.mean))  # fmt: skip
@@ -192,7 +197,7 @@ def replay(
         k.kernel.loops(kind, model.sensing.model)[1](
         _states([seed], *_draws(model, estimator))[0], est, _sensing(k, model), scalars,
         (_f64(desired), _f64(nominal)), x0[0], P0[0],
-        (_f64(truth), np.array(heard, dtype=bool), _f64(readings), _f64(control), steps), (err, ok),
+        (_f64(truth), np.array(heard, dtype=bool), _f64(readings), _f64(control), steps, spread), (err, ok),
         (tr.estimate, tr.covariance, tr.prior, tr.prior_covariance),
     )  # fmt: skip
     return _errors(err, ok, np.zeros((1, N1 - 1), dtype=bool)), tr

@@ -139,14 +139,15 @@ def loops(name: str, sensing_model: str = "quartic") -> tuple[Any, Any]:
     def replay(states, est, sens, scalars, plan, x0, P0, logged, out, tr):
         """The estimator alone over one logged run (open loop): update with the logged heard set and
         readings, score against the logged truth, predict with the logged controls over each step's own
-        dt (a recording's sample times need not be regular). est, sens: as for :func:`run_batch`;
-        scalars = (r, l, range, peak, a_kind, a_mean, a_scale, z_kind, z_scale, z_mean); plan =
-        (desired, nominal); logged = (truth, heard, readings, control, dt [N]); out = (err, ok); tr =
-        (estimate, covariance, prior, prior_covariance)."""
+        dt (a recording's sample times need not be regular), the wheel noise's spread times each step's
+        factor (odometry: its noise per increment, :func:`rfnoc.core.kinematics.odometry_noise_scale`).
+        est, sens: as for :func:`run_batch`; scalars = (r, l, range, peak, a_kind, a_mean, a_scale, z_kind,
+        z_scale, z_mean); plan = (desired, nominal); logged = (truth, heard, readings, control, dt [N],
+        noise factor [N]); out = (err, ok); tr = (estimate, covariance, prior, prior_covariance)."""
         sx, sy, params = sens
         r, l, range_, peak, a_kind, a_mean, a_scale, z_kind, z_scale, z_mean = scalars  # noqa: E741
         desired, nominal = plan
-        truth, heard_log, z_log, u_log, dts = logged
+        truth, heard_log, z_log, u_log, dts, spread = logged
         err, ok = out
         tr_est, tr_cov, tr_prior, tr_prior_cov = tr
         est_st = states[2]
@@ -174,9 +175,9 @@ def loops(name: str, sensing_model: str = "quartic") -> tuple[Any, Any]:
             record_pose(tr_est, 0, k, m, tr_cov)
             record_pose(tr_prior, 0, k, mp, tr_prior_cov)
             if k < N:
-                estimator.predict(
-                    b, est_st, r, l, u_log[k, 0], u_log[k, 1], dts[k], a_kind, a_mean, a_scale, u_var, est
-                )
+                c = spread[k]
+                estimator.predict(b, est_st, r, l, u_log[k, 0], u_log[k, 1], dts[k], a_kind, a_mean * c, a_scale * c,
+                                  u_var * (c * c), est)  # fmt: skip
 
     # their own cache files, per estimator and sensing model
     run_batch.__qualname__ = f"run_batch_{name}_{sensing_model}"

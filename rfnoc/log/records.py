@@ -34,6 +34,7 @@ def model_metadata(s: Scenario, m: Model) -> dict[str, str]:
         "actuator_noise_mean": a.mean,
         "measurement_noise_mean": z.mean,
         "sensors": m.sensing.positions.tolist(),
+        "sensor_ids": s.sensors.id_list(),
         "Q": s.controller.Q,
         "R": s.controller.R,
         "Pf": s.controller.Pf,

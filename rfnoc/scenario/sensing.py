@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from typing import Annotated, Literal
 
 import numpy as np
@@ -9,6 +10,8 @@ from pydantic import Field, field_validator, model_validator
 
 from ..core.sensing import half_heard_distance
 from .fields import MAX_SENSORS, Pair, Pos, _Strict
+
+ID = re.compile(r"[A-Za-z0-9_.:-]+")  # a sensor id: what a column name rss_<id> can carry, unquoted
 
 
 class GridLayout(_Strict):
@@ -34,11 +37,15 @@ class RandomLayout(_Strict):
 
 
 class SensorsConfig(_Strict):
-    """Exactly one of ``grid``, ``positions`` or ``random``."""
+    """Exactly one of ``grid``, ``positions`` or ``random``; ``ids`` names the sensors in layout order."""
 
     grid: GridLayout | None = None
     positions: Annotated[list[Pair], Field(min_length=1)] | None = Field(None, description="[[x, y], ...] in m")
     random: RandomLayout | None = None
+    ids: list[str] | None = Field(
+        None, description="the sensors' ids in layout order, as a recording's rss_<id> columns name them "
+        "(default: their indices 0, 1, ...)",
+    )  # fmt: skip
 
     @model_validator(mode="after")
     def _one(self) -> SensorsConfig:
@@ -47,7 +54,21 @@ class SensorsConfig(_Strict):
             raise ValueError(f"give exactly one sensor layout of grid, positions, random (got {given or 'none'})")
         if self.count() > MAX_SENSORS:
             raise ValueError(f"{self.count():,} sensors; rfnoc simulates at most {MAX_SENSORS:,}")
+        if self.ids is not None:
+            if len(self.ids) != self.count():
+                raise ValueError(f"ids lists {len(self.ids)} ids for {self.count()} sensors: give one per sensor")
+            bad = [i for i in self.ids if not ID.fullmatch(i)]
+            if bad:
+                raise ValueError(f"sensor id {bad[0]!r} is not a name a CSV column can carry (letters, digits, "
+                                 "'-', '_', '.', ':')")  # fmt: skip
+            twice = sorted({i for i in self.ids if self.ids.count(i) > 1})
+            if twice:
+                raise ValueError(f"sensor id(s) {', '.join(twice)} given twice")
         return self
+
+    def id_list(self) -> list[str]:
+        """The sensors' ids in layout order: ``ids``, or the indices as text."""
+        return list(self.ids) if self.ids is not None else [str(j) for j in range(self.count())]
 
     def count(self) -> int:
         """The number of sensors, from the layout alone (nothing allocated)."""
@@ -112,8 +133,10 @@ class SensingConfig(_Strict):
     quantization: Annotated[float, Field(ge=0.0, le=20.0)] = Field(
         0.0, description="log_distance: dB step of readings (0: none; radios round to 1 or 2 dB)"
     )
-    height: Annotated[float, Field(ge=0.0)] | list[Annotated[float, Field(ge=0.0)]] = Field(
-        0.0, description="log_distance: sensor height above the antenna, m (one, or one per sensor)"
+    height: float | list[float] = Field(
+        0.0,
+        description="log_distance: sensor height above the tag's antenna, m, negative below it (one, or one per "
+        "sensor)",
     )
     offsets: OffsetsConfig | list[float] | None = Field(
         None, description="log_distance: per-sensor calibration offsets, dB: a list (known), or {std} (drawn)"
@@ -142,12 +165,12 @@ class SensingConfig(_Strict):
     def emergent_range(self) -> float:
         """log_distance: the horizontal distance at which half the packets above the loss are heard
         (the mean RSS equals the sensitivity: :func:`rfnoc.core.sensing.half_heard_distance`), the
-        largest over the sensors' heights; quartic: ``range``."""
+        largest over the sensors' heights (the one nearest the antenna's, above or below); quartic: ``range``."""
         if self.model == "quartic":
             return self.range
         assert self.rss_at_ref is not None and self.exponent is not None and self.sensitivity is not None
         d50 = float(half_heard_distance(self.rss_at_ref, self.sensitivity, self.exponent, self.ref_distance))
-        h = min(self.height) if isinstance(self.height, list) else self.height
+        h = min(abs(v) for v in self.height) if isinstance(self.height, list) else self.height
         return float(np.sqrt(max(d50 * d50 - h * h, 0.0)))
 
 
@@ -169,6 +192,22 @@ class NoiseConfig(_Strict):
         return self
 
 
+class OdometryNoiseConfig(_Strict):
+    """How noisy a recording's odometry increments (dx, dy, dtheta) are, per increment: each wheel's
+    rotation over it has variance wheel_std² + per_radian |Δφ|, |Δφ| the wheels' mean rotation over it,
+    whatever time the increment took."""
+
+    wheel_std: Pos | None = Field(
+        None, description="rad, each wheel's rotation noise per increment (default: noise.actuator's over time.dt)"
+    )
+    per_radian: Annotated[float, Field(ge=0.0)] = Field(
+        0.0, description="rad² per rad a wheel turns: the noise growing with the increment (0: none)"
+    )
+
+
 class NoisesConfig(_Strict):
     actuator: NoiseConfig = Field(NoiseConfig(std=0.1), description="wheel speed noise xi, rad/s")
     measurement: NoiseConfig = Field(NoiseConfig(std=0.2), description="signal strength noise zeta")
+    odometry: OdometryNoiseConfig = Field(
+        OdometryNoiseConfig(), description="replay of odometry increments: their noise, per increment"
+    )

@@ -1,0 +1,135 @@
+"""Real recordings as they come: odometry noise per increment (a stretched step), sensors named by
+their ids from calibrate to replay, sensors below the tag."""
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+import rfnoc
+from rfnoc.cli import app
+from rfnoc.core.kinematics import arc, odometry_noise_scale, wrap_angle
+from rfnoc.errors import CsvError, ScenarioError
+from rfnoc.log import read_run
+from rfnoc.recordings import read_sensors
+
+from .conftest import CONFIGS
+
+runner = CliRunner()
+
+
+def odometry_recording(res, stretch_at=None, stretch=0.0):
+    """A run as a recording with odometry increments (row k: the motion from t_k-1 to t_k) and its
+    truth; with ``stretch_at``, every sample from that row on ``stretch`` s later, the increments
+    unchanged (the robot stood still that long, its encoders saying so)."""
+    robot = res.scenario.model().robot
+    dt = np.diff(res.t)
+    x, y, th = arc(robot, 0.0, 0.0, 0.0, res.control[:, 0], res.control[:, 1], dt)
+    t = res.t.copy()
+    if stretch_at is not None:
+        t[stretch_at:] += stretch
+    ids = res.scenario.sensors.id_list()
+    lines = [",".join(["t", "dx", "dy", "dtheta", *(f"rss_{i}" for i in ids), "x", "y", "theta"])]
+    for k in range(t.size):
+        inc = ["", "", ""] if k == 0 else [repr(float(v)) for v in (x[k - 1], y[k - 1], wrap_angle(th[k - 1]))]
+        z = ["" if not h else repr(float(v)) for v, h in zip(res.readings[k], res.heard[k], strict=True)]
+        lines.append(",".join([repr(float(t[k])), *inc, *z, *(repr(float(v)) for v in res.truth[k])]))
+    return "\n".join(lines) + "\n"
+
+
+@pytest.mark.parametrize("kind", ["ekf", "ukf", "pf"])
+def test_a_step_stretched_by_20_s_with_its_increment_unchanged_replays_as_before(kind, tmp_path):
+    """The noise of a step of odometry is its increment's, not the wheel speed's held over the step:
+    a sample 20 s late whose increment says the robot stood still replays to the same estimates (the
+    issue's target: within 1 % of the RMSE; held over 20 s, the PF's RMSE grew several-fold)."""
+    sc = rfnoc.load(CONFIGS / "radio.yaml", {"time.horizon": 20.0, "estimator.kind": kind,
+                                              "estimator.particles": 500})  # fmt: skip
+    res = rfnoc.run(sc, out=tmp_path)
+    (tmp_path / "regular.csv").write_text(odometry_recording(res))
+    (tmp_path / "stretched.csv").write_text(odometry_recording(res, stretch_at=100, stretch=20.0))
+    a = rfnoc.replay(tmp_path / "regular.csv", scenario=sc, out=tmp_path / "a")
+    b = rfnoc.replay(tmp_path / "stretched.csv", scenario=sc, out=tmp_path / "b")
+    assert b.t[100] - b.t[99] == pytest.approx(20.1)
+    assert b.metrics["rmse_position"] == pytest.approx(a.metrics["rmse_position"], rel=0.01)
+    np.testing.assert_allclose(b.estimate, a.estimate, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(b.covariance, a.covariance, rtol=0, atol=1e-9)
+
+
+def test_the_noise_of_an_increment_grows_with_it_and_defaults_to_the_wheel_noise_over_dt():
+    q, dt_nom = 0.1**2, 0.1
+    control = np.array([[2.0, 2.0], [2.0, 2.0], [-4.0, 4.0], [0.0, 0.0]])
+    dt = np.array([0.1, 20.1, 0.1, 5.0])
+    c = odometry_noise_scale(control, dt, q * dt_nom**2, 0.0, q)
+    assert c[0] == pytest.approx(1.0) and c[1] == pytest.approx(0.1 / 20.1)  # per increment: c dt is constant
+    np.testing.assert_allclose(q * (c * dt) ** 2, q * dt_nom**2)
+    grows = odometry_noise_scale(control, dt, 1e-4, 0.01, q)
+    # wheel rotation variance 1e-4 + 0.01 rad^2/rad x the wheels' mean rotation over the step
+    np.testing.assert_allclose(q * (grows * dt) ** 2, 1e-4 + 0.01 * np.array([0.2, 40.2, 0.4, 0.0]))
+
+
+def test_a_larger_per_radian_widens_the_replayed_belief(tmp_path):
+    sc = rfnoc.load(CONFIGS / "radio.yaml", {"time.horizon": 10.0})
+    res = rfnoc.run(sc, out=tmp_path)
+    (tmp_path / "odo.csv").write_text(odometry_recording(res))
+    plain = rfnoc.replay(tmp_path / "odo.csv", scenario=sc, out=tmp_path / "a")
+    grows = rfnoc.replay(tmp_path / "odo.csv", {"noise.odometry.per_radian": 0.01}, scenario=sc, out=tmp_path / "b")
+    assert np.all(np.trace(grows.covariance[1:], axis1=1, axis2=2) > np.trace(plain.covariance[1:], axis1=1, axis2=2))
+
+
+def test_calibrate_out_then_replay_a_recording_named_by_the_same_ids(tmp_path):
+    """A site's files name their sensors by id: calibrate's --out carries the ids, and the recording's
+    rss_<id> columns are matched to them, no renaming between the two commands."""
+    ids = [f"anchor-{c}{j}" for c in "ABCDE" for j in range(1, 6)]
+    site = rfnoc.load(CONFIGS / "radio.yaml", {"time.horizon": 20.0, "sensors.ids": ids})
+    res = rfnoc.run(site, out=tmp_path)
+    files = {p.name.split(".")[-2]: p for p in rfnoc.export(res.path)}
+    assert files["sensors"].read_text().splitlines()[1].startswith("anchor-A1,")
+    assert "rss_anchor-E5" in files["recording"].read_text().splitlines()[0]
+    out = runner.invoke(app, ["calibrate", str(files["measurements"]), "--sensors", str(files["sensors"]),
+                              "--out", str(tmp_path / "sensing.yaml")])  # fmt: skip
+    assert out.exit_code == 0, out.output
+    block = rfnoc.scenario.yaml_load((tmp_path / "sensing.yaml").read_text())
+    assert block["sensors"]["ids"] == ids
+    # pasted into a scenario, as a user does
+    data = rfnoc.load(CONFIGS / "radio.yaml").model_dump(mode="json") | {"sensing": block["sensing"],
+                                                                          "sensors": block["sensors"]}  # fmt: skip
+    (tmp_path / "site.yaml").write_text(rfnoc.scenario.validate_data(data).to_yaml())
+    out = runner.invoke(app, ["replay", str(files["recording"]), "--scenario", str(tmp_path / "site.yaml"),
+                              "--out", str(tmp_path / "replayed")])  # fmt: skip
+    assert out.exit_code == 0, out.output
+    log = read_run(next((tmp_path / "replayed").glob("*.mcap")))
+    assert log.model["sensor_ids"] == ids and np.isfinite(log.estimate).all()
+    assert np.array_equal(log.heard_and_readings()[0], res.heard)
+    # the same recording with a scenario whose sensors are indices: refused, naming both
+    out = runner.invoke(app, ["replay", str(files["recording"]), "--scenario", str(CONFIGS / "radio.yaml")])
+    assert out.exit_code == 2 and "rss_anchor-A1" in out.output and "named by their index" in out.output, out.output
+
+
+@pytest.mark.parametrize(
+    ("ids", "expected"),
+    [
+        (["a", "b"], "ids lists 2 ids for 25 sensors"),
+        (["a"] * 25, "sensor id(s) a given twice"),
+        (["a b", *map(str, range(24))], "sensor id 'a b' is not a name a CSV column can carry"),
+    ],
+)
+def test_sensor_ids_that_cannot_name_the_columns_are_refused(ids, expected):
+    with pytest.raises(ScenarioError, match=expected.replace("(", r"\(").replace(")", r"\)")):
+        rfnoc.load(CONFIGS / "paper.yaml", {"sensors.ids": ids})
+
+
+def test_a_recording_column_naming_no_sensor_is_one_clear_error(tmp_path):
+    sc = rfnoc.load(CONFIGS / "paper.yaml", {"sensors": {"positions": [[0.0, 0.0], [1.0, 0.0]], "ids": ["a", "b"]}})
+    (tmp_path / "rec.csv").write_text("t,uR,uL,rss_a,rss_c\n0,1,1,,\n0.1,1,1,,\n")
+    with pytest.raises(CsvError, match="column\\(s\\) rss_c name no sensor of the scenario.*rss_a, rss_b"):
+        rfnoc.replay(tmp_path / "rec.csv", scenario=sc)
+
+
+def test_a_sensor_below_the_tag_hears_as_one_as_far_above_it(tmp_path):
+    """Heights are signed (z below the tag is negative): only the square enters the distance."""
+    above, below = (rfnoc.load(CONFIGS / "radio.yaml", {"time.horizon": 10.0, "sensing.height": h})
+                    for h in (0.5, -0.5))  # fmt: skip
+    a, b = rfnoc.run(above), rfnoc.run(below)
+    np.testing.assert_array_equal(a.estimate, b.estimate)
+    assert below.sensing.emergent_range() == above.sensing.emergent_range()
+    (tmp_path / "sensors.csv").write_text("id,x,y,z\nceiling,0,0,2.5\nfloor,3,0,-0.4\n")
+    assert read_sensors(tmp_path / "sensors.csv").heights.tolist() == [2.5, -0.4]
