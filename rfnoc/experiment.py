@@ -50,6 +50,10 @@ def prepare(scenario: Scenario, cache: bool = False) -> Prepared:
     With ``cache``, a plan solved before for the same plan fields is read from the disk
     cache (:mod:`rfnoc.plan_cache`) instead of solved again.
     """
+    if scenario.estimator.motion != "inputs":
+        raise ScenarioError("random_walk is for a tag without odometry, replayed from a recording (rfnoc replay "
+                            "REC.csv --scenario S.yaml): a run, a sweep or a log's replay moves a robot by its "
+                            "inputs", field="estimator.motion")  # fmt: skip
     if cache:
         from . import plan_cache
 

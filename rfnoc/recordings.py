@@ -181,18 +181,22 @@ class Recording:
     control: np.ndarray
     readings: np.ndarray
     truth: np.ndarray | None
-    inputs: str  # "wheel speeds" or "odometry"
+    inputs: str  # "wheel speeds", "odometry", "none" (a tag's) or "packets" (a tag's, rfnoc.packets)
     unit: str = "dBm"  # of the readings
+    unknown: np.ndarray | None = None  # [N+1, S]: neither heard nor missed (packets)
 
     @property
     def dt(self) -> np.ndarray:
         return np.diff(self.t)
 
 
-def read_recording(path: Path, robot: Robot, ids: Sequence[str], allow_large: bool = False) -> Recording:
+def read_recording(path: Path, robot: Robot, ids: Sequence[str], allow_large: bool = False,
+                   tag: bool = False) -> Recording:  # fmt: skip
     """Read a recording for a scenario whose sensors are ``ids`` (in its order: ``sensors.ids``, or the
     indices 0..S-1), each reading column ``rss_<id>`` matched to its sensor; odometry increments are
-    turned into wheel speeds with ``robot``, and wheel speeds beyond ``robot``'s limits are refused."""
+    turned into wheel speeds with ``robot``, and wheel speeds beyond ``robot``'s limits are refused.
+    ``tag``: a tag without odometry (``estimator.motion: random_walk``): no inputs needed (any given
+    are not used: the control is zeros), and the truth is ``x, y`` (a ``theta`` is not used)."""
     table, _ = read_table(path, ("t", *WHEELS, *ODOMETRY, *TRUTH), "a recording", allow_large=allow_large)
     cols = table.columns
     if "t" not in cols:
@@ -208,25 +212,30 @@ def read_recording(path: Path, robot: Robot, ids: Sequence[str], allow_large: bo
     if t[0] < 0:
         raise CsvError(f"{path}:2: t = {t[0]:g} s: sample times start at 0 or later")
     wheels, odometry = [c in cols for c in WHEELS], [c in cols for c in ODOMETRY]
-    if all(wheels) == all(odometry) or (any(wheels) and not all(wheels)) or (any(odometry) and not all(odometry)):
+    if tag:
+        control, inputs = np.zeros((t.size - 1, 2)), "none"
+    elif all(wheels) == all(odometry) or (any(wheels) and not all(wheels)) or (any(odometry) and not all(odometry)):
         found = ", ".join(c for c in (*WHEELS, *ODOMETRY) if c in cols) or "neither"
         raise CsvError(f"{path}: give the inputs as wheel speeds (uR, uL) or as odometry increments "
                        f"(dx, dy, dtheta), one of the two in full; found {found}")  # fmt: skip
-    if all(wheels):
+    elif all(wheels):
         table.require_complete(WHEELS, slice(0, t.size - 1))
         control, inputs = np.column_stack([cols["uR"], cols["uL"]])[:-1], "wheel speeds"
     else:
         table.require_complete(ODOMETRY, slice(1, None))
         increments = np.column_stack([cols[c] for c in ODOMETRY])[1:]
         control, inputs = odometry_wheel_speeds(robot, increments, steps), "odometry"
-    _check_wheel_limits(path, control, robot, inputs)
-    given = [c for c in TRUTH if c in cols]
-    if given and len(given) < 3:
-        raise CsvError(f"{path}: the true pose needs x, y and theta; only {', '.join(given)} given")
+    if not tag:
+        _check_wheel_limits(path, control, robot, inputs)
+    needed = TRUTH[:2] if tag else TRUTH
+    given = [c for c in needed if c in cols]
+    if given and len(given) < len(needed):
+        raise CsvError(f"{path}: the true {'position' if tag else 'pose'} needs {', '.join(needed)}; only "
+                       f"{', '.join(given)} given")  # fmt: skip
     truth = None
     if given:
-        table.require_complete(TRUTH)
-        truth = np.column_stack([cols[c] for c in TRUTH])
+        table.require_complete(needed)
+        truth = np.column_stack([cols[c] for c in needed] + ([] if not tag else [np.full(t.size, np.nan)]))
     given, prefix = table.rss_ids, table.prefix
     unknown, missing = [i for i in given if i not in ids], [i for i in ids if i not in given]
     if unknown or missing:

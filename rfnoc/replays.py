@@ -12,12 +12,15 @@ from typing import Any
 
 import numpy as np
 
+from .core.consistency import estimated_dof, position_nees
 from .core.kinematics import odometry_noise_scale, saturated
 from .core.metrics import initial_spread, summarize
+from .core.noise import NoiseModel
 from .errors import CsvError, ReplayError
 from .experiment import Notify, RunResult, compile_kernels, prepare, write_logged
 from .log import Filtered, describe_run, open_log, read_run, summary_record, write_run
-from .recordings import prefix_of, read_recording, to_unit
+from .packets import is_packets, read_packets, rows, windows
+from .recordings import Recording, prefix_of, read_recording, to_unit
 from .scenario import Scenario, override, validate_data
 from .version import __version__
 
@@ -84,15 +87,18 @@ def replay_recording(
                               "be raised (nothing below the receiver's threshold was recorded)")  # fmt: skip
         scenario = scenario.override({"sensing.sensitivity": sensitivity})
     model = scenario.model()
-    rec = read_recording(source, model.robot, scenario.sensors.id_list(), allow_large)
+    tag = scenario.estimator.motion == "random_walk"
+    rec = _recorded(source, scenario, allow_large)
     z = to_unit(rec.readings, rec.unit, model_unit(scenario), str(source))
     if given is not None:  # below the receiver's own threshold nothing can be heard: a wrong scenario or file
         below = np.isfinite(z) & (z < given - 0.5 * scenario.sensing.quantization - 1e-9)
         if np.any(below):
             k, j = (int(v) for v in np.argwhere(below)[0])
-            raise CsvError(f"{source}:{k + 2}: column {prefix_of(rec.unit)}{j}: "
-                           f"{z[k, j]:g} dBm is below the scenario's sensitivity {given:g} dBm, where nothing is "
-                           "heard: lower sensing.sensitivity, or check the file")  # fmt: skip
+            where = f"{source}:{k + 2}: column {prefix_of(rec.unit)}{scenario.sensors.id_list()[j]}"
+            if rec.unknown is not None:  # packets: no line per sample
+                where = f"{source}: sensor {scenario.sensors.id_list()[j]} at t = {rec.t[k]:g} s"
+            raise CsvError(f"{where}: {z[k, j]:g} dBm is below the scenario's sensitivity {given:g} dBm, where nothing "
+                           "is heard: lower sensing.sensitivity, or check the file")  # fmt: skip
     heard = np.isfinite(z)
     if sensitivity is not None:
         heard &= np.nan_to_num(z, nan=-np.inf) >= sensitivity
@@ -104,13 +110,22 @@ def replay_recording(
     start, estimator = scenario.estimator_start(), scenario.estimator_settings()
     stream = np.random.SeedSequence(scenario.seed if seed is None else seed)
     spread = None
-    if rec.inputs == "odometry":  # noise per increment, not per second held over each step
+    if tag:  # the walk's variance per second in the seam's wheel noise (core.model.Estimator.motion)
+        walk = scenario.estimator
+        model = replace(model, actuator_noise=NoiseModel("gaussian", 0.0, walk.motion_std))
+        if notify is not None and 3 in (len(walk.initial_estimate), len(walk.initial_covariance)):
+            notify("estimator.initial_estimate / initial_covariance: the heading's entries are not used (a tag "
+                   "without odometry: its position is estimated)")  # fmt: skip
+    elif rec.inputs == "odometry":  # noise per increment, not per second held over each step
         o, q = scenario.noise.odometry, float(model.actuator_noise.variance(2))
         wheel = o.wheel_std**2 if o.wheel_std is not None else q * scenario.time.dt**2
         spread = odometry_noise_scale(rec.control, rec.dt, wheel, o.per_radian, q)
     errors, tr = replay_run(model, start, estimator, stream, unplanned, unplanned, truth, heard, readings,
-                            rec.control, rec.dt, spread)  # fmt: skip
+                            rec.control, rec.dt, spread, rec.unknown)  # fmt: skip
     errors.saturated[0] = saturated(rec.control, np.asarray(model.robot.u_max))
+    if tag:  # consistency over the dimensions estimated
+        errors = replace(errors, nees=position_nees(tr.estimate[0], tr.covariance[0], truth)[None],
+                         est_heading_sq=np.full_like(errors.est_heading_sq, np.nan))  # fmt: skip
     # No plan, so the verdict looks at the estimate alone (and at its error where there is truth).
     judged = replace(
         errors,
@@ -124,7 +139,8 @@ def replay_recording(
     name = f"{source.name.removesuffix('.csv')}-{e.kind}{'-neg' if e.negative_information else ''}.mcap"
     record = {"seed": str(stream.entropy), "recording": source.name,
               "recording_sha256": hashlib.sha256(source.read_bytes()).hexdigest(), "inputs": rec.inputs}  # fmt: skip
-    metrics = {k: float(v[0]) for k, v in summarize(errors, float(np.mean(rec.dt))).items()}
+    dof = estimated_dof(scenario.estimator.motion)
+    metrics = {k: float(v[0]) for k, v in summarize(errors, float(np.mean(rec.dt)), dof).items()}
     path = (out_dir or source.parent) / name
     times = {"dt": json.dumps(float(np.median(rec.dt))), "horizon": json.dumps(float(rec.t[-1] - rec.t[0]))}
     with open_log(path, __version__, force=force) as w:
@@ -137,6 +153,27 @@ def replay_recording(
         w.metadata("rfnoc.summary", summary_record(metrics, status, reason))
     return RunResult(scenario, metrics, status, reason, path, rec.t, truth, tr.estimate[0], tr.covariance[0], heard,
                      readings, rec.control)  # fmt: skip
+
+
+def _recorded(source: Path, scenario: Scenario, allow_large: bool) -> Recording:
+    """The recording at ``source`` on its samples: one row per epoch (:func:`rfnoc.recordings.read_recording`),
+    or a packet recording's rows (:mod:`rfnoc.packets`), a tag's."""
+    ids = scenario.sensors.id_list()
+    tag = scenario.estimator.motion == "random_walk"
+    if not is_packets(source):
+        return read_recording(source, scenario.model().robot, ids, allow_large, tag)
+    if not tag:
+        raise CsvError(f"{source}: a packet recording (t, sensor, rss) has no inputs: replay it as a tag's, with "
+                       "estimator.motion: random_walk")  # fmt: skip
+    if scenario.sensing.model != "log_distance":
+        raise CsvError(f"{source}: packets carry rss in dBm: replay them with sensing.model: log_distance")
+    p = read_packets(source, ids, allow_large)
+    r = rows(p, len(ids), windows(p, len(ids), scenario.estimator.miss_window))
+    if r.t.size < 2:
+        raise CsvError(f"{source}: all its packets came at one time; a recording needs at least two samples")
+    readings = np.where(r.heard, r.readings, np.nan)
+    truth = r.truth if p.truth is not None else None
+    return Recording(source, r.t, np.zeros((r.t.size - 1, 2)), readings, truth, "packets", "dBm", r.unknown)
 
 
 def model_unit(scenario: Scenario) -> str:

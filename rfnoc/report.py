@@ -34,8 +34,8 @@ def recompute_metrics(log: RunLog) -> dict[str, float]:
     heard = np.array([len(v) for v in log.visible], dtype=float)
     saturated = log.saturated()
     errors = StepErrors.from_poses(log.desired, log.nominal, log.truth, log.estimate, log.covariance, heard, saturated,
-                                   log.nis)  # fmt: skip
-    return {k: float(v[0]) for k, v in summarize(errors, float(model["dt"])).items()}
+                                   log.nis, log.nees_dof)  # fmt: skip
+    return {k: float(v[0]) for k, v in summarize(errors, float(model["dt"]), log.nees_dof).items()}
 
 
 @dataclass(frozen=True)

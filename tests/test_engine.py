@@ -181,14 +181,17 @@ def test_each_seam_lists_its_kinds_once_and_the_schema_offers_exactly_those():
     k = engine._kernel()
     literal = lambda config, name: get_args(config.model_fields[name].annotation)  # noqa: E731
     variants = [k for k, kind in engine.ESTIMATORS.items() if kind.biases]
+    tags = [k for k, kind in engine.ESTIMATORS.items() if kind.walk]
     assert (
         literal(schema.EstimatorConfig, "kind")
         == engine.KINDS
-        == tuple(k for k in engine.ESTIMATORS if k not in variants)
+        == tuple(k for k in engine.ESTIMATORS if k not in variants + tags)
     )
     assert all(
         engine.Estimator(k.removesuffix("_biases"), biases=BiasModel(1.0, 1.0, 0.0, 1.0)).kernel == k for k in variants
     )
+    assert all(engine.Estimator(k.removesuffix("_walk"), motion="random_walk").kernel == k for k in tags)
     assert literal(sensing.SensingConfig, "model") == engine.SENSING_MODELS == tuple(k.sensing.MODELS)
     assert literal(schema.ControllerConfig, "law") == tuple(k.control.LAWS)
-    assert len(engine.KERNELS) == (len(engine.KINDS) * len(engine.SENSING_MODELS) + len(variants)) * 2
+    assert len(engine.KERNELS) == (len(engine.KINDS) * len(engine.SENSING_MODELS) + len(variants)) * 2 + len(tags) * 2
+    assert engine.KERNELS[-len(tags) * 2 :] == tuple((k, True, m) for k in tags for m in engine.SENSING_MODELS)

@@ -15,7 +15,14 @@ LAYERS = [
     {"core"},  # the pure numerical core: the maths, and the numpy oracle
     {"engine"},  # the compiled engine
     {"scenario", "provenance"},  # scenario files and what made the numbers
-    {"plan_cache", "log", "recordings", "viz", "steps"},  # files: plans, logs, CSV, Foxglove, per-step statistics
+    {
+        "plan_cache",
+        "log",
+        "recordings",
+        "packets",
+        "viz",
+        "steps",
+    },  # files: plans, logs, CSV, Foxglove, per-step statistics
     {"experiment"},  # a scenario prepared, run and logged
     {"replays", "calibration", "stats", "sweeps", "executors"},  # what is built on runs
     {"report"},  # reading results back

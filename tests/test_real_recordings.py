@@ -133,3 +133,121 @@ def test_a_sensor_below_the_tag_hears_as_one_as_far_above_it(tmp_path):
     assert below.sensing.emergent_range() == above.sensing.emergent_range()
     (tmp_path / "sensors.csv").write_text("id,x,y,z\nceiling,0,0,2.5\nfloor,3,0,-0.4\n")
     assert read_sensors(tmp_path / "sensors.csv").heights.tolist() == [2.5, -0.4]
+
+
+# ---------------------------------------------------------------- tags without odometry
+
+
+def tag_recording(res, path):
+    """A run's readings and true positions only (t, rss_<id>, x, y): a carried tag's recording."""
+    lines = [",".join(["t", *(f"rss_{i}" for i in res.scenario.sensors.id_list()), "x", "y"])]
+    for k in range(res.t.size):
+        z = ["" if not h else repr(float(v)) for v, h in zip(res.readings[k], res.heard[k], strict=True)]
+        lines.append(",".join([repr(float(res.t[k])), *z, repr(float(res.truth[k, 0])), repr(float(res.truth[k, 1]))]))
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+TAG = {"estimator.motion": "random_walk", "estimator.motion_std": 0.3, "estimator.initial_estimate": [-7.0, -3.0],
+       "estimator.initial_covariance": [1.0, 1.0]}  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def tag_run(tmp_path_factory):
+    d = tmp_path_factory.mktemp("tag")
+    res = rfnoc.run(rfnoc.load(CONFIGS / "radio.yaml", {"time.horizon": 20.0}), out=d)
+    return res, tag_recording(res, d / "tag.csv")
+
+
+def test_a_tags_ekf_is_filterpys_kalman_filter_on_the_2d_random_walk(tag_run, tmp_path):
+    """The EKF with motion random_walk over a recording of readings and positions only: filterpy's
+    Kalman filter on the position, F = I, Q = sigma_w^2 dt I, the readings linearised at the prior."""
+    from filterpy.kalman import KalmanFilter
+
+    res, path = tag_run
+    sc = res.scenario.override(TAG)
+    out = rfnoc.replay(path, scenario=sc, out=tmp_path)
+    pl, pos = sc.model().sensing.path_loss, sc.model().sensing.positions
+    kf = KalmanFilter(dim_x=2, dim_z=1)
+    kf.x, kf.P = np.array([-7.0, -3.0]), np.eye(2)
+    var = pl.reading_variance()
+    for k in range(res.t.size):
+        ids = np.flatnonzero(res.heard[k])
+        if ids.size:
+            d = kf.x - pos
+            d2 = np.sum(d * d, axis=1)
+            H = (pl.slope(d2)[:, None] * d)[ids]
+            kf.dim_z = ids.size
+            kf.update(res.readings[k, ids] - pl.mean(d2)[ids] + H @ kf.x, R=var * np.eye(ids.size), H=H)
+        np.testing.assert_allclose(out.estimate[k, :2], kf.x, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(out.covariance[k, :2, :2], kf.P, rtol=1e-9, atol=1e-12)
+        if k < res.t.size - 1:
+            kf.predict(F=np.eye(2), Q=0.3**2 * (res.t[k + 1] - res.t[k]) * np.eye(2))
+    assert np.all(out.covariance[:, 2, :2] == 0.0) and np.all(out.estimate[:, 2] == 0.0)  # the heading: untouched
+    log = read_run(out.path)
+    assert log.nees_dof == 2 and np.isnan(out.metrics["rmse_heading"])
+    from rfnoc.core.consistency import position_nees
+
+    e = position_nees(out.estimate, out.covariance, res.truth)
+    assert out.metrics["nees_mean"] == pytest.approx(np.mean(e), rel=1e-12)
+
+
+@pytest.mark.parametrize("kind", ["ukf", "pf"])
+def test_every_kind_tracks_a_tag_and_knows_how_well(kind, tag_run, tmp_path):
+    res, path = tag_run
+    out = rfnoc.replay(path, {"estimator.kind": kind}, scenario=res.scenario.override(TAG), out=tmp_path)
+    ekf = rfnoc.replay(path, scenario=res.scenario.override(TAG), out=tmp_path / "ekf")
+    assert out.status == "ok" and out.metrics["rmse_position"] < 1.3 * ekf.metrics["rmse_position"]
+    assert 0.5 < out.metrics["nees_mean"] / 2 < 2.0  # 2 dof
+
+
+def test_the_particle_filters_random_walk_spreads_as_sigma_squared_t(tmp_path):
+    """Nothing heard for 10 s: the cloud's covariance grows from P0 by sigma_w^2 t per axis."""
+    sc = rfnoc.load(CONFIGS / "radio.yaml").override({**TAG, "estimator.kind": "pf", "estimator.particles": 20000,
+                                                      "estimator.motion_std": 0.5})  # fmt: skip
+    rows = ["t," + ",".join(f"rss_{j}" for j in range(25))] + [f"{0.1 * k!r}" + "," * 25 for k in range(101)]
+    (tmp_path / "silent.csv").write_text("\n".join(rows) + "\n")
+    out = rfnoc.replay(tmp_path / "silent.csv", scenario=sc, out=tmp_path)
+    grown = out.covariance[-1, :2, :2]
+    np.testing.assert_allclose(np.diag(grown), 1.0 + 0.25 * 10.0, rtol=0.05)
+    assert abs(grown[0, 1]) < 0.1
+
+
+def test_the_tags_bound_is_the_kalman_covariance_with_the_readings_information(tag_run):
+    """pcrb.random_walk against filterpy's Kalman filter whose readings are the bound's J_z: rows the
+    gradients, variances var / P_d."""
+    from filterpy.kalman import KalmanFilter
+
+    from rfnoc.core import pcrb
+
+    res, _ = tag_run
+    m = res.scenario.model()
+    pl, pos = m.sensing.path_loss, m.sensing.positions
+    dt = np.diff(res.t)
+    B = pcrb.random_walk(m, res.truth[:, :2], dt, np.eye(2), 0.3)
+    kf = KalmanFilter(dim_x=2, dim_z=pos.shape[0])
+    kf.P = np.eye(2)
+    for k in range(res.t.size):
+        d = res.truth[k, :2] - pos
+        d2 = np.sum(d * d, axis=1)
+        pd = pl.detection_probability(d2)
+        kf.update(np.zeros(pos.shape[0]), R=np.diag(pl.reading_variance() / np.maximum(pd, 1e-300)),
+                  H=pl.slope(d2)[:, None] * d)  # fmt: skip
+        np.testing.assert_allclose(B[k], kf.P, rtol=1e-8, atol=1e-14)
+        if k < dt.size:
+            kf.predict(F=np.eye(2), Q=0.09 * dt[k] * np.eye(2))
+
+
+def test_a_tags_model_is_refused_where_it_cannot_serve(tmp_path):
+    tag = rfnoc.load(CONFIGS / "radio.yaml", TAG)
+    with pytest.raises(ScenarioError, match="random_walk is for a tag without odometry, replayed from a recording"):
+        rfnoc.run(tag)
+    for changes, expected in (
+        ({"estimator.kind": "dead_reckoning"}, "dead_reckoning has no motion but the inputs"),
+        ({"estimator.shadowing": "gauss_markov", "sensing.correlation_distance": 2.0}, "not supported yet"),
+        ({"estimator.motion": "inputs"}, "need x, y and theta"),
+    ):
+        with pytest.raises(ScenarioError, match=expected):
+            rfnoc.load(CONFIGS / "radio.yaml", {**TAG, **changes})
+    out = runner.invoke(app, ["replay", str(tmp_path / "none.csv"), "--scenario", "radio"])
+    assert out.exit_code == 2

@@ -235,7 +235,7 @@ def test_irregular_steps_are_predicted_over_each_gap(tmp_path):
         ("t,uR,uL,dx,dy,dtheta,rss_0\n0,1,1,0,0,0,\n1,1,1,0,0,0,\n", "one of the two"),
         ("t,uR,rss_0\n0,1,\n1,1,\n", "one of the two"),
         ("t,uR,uL,rss_0\n0,1,x,\n1,1,1,\n", ":2: column 'uL': 'x' is not a decimal number"),
-        ("t,uR,uL,rss_0,x,y\n0,1,1,,0,0\n1,1,1,,0,0\n", "needs x, y and theta"),
+        ("t,uR,uL,rss_0,x,y\n0,1,1,,0,0\n1,1,1,,0,0\n", "the true pose needs x, y, theta"),
         ("t,uR,uL,rss_0,speed\n0,1,1,,3\n1,1,1,,3\n", "unknown column(s) 'speed'"),
         ("t,uR,uL,rss_0\n0,1,1\n", "3 fields where the header has 4"),
         ("t,uR,uL,rss_0\n0,,1,\n1,1,1,\n", ":2: column 'uR' is empty"),

@@ -56,10 +56,24 @@ def inside(value: Array, lo: Array, hi: Array) -> NDArray[np.bool_]:
         return (value >= lo) & (value <= hi)
 
 
-def nees_in_band(nees: Array) -> Array:
-    """Per run (rows): the share of steps whose NEES lies inside the 95 % chi-square(3) band."""
-    lo, hi = band(POSE_DOF)
+def nees_in_band(nees: Array, dof: int = POSE_DOF) -> Array:
+    """Per run (rows): the share of steps whose NEES lies inside the 95 % chi-square(``dof``) band."""
+    lo, hi = band(dof)
     return inside(nees, lo, hi).mean(axis=-1)
+
+
+def estimated_dof(motion: str) -> int:
+    """The dimensions of the pose an estimator estimates: all 3, or a tag's position (random_walk)."""
+    return 2 if motion == "random_walk" else POSE_DOF
+
+
+def position_nees(estimate: Array, covariance: Array, truth: Array) -> Array:
+    """e' P_pp^-1 e of the position alone, ``[..., N]`` from ``[..., N, 3]`` and ``[..., N, 3, 3]``."""
+    e = estimate[..., :2] - truth[..., :2]
+    P = covariance[..., :2, :2]
+    det = P[..., 0, 0] * P[..., 1, 1] - P[..., 0, 1] * P[..., 1, 0]
+    q = P[..., 1, 1] * e[..., 0] ** 2 - 2.0 * P[..., 0, 1] * e[..., 0] * e[..., 1] + P[..., 0, 0] * e[..., 1] ** 2
+    return q / det
 
 
 def nis_in_band(nis: Array, dof: Array) -> Array:

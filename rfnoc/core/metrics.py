@@ -109,14 +109,19 @@ class StepErrors:
     @classmethod
     def from_poses(
         cls, desired: Array, nominal: Array, truth: Array, est: Array, P: Array, heard: Array, saturated: Array,
-        nis: Array | None = None,
+        nis: Array | None = None, nees_dof: int = 3,
     ) -> StepErrors:  # fmt: skip
-        """Build from one run's logged arrays (``[N+1, 3]`` etc.): time takes the batch's place."""
+        """Build from one run's logged arrays (``[N+1, 3]`` etc.): time takes the batch's place.
+        ``nees_dof`` 2: a tag's position alone was estimated (its NEES and no heading error)."""
+        from .consistency import position_nees
+
         b = Belief.from_arrays(est, P)
         c = {
             name: v[None]
             for name, v in _errors((truth[:, 0], truth[:, 1], truth[:, 2]), b, desired.T, nominal.T).items()
         }
+        if nees_dof == 2:
+            c["nees"], c["est_heading_sq"] = position_nees(est, P, truth)[None], np.full_like(c["nees"], np.nan)
         return cls(
             c["to_desired"], c["to_nominal"], c["est_position_sq"], c["est_heading_sq"], c["nees"],
             c["covariance_ok"].astype(bool), heard[None].astype(float), saturated[None].astype(bool),
@@ -189,10 +194,11 @@ def _errors(truth: tuple[Array, Array, Array], b: Belief, desired: Array, nomina
     }
 
 
-def summarize(errors: StepErrors, dt: float) -> dict[str, Array]:
+def summarize(errors: StepErrors, dt: float, nees_dof: int = 3) -> dict[str, Array]:
     """Every metric of :data:`METRICS`, one value per run (the NIS ones NaN when not recorded).
 
-    ``nees_in_band``: share of steps with the NEES inside its 95 % chi-square(3) band;
+    ``nees_in_band``: share of steps with the NEES inside its 95 % chi-square(``nees_dof``) band (3: the
+    pose; 2: a tag's position);
     ``nis_mean``: the NIS per degree of freedom over the steps with something heard (1 when
     consistent); ``nis_in_band``: share of those steps with the NIS inside its chi-square band.
     """
@@ -214,7 +220,7 @@ def summarize(errors: StepErrors, dt: float) -> dict[str, Array]:
         "rmse_position": np.sqrt(errors.est_position_sq.mean(axis=1)),
         "rmse_heading": np.sqrt(errors.est_heading_sq.mean(axis=1)),
         "nees_mean": errors.nees.mean(axis=1),
-        "nees_in_band": nees_in_band(errors.nees),
+        "nees_in_band": nees_in_band(errors.nees, nees_dof),
         "nis_mean": nan if nis is None else nis_per_dof(nis, errors.heard),
         "nis_in_band": nan if nis is None else nis_in_band(nis, errors.heard),
         "visible_mean": errors.heard.mean(axis=1),

@@ -66,11 +66,14 @@ class Estimator:
     resample_threshold: float = 0.5  # resample when the ESS falls below this share of the particles
     roughening: float = 0.2  # K of Gordon's roughening; 0: none
     biases: BiasModel | None = None  # per-sensor bias states (rfnoc.core.biases), None: none
+    motion: str = "inputs"  # or random_walk: a tag without odometry (replay only)
 
     @property
     def kernel(self) -> str:
-        """The engine's estimator module: the kind's own, or its variant with bias states."""
-        return f"{self.kind}_biases" if self.biases is not None else self.kind
+        """The engine's estimator module: the kind's own, or its variant with bias states or for a tag."""
+        if self.biases is not None:
+            return f"{self.kind}_biases"
+        return f"{self.kind}_walk" if self.motion == "random_walk" else self.kind
 
 
 @dataclass(frozen=True)

@@ -80,6 +80,17 @@ def along_nominal(model: Model, nominal: Nominal, P0: Array) -> Array:
     return from_information(model, nominal, P0, np.stack([J[:, 0, 0], J[:, 0, 1], J[:, 1, 1]], axis=-1))
 
 
+def random_walk(model: Model, positions: Array, dt: Array, P0: Array, motion_std: float) -> Array:
+    """The bound ``[N+1, 2, 2]`` on a tag's position along its path ``positions`` ``[N+1, 2]`` (steps
+    ``dt`` ``[N]``) when it moves by a random walk (``estimator.motion: random_walk``): F = I, Q = σ_w² dt
+    I, E[J_z] the readings' information at each position; P0 the position block of P(0)."""
+    poses = np.column_stack([positions, np.zeros(positions.shape[0])])
+    Jz = readings_information(model, poses)[:, :2, :2]
+    F = np.broadcast_to(np.eye(2), (positions.shape[0] - 1, 2, 2))
+    Q = motion_std**2 * np.asarray(dt, dtype=float)[:, None, None] * np.eye(2)
+    return bound(np.asarray(P0, dtype=float)[:2, :2], F, Q, Jz)
+
+
 def position_rms(B: Array) -> Array:
     """sqrt(trace of the position block) of bounds ``[..., 3, 3]``: the bound on the position RMSE."""
     return np.sqrt(B[..., 0, 0] + B[..., 1, 1])

@@ -67,7 +67,7 @@ def _kernel() -> Any:
     return SimpleNamespace(kernel=kernel, noise=noise, random=random, sensing=sensing, control=control)
 
 
-KINDS = tuple(k for k, kind in ESTIMATORS.items() if not kind.biases)  # estimator.kind
+KINDS = tuple(k for k, kind in ESTIMATORS.items() if not (kind.biases or kind.walk))  # estimator.kind
 # sensing.model -> the file of that name (engine.sensing.MODELS imports them: listed here, numba-free)
 SENSING_MODELS = ("quartic", "log_distance")
 # every kernel there is, as warm_up's (kind, for_replay, sensing): one per estimator, sensing model and use, a
@@ -77,8 +77,8 @@ KERNELS = tuple(
     for k in ESTIMATORS
     for m in SENSING_MODELS
     for r in (False, True)
-    if m == "log_distance" or not ESTIMATORS[k].biases
-)  # bias states are in dB
+    if (m == "log_distance" or not ESTIMATORS[k].biases) and (r or not ESTIMATORS[k].walk)
+)  # bias states are in dB; a tag without odometry is only replayed (last, so the pairs before stay aligned)
 
 
 def _mark(kind: str, sensing: str, for_replay: bool) -> str:
@@ -124,6 +124,9 @@ def simulate(
     ``estimator``: which filter, default the EKF; ``controller``: which law fed what, default the paper's."""
     estimator = estimator or Estimator()
     controller = controller or Controller()
+    if ESTIMATORS[estimator.kernel].walk:
+        raise ValueError("an estimator for a tag without odometry (motion random_walk) is for replay: a closed loop "
+                         "drives a robot by its inputs")  # fmt: skip
     robot, sensing, dt = model.robot, model.sensing, float(model.dt)
     nom, C = plan.nominal, _f64(plan.gains.C)
     R, N, S = len(seeds), nom.u.shape[0], sensing.positions.shape[0]
@@ -172,13 +175,16 @@ def replay(
     control: np.ndarray,
     dt: np.ndarray | None = None,
     noise_scale: np.ndarray | None = None,
+    unknown: np.ndarray | None = None,
 ) -> tuple[StepErrors, Trace]:
     """Run an estimator over one logged run: ``heard``, ``readings`` ``[N+1, S]`` and the applied
     ``control`` ``[N, 2]``, scored against the logged ``truth`` ``[N+1, 3]`` (open loop; NaN where
     there is no truth). ``dt`` ``[N]``: the length of each step (default: the model's);
     ``noise_scale`` ``[N]``: a factor on the wheel noise's spread over each step (default 1: the
     noise held over the step, as simulated; odometry increments:
-    :func:`rfnoc.core.kinematics.odometry_noise_scale`)."""
+    :func:`rfnoc.core.kinematics.odometry_noise_scale`); ``unknown`` ``[N+1, S]``: the sensors neither
+    heard nor missed at a sample (packets: between their windows), which negative information passes
+    over (log_distance, where a heard state adds nothing to its reading; default: none)."""
     sensing, N1 = model.sensing, truth.shape[0]
     x0, P0 = _start(start, 1)
     err = np.zeros((ROWS, 1, N1))
@@ -190,6 +196,8 @@ def replay(
     kind, est = _settings(estimator, sensing.positions.shape[0])
     steps = np.full(N1 - 1, float(model.dt)) if dt is None else _f64(dt)
     spread = np.ones(N1 - 1) if noise_scale is None else _f64(noise_scale)
+    heard = np.array(heard, dtype=bool)
+    told = heard if unknown is None else heard | np.asarray(unknown, dtype=bool)
     scalars = (float(model.robot.wheel_radius), float(model.robot.wheel_base), float(sensing.range),
                float(sensing.peak), _noise_kind(k, a), float(a.mean), float(a.scale), _noise_kind(k, zm),
                float(zm.scale), float(zm.mean))  # fmt: skip
@@ -197,7 +205,7 @@ def replay(
         k.kernel.loops(kind, model.sensing.model)[1](
         _states([seed], *_draws(model, estimator))[0], est, _sensing(k, model), scalars,
         (_f64(desired), _f64(nominal)), x0[0], P0[0],
-        (_f64(truth), np.array(heard, dtype=bool), _f64(readings), _f64(control), steps, spread), (err, ok),
+        (_f64(truth), heard, _f64(readings), _f64(control), steps, spread, told), (err, ok),
         (tr.estimate, tr.covariance, tr.prior, tr.prior_covariance),
     )  # fmt: skip
     return _errors(err, ok, np.zeros((1, N1 - 1), dtype=bool)), tr
@@ -316,8 +324,9 @@ def warm_up(kind: str = "ekf", for_replay: bool = False, sensing: str = "quartic
     plan = Plan(Nominal(z(2), z((2, 3)), z((2, 3)), z((1, 2))), Gains(z((2, 3, 3)), z((1, 2, 3))))
     start = EstimatorStart(z(3), np.eye(3))
     one = np.zeros((2, 3))
-    est = Estimator(kind.removesuffix("_biases"), particles=10,
-                    biases=BiasModel(1.0, 1.0, 1.0, 1.0) if ESTIMATORS[kind].biases else None)  # fmt: skip
+    est = Estimator(kind.removesuffix("_biases").removesuffix("_walk"), particles=10,
+                    biases=BiasModel(1.0, 1.0, 1.0, 1.0) if ESTIMATORS[kind].biases else None,
+                    motion="random_walk" if ESTIMATORS[kind].walk else "inputs")  # fmt: skip
     if for_replay:
         replay(model, start, est, np.random.SeedSequence(0), one, one, one, np.zeros((2, 1), dtype=bool),
                np.zeros((2, 1)), np.zeros((1, 2)))  # fmt: skip

@@ -143,11 +143,13 @@ def loops(name: str, sensing_model: str = "quartic") -> tuple[Any, Any]:
         factor (odometry: its noise per increment, :func:`rfnoc.core.kinematics.odometry_noise_scale`).
         est, sens: as for :func:`run_batch`; scalars = (r, l, range, peak, a_kind, a_mean, a_scale, z_kind,
         z_scale, z_mean); plan = (desired, nominal); logged = (truth, heard, readings, control, dt [N],
-        noise factor [N]); out = (err, ok); tr = (estimate, covariance, prior, prior_covariance)."""
+        noise factor [N], the heard state negative information is told [N+1, S]: heard, or nothing known
+        of the sensor at that row, as heard is for log_distance); out = (err, ok); tr = (estimate,
+        covariance, prior, prior_covariance)."""
         sx, sy, params = sens
         r, l, range_, peak, a_kind, a_mean, a_scale, z_kind, z_scale, z_mean = scalars  # noqa: E741
         desired, nominal = plan
-        truth, heard_log, z_log, u_log, dts, spread = logged
+        truth, heard_log, z_log, u_log, dts, spread, told = logged
         err, ok = out
         tr_est, tr_cov, tr_prior, tr_prior_cov = tr
         est_st = states[2]
@@ -165,8 +167,7 @@ def loops(name: str, sensing_model: str = "quartic") -> tuple[Any, Any]:
                     count += 1
             z_bias, z_var = sensing.reading_noise(f, z_kind, z_mean, z_scale, count)
             estimator.summary(b, mp)
-            nis, ess = estimator.update(b, est_st, f, z_log[k], heard_log[k], heard_ids, count, z_bias, z_var,
-                                        est)  # fmt: skip
+            nis, ess = estimator.update(b, est_st, f, z_log[k], told[k], heard_ids, count, z_bias, z_var, est)
             estimator.summary(b, m)
             j00, j01, j11 = sensing.information(f, truth[k, 0], truth[k, 1])
             info = (j00 / z_var, j01 / z_var, j11 / z_var)

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 from matplotlib.figure import Figure
 
-from ..core.consistency import POSE_DOF, band, nees_in_band, nis_in_band
+from ..core.consistency import band, nees_in_band, nis_in_band
 from ..core.kinematics import wrap_angle
 from ..core.metrics import StepErrors
 from ..log import RunLog
@@ -35,12 +35,19 @@ def estimation_figure(log: RunLog) -> Figure:
         ax.set_ylabel(f"{name} error ({unit})")
         ax.legend(fontsize=8, loc="upper right")
     errors = StepErrors.from_poses(log.desired, log.nominal, log.truth, log.estimate, log.covariance,
-                                   heard.astype(float), log.saturated(), log.nis)  # fmt: skip
+                                   heard.astype(float), log.saturated(), log.nis, log.nees_dof)  # fmt: skip
     nees, nis = errors.nees[0], log.nis / np.where(heard > 0, heard, np.nan)
-    lo, hi = band(POSE_DOF)
+    dof = log.nees_dof
+    lo, hi = band(dof)
     nis_lo, nis_hi = (b / np.where(heard > 0, heard, np.nan) for b in band(heard.astype(float)))
     for ax, value, (low, high), name, share in (
-        (axes[4], nees, (np.full_like(nees, lo), np.full_like(nees, hi)), "NEES", nees_in_band(errors.nees)[0]),
+        (
+            axes[4],
+            nees,
+            (np.full_like(nees, lo), np.full_like(nees, hi)),
+            "NEES",
+            nees_in_band(errors.nees, log.nees_dof)[0],
+        ),
         (axes[5], nis, (nis_lo, nis_hi), "NIS / dof", nis_in_band(log.nis[None], heard[None].astype(float))[0]),
     ):
         ax.fill_between(log.t, low, high, color="tab:blue", alpha=0.15, lw=0, label="95 % band")

@@ -62,6 +62,13 @@ class RunLog:
         return heard, readings
 
     @property
+    def nees_dof(self) -> int:
+        """The dimensions its estimator estimated: the pose's 3, or a tag's position (``estimator.motion:
+        random_walk``) 2."""
+        scenario = json.loads(self.metadata.get("rfnoc.scenario", {}).get("json", "{}"))
+        return 2 if scenario.get("estimator", {}).get("motion") == "random_walk" else 3
+
+    @property
     def summary(self) -> dict[str, Any]:
         return dict(json.loads(self.metadata["rfnoc.summary"]["json"]))
 

@@ -77,6 +77,10 @@ def tracking_gains(sc: Scenario) -> TrackingGains:
 
 def estimator_start(sc: Scenario) -> EstimatorStart:
     e = sc.estimator
+    if e.motion == "random_walk":  # the position alone: a heading the tag's model neither moves nor observes
+        P = np.eye(3)
+        P[:2, :2] = np.asarray(e.initial_covariance)[:2, :2]
+        return EstimatorStart(np.array([*e.initial_estimate[:2], 0.0]), P, e.sample_initial_truth)
     return EstimatorStart(np.asarray(e.initial_estimate), np.asarray(e.initial_covariance), e.sample_initial_truth)
 
 
@@ -87,7 +91,8 @@ def controller_settings(sc: Scenario) -> Controller:
 
 def estimator_settings(sc: Scenario) -> Estimator:
     e = sc.estimator
-    return Estimator(e.kind, e.negative_information, e.particles, e.resample_threshold, e.roughening, bias_model(sc))
+    return Estimator(e.kind, e.negative_information, e.particles, e.resample_threshold, e.roughening, bias_model(sc),
+                     e.motion)  # fmt: skip
 
 
 def bias_model(sc: Scenario) -> BiasModel | None:

@@ -177,8 +177,10 @@ class EstimatorConfig(_Strict):
         "ekf", description="extended or unscented Kalman, particle filter, or dead reckoning (never updated)"
     )
     negative_information: bool = Field(False, description="use the heard / not-heard state of every sensor")
-    initial_estimate: Pose = Field(description="q_hat(0)")
-    initial_covariance: Matrix = Field(description="P(0), 3 diagonal entries or 3x3 (m^2, rad^2)")
+    initial_estimate: Annotated[list[float], Field(min_length=2, max_length=3)] = Field(
+        description="q_hat(0): x, y (m), theta (rad); x, y for a tag (motion random_walk)"
+    )
+    initial_covariance: Matrix = Field(description="P(0), 3 diagonal entries or 3x3 (m^2, rad^2); 2 or 2x2 for a tag")
     sample_initial_truth: bool = Field(False, description="draw the true start from N(q_hat(0), P(0))")
     particles: Annotated[int, Field(ge=10, le=1_000_000)] = Field(1000, description="pf: number of particles")
     resample_threshold: Annotated[float, Field(gt=0.0, le=1.0)] = Field(
@@ -200,11 +202,34 @@ class EstimatorConfig(_Strict):
     white_fraction: Annotated[float, Field(ge=0.0, lt=1.0)] = Field(
         0.2, description="gauss_markov: the share of the shadowing's variance taken as white, per reading"
     )
+    motion: Literal["inputs", "random_walk"] = Field(
+        "inputs",
+        description="how the belief moves: by the inputs (a robot's), or a random walk (a tag without odometry)",
+    )
+    motion_std: Pos = Field(1.0, description="random_walk: m/√s, the position's spread per square-root second")
+    miss_window: Pos | None = Field(
+        None, description="packets: s of a sensor's silence that count as one miss (default: its advertising interval)"
+    )
 
     @field_validator("initial_covariance")
     @classmethod
-    def _three(cls, v: Matrix) -> list[list[float]]:
-        return _spd(v, 3, "initial_covariance")
+    def _square(cls, v: Matrix) -> list[list[float]]:
+        return _spd(v, 2 if len(v) == 2 else 3, "initial_covariance")
+
+    @model_validator(mode="after")
+    def _motion(self) -> EstimatorConfig:
+        if self.motion == "inputs" and (len(self.initial_estimate) != 3 or len(self.initial_covariance) != 3):
+            raise ValueError("initial_estimate and initial_covariance need x, y and theta (2 entries are for a tag "
+                             "without odometry: estimator.motion: random_walk)")  # fmt: skip
+        if self.motion == "random_walk":
+            if self.kind == "dead_reckoning":
+                raise ValueError("dead_reckoning has no motion but the inputs: random_walk is for ekf, ukf and pf")
+            if self.shadowing != "white" or self.offsets != "known":
+                raise ValueError(
+                    "random_walk with bias states (shadowing: gauss_markov, offsets: estimate) is not "
+                    "supported yet: their decorrelation runs along a path the tag's model does not have"
+                )
+        return self
 
 
 class Scenario(_Strict):

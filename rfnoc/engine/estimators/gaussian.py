@@ -116,3 +116,10 @@ def negative_information(b: np.ndarray, f: Field, heard: np.ndarray) -> None:
         m, v = probit_moments(mu, s2, edge, e, sign, miss)
         v = max(v, VARIANCE_FLOOR * s2, min(s2, MIN_STD * MIN_STD))
         condition_on_position(b, ux, uy, m - mu, s2 - v)
+
+
+@step
+def walk(b: np.ndarray, var: float) -> None:
+    """A random walk of the position: var (m²) added to each of its variances, the rest unchanged."""
+    b[3] += var
+    b[6] += var
