@@ -5,8 +5,9 @@ y]`` (s, the sensor's id, dBm, the tag's true position), as ``rfnoc replay`` rea
 Each packet is an update at its own time, after a prediction to it (a tag's random walk). For negative
 information, what is known of a sensor between its packets is said by windows: each sensor's time line
 is cut into windows of its ``W`` s (``estimator.miss_window``, default its advertising interval, the
-median gap between its packets), centred on t0 + m W from the first packet's time; a window without a
-packet of it is one miss, at the window's centre. At any other time the sensor's state is unknown, and
+median gap between its packets), in phase with its packets (its first packet at a window's centre)
+and covering the recording from its first packet's time; a window without a packet of it is one miss,
+at the window's centre. At any other time the sensor's state is unknown, and
 negative information passes over it. So a sensor heard at every W counts nothing, and one silent for
 10 W counts 10 misses, not one per packet of the others heard meanwhile. Rows: the packets' times and
 the misses', merged where they coincide; the truth at a miss's row is interpolated in time.
@@ -113,8 +114,10 @@ def rows(p: Packets, sensors: int, window: np.ndarray) -> Rows:
     miss_t, miss_j = [], []
     for j in range(sensors):
         W = float(window[j])
-        centres = t0 + W * np.arange(int(math.floor((t1 - t0) / W + 0.5)) + 1)
         own = np.sort(p.t[p.sensor == j])
+        # in phase with its own packets (the first one's window centred on it), from the recording's start
+        start = t0 if own.size == 0 else own[0] - W * math.floor((own[0] - t0) / W + 1e-9)
+        centres = start + W * np.arange(int(math.floor((t1 - start) / W + 1e-9)) + 1)  # up to the last packet
         inside = np.searchsorted(own, centres + 0.5 * W, "left") - np.searchsorted(own, centres - 0.5 * W, "left")
         miss_t.append(centres[inside == 0])
         miss_j.append(np.full(int(np.sum(inside == 0)), j))
@@ -138,15 +141,3 @@ def rows(p: Packets, sensors: int, window: np.ndarray) -> Rows:
         at, xy = t[first[0]], p.truth[first[1]]
         truth[:, 0], truth[:, 1] = np.interp(t, at, xy[:, 0]), np.interp(t, at, xy[:, 1])
     return Rows(t, heard, readings, ~(heard | missed), truth)
-
-
-def packets_csv(t: np.ndarray, heard: np.ndarray, readings: np.ndarray, ids: Sequence[str],
-                truth: np.ndarray | None) -> str:  # fmt: skip
-    """A run's heard readings as packets, one row each in time order (the sensors of a sample by index)."""
-    lines = [",".join(["t", "sensor", "rss", *(("x", "y") if truth is not None else ())])]
-    for k, j in zip(*np.nonzero(heard), strict=True):
-        row = [repr(float(t[k])), ids[j], repr(float(readings[k, j]))]
-        if truth is not None:
-            row += [repr(float(truth[k, 0])), repr(float(truth[k, 1]))]
-        lines.append(",".join(row))
-    return "\n".join(lines) + "\n"

@@ -337,6 +337,16 @@ def recording_csv(t: np.ndarray, control: np.ndarray, readings: np.ndarray, hear
     return "\n".join(lines) + "\n"
 
 
+def packets_csv(t: np.ndarray, heard: np.ndarray, readings: np.ndarray, ids: Sequence[str],
+                truth: np.ndarray | None) -> str:  # fmt: skip
+    """A run's heard readings as packets (:mod:`rfnoc.packets`), one row each in time order."""
+    lines = [",".join(["t", "sensor", "rss", *(("x", "y") if truth is not None else ())])]
+    for k, j in zip(*np.nonzero(heard), strict=True):
+        xy = [_cell(truth[k, 0]), _cell(truth[k, 1])] if truth is not None else []
+        lines.append(",".join([_cell(t[k]), ids[j], _cell(readings[k, j]), *xy]))
+    return "\n".join(lines) + "\n"
+
+
 def measurements_csv(position: np.ndarray, readings: np.ndarray, heard: np.ndarray, unit: str = "dBm",
                      ids: Sequence[str] | None = None) -> str:  # fmt: skip
     lines = [",".join(["x", "y", *(f"{prefix_of(unit)}{i}" for i in _ids(ids, readings.shape[1]))])]
@@ -355,22 +365,28 @@ def _ids(ids: Sequence[str] | None, S: int) -> list[str]:
     return list(ids) if ids is not None else [str(j) for j in range(S)]
 
 
-def export_run(run: Any, source: Path, out_dir: Path | None = None, force: bool = False) -> list[Path]:
+def export_run(run: Any, source: Path, out_dir: Path | None = None, force: bool = False,
+               packets: bool = False) -> list[Path]:  # fmt: skip
     """A run (a :class:`rfnoc.experiment.RunResult`, read from the log ``source``) as the CSV files of
     a real run: ``<stem>.recording.csv`` (t, the applied wheel speeds, the readings heard, the true
-    pose), ``<stem>.measurements.csv`` (the true positions and the readings) and
+    pose; with ``packets`` ``<stem>.packets.csv`` instead: t, sensor, rss, x, y, a packet per reading
+    heard), ``<stem>.measurements.csv`` (the true positions and the readings) and
     ``<stem>.sensors.csv`` (id, x, y, z), in ``out_dir`` (default: beside the log). So ``rfnoc
     calibrate`` and ``rfnoc replay`` can be checked on a run whose model is known."""
     if run.t.size == 0:
         raise ReplayError(f"{source}: a run log without samples (its run never started)")
     sensors = run.scenario.sensors.positions_array()
     heights = np.broadcast_to(np.asarray(run.scenario.sensing.height, dtype=float), (sensors.shape[0],))
-    scored = bool(np.all(np.isfinite(run.truth)))
+    scored = bool(np.all(np.isfinite(run.truth[:, :2])))  # (a tag's log has no true heading)
     stem, where = source.name.removesuffix(".mcap"), out_dir or source.parent
     unit = "dBm" if run.scenario.sensing.model == "log_distance" else "mW"
     ids = run.scenario.sensors.id_list()
-    files = {where / f"{stem}.recording.csv": recording_csv(run.t, run.control, run.readings, run.heard,
-                                                            run.truth if scored else None, unit, ids),
+    if packets and unit != "dBm":
+        raise ReplayError(f"{source}: packets carry rss in dBm, a log_distance run's readings, not the quartic's mW")
+    truth = run.truth if scored else None
+    recording = (packets_csv(run.t, run.heard, run.readings, ids, truth) if packets else
+                 recording_csv(run.t, run.control, run.readings, run.heard, truth, unit, ids))  # fmt: skip
+    files = {where / f"{stem}.{'packets' if packets else 'recording'}.csv": recording,
              where / f"{stem}.sensors.csv": sensors_csv(sensors, heights, ids)}  # fmt: skip
     if scored:
         files[where / f"{stem}.measurements.csv"] = measurements_csv(run.truth[:, :2], run.readings, run.heard, unit,

@@ -251,3 +251,68 @@ def test_a_tags_model_is_refused_where_it_cannot_serve(tmp_path):
             rfnoc.load(CONFIGS / "radio.yaml", {**TAG, **changes})
     out = runner.invoke(app, ["replay", str(tmp_path / "none.csv"), "--scenario", "radio"])
     assert out.exit_code == 2
+
+
+# ---------------------------------------------------------------- packets at their own times
+
+
+def test_packets_on_a_recordings_epochs_replay_as_its_epochs_with_negative_information(tag_run, tmp_path):
+    """Every reading of an epoch recording as a packet at its epoch, the miss window the epoch: the
+    same samples, heard sets and misses, so the same estimates (negative information on)."""
+    from rfnoc.recordings import packets_csv
+
+    res, epochs = tag_run
+    sc = res.scenario.override({**TAG, "estimator.negative_information": True, "estimator.miss_window": 0.1})
+    a = rfnoc.replay(epochs, scenario=sc, out=tmp_path / "a")
+    (tmp_path / "tag.packets.csv").write_text(packets_csv(res.t, res.heard, res.readings, sc.sensors.id_list(),
+                                                          res.truth))  # fmt: skip
+    b = rfnoc.replay(tmp_path / "tag.packets.csv", scenario=sc, out=tmp_path / "b")
+    np.testing.assert_allclose(b.t, a.t, rtol=0, atol=1e-9)
+    np.testing.assert_array_equal(b.heard, a.heard)
+    np.testing.assert_allclose(b.estimate, a.estimate, rtol=0, atol=1e-9)
+    assert b.metrics["rmse_position"] == pytest.approx(a.metrics["rmse_position"], rel=1e-9)
+    assert read_run(b.path).metadata["rfnoc.scenario"]["inputs"] == "packets"
+    # and exported as packets, the replayed log replays to itself
+    out = runner.invoke(app, ["export", str(b.path), "--format", "packets", "--out", str(tmp_path / "c")])
+    assert out.exit_code == 0, out.output
+    again = rfnoc.replay(next((tmp_path / "c").glob("*.packets.csv")), scenario=sc, out=tmp_path / "d")
+    np.testing.assert_allclose(again.estimate, b.estimate, rtol=0, atol=1e-9)
+
+
+def test_a_sensors_silence_counts_one_miss_per_window_of_its_advertising_interval(tmp_path):
+    """Three sensors advertising at 10 Hz: the window is estimated as 0.1 s; sensor 2 silent from 1 s
+    to 2 s counts its 10 windows as misses, and the others' states between their packets are unknown."""
+    from rfnoc.packets import read_packets, rows, windows
+
+    lines = ["t,sensor,rss"]
+    for k in range(31):
+        for j, offset in enumerate((0.0, 0.03, 0.06)):
+            if not (j == 2 and 10 <= k < 20):
+                lines.append(f"{0.1 * k + offset!r},{'abc'[j]},-60")
+    (tmp_path / "p.csv").write_text("\n".join(lines) + "\n")
+    p = read_packets(tmp_path / "p.csv", ["a", "b", "c"])
+    W = windows(p, 3, None)
+    np.testing.assert_allclose(W, 0.1)
+    r = rows(p, 3, W)
+    missed = ~(r.heard | r.unknown)
+    assert missed[:, 2].sum() == 10 and missed[:, :2].sum() == 0
+    np.testing.assert_allclose(r.t[missed[:, 2]], 0.06 + 0.1 * np.arange(10, 20), atol=1e-9)
+    assert r.heard.sum() == 31 * 3 - 10 and r.unknown[r.heard[:, 0], 1:].all()
+
+
+@pytest.mark.parametrize(
+    ("text", "changes", "expected"),
+    [
+        ("t,sensor,rss\n0,0,-50\n0.1,0,-50\n", {"estimator.motion": "inputs"}, "has no inputs"),
+        ("t,sensor,rss\n0,0,-50\n0.1,zz,-50\n", {}, ":3: sensor 'zz' is none of the scenario's"),
+        ("t,sensor,rss\n0.2,0,-50\n0.1,0,-50\n", {}, ":3: t = 0.1 s comes before 0.2 s"),
+        ("t,sensor,rss,x\n0,0,-50,1\n0.1,0,-50,1\n", {}, "needs x and y"),
+        ("t,sensor,rss\n0,0,-50\n0.1,1,-50\n", {}, "give estimator.miss_window"),
+    ],
+)
+def test_a_bad_packet_recording_is_one_clear_error(text, changes, expected, tmp_path):
+    sc = rfnoc.load(CONFIGS / "radio.yaml", {**TAG, **changes} if "estimator.motion" not in changes else
+                    {"estimator.negative_information": False})  # fmt: skip
+    (tmp_path / "p.csv").write_text(text)
+    with pytest.raises(CsvError, match=expected):
+        rfnoc.replay(tmp_path / "p.csv", scenario=sc)

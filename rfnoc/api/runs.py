@@ -207,9 +207,9 @@ def replay(
     return replay_log(source, changes, out_dir, force, notify)
 
 
-def export(log: str | Path, out: str | Path | None = None, force: bool = False) -> list[Path]:
-    """A run log as CSV files in the recording, measurement and sensor formats of a real run
-    (:func:`rfnoc.recordings.export_run`); returns their paths."""
+def export(log: str | Path, out: str | Path | None = None, force: bool = False, packets: bool = False) -> list[Path]:
+    """A run log as CSV files in the recording (``packets``: the packet recording's), measurement and
+    sensor formats of a real run (:func:`rfnoc.recordings.export_run`); returns their paths."""
     from ..experiment import result_of_log
     from ..recordings import export_run
 
@@ -218,7 +218,7 @@ def export(log: str | Path, out: str | Path | None = None, force: bool = False) 
         run = result_of_log(source)
     except ValueError as e:  # not an rfnoc run log
         raise ReplayError(str(e)) from None
-    return export_run(run, source, out_dir, force)
+    return export_run(run, source, out_dir, force, checks.flag(packets, "packets"))
 
 
 @dataclass(frozen=True)

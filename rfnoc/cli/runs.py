@@ -97,14 +97,19 @@ def export_command(
         Path | None, typer.Option("--out", help="directory for the files \\[default: beside LOG]")
     ] = None,
     force: Annotated[bool, typer.Option(help="overwrite existing files")] = False,
+    format_: Annotated[
+        str, typer.Option("--format", help="the recording as epochs (a row per sample) or packets (a row per reading)")
+    ] = "epochs",
 ) -> None:
     """Write a run log as the CSV files of a real run (recording, measurements, sensors).
 
-    LOG.recording.csv is rfnoc replay's input, LOG.measurements.csv and LOG.sensors.csv rfnoc calibrate's:
-    to check both on a run whose model is known."""
+    LOG.recording.csv (or LOG.packets.csv) is rfnoc replay's input, LOG.measurements.csv and LOG.sensors.csv
+    rfnoc calibrate's: to check both on a run whose model is known."""
     input_file(log)
+    if format_ not in ("epochs", "packets"):
+        fail(f"--format {format_!r}: epochs or packets")
     with said(writing="the files"):
-        paths = api.export(log, out_dir, force)
+        paths = api.export(log, out_dir, force, packets=format_ == "packets")
     for p in paths:
         out.print(str(p), highlight=False)
 
