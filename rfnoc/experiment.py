@@ -51,9 +51,9 @@ def prepare(scenario: Scenario, cache: bool = False) -> Prepared:
     cache (:mod:`rfnoc.plan_cache`) instead of solved again.
     """
     if scenario.estimator.motion != "inputs":
-        raise ScenarioError("random_walk is for a tag without odometry, replayed from a recording (rfnoc replay "
-                            "REC.csv --scenario S.yaml): a run, a sweep or a log's replay moves a robot by its "
-                            "inputs", field="estimator.motion")  # fmt: skip
+        raise ScenarioError(f"{scenario.estimator.motion} is for a tag without odometry, replayed from a recording "
+                            "(rfnoc replay REC.csv --scenario S.yaml): a run, a sweep or a log's replay moves a robot "
+                            "by its inputs", field="estimator.motion")  # fmt: skip
     if cache:
         from . import plan_cache
 

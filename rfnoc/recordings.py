@@ -195,7 +195,7 @@ def read_recording(path: Path, robot: Robot, ids: Sequence[str], allow_large: bo
     """Read a recording for a scenario whose sensors are ``ids`` (in its order: ``sensors.ids``, or the
     indices 0..S-1), each reading column ``rss_<id>`` matched to its sensor; odometry increments are
     turned into wheel speeds with ``robot``, and wheel speeds beyond ``robot``'s limits are refused.
-    ``tag``: a tag without odometry (``estimator.motion: random_walk``): no inputs needed (any given
+    ``tag``: a tag without odometry (``estimator.motion`` not ``inputs``): no inputs needed (any given
     are not used: the control is zeros), and the truth is ``x, y`` (a ``theta`` is not used)."""
     table, _ = read_table(path, ("t", *WHEELS, *ODOMETRY, *TRUTH), "a recording", allow_large=allow_large)
     cols = table.columns

@@ -87,7 +87,7 @@ def replay_recording(
                               "be raised (nothing below the receiver's threshold was recorded)")  # fmt: skip
         scenario = scenario.override({"sensing.sensitivity": sensitivity})
     model = scenario.model()
-    tag = scenario.estimator.motion == "random_walk"
+    tag = scenario.estimator.motion != "inputs"
     rec = _recorded(source, scenario, allow_large)
     z = to_unit(rec.readings, rec.unit, model_unit(scenario), str(source))
     if given is not None:  # below the receiver's own threshold nothing can be heard: a wrong scenario or file
@@ -110,7 +110,7 @@ def replay_recording(
     start, estimator = scenario.estimator_start(), scenario.estimator_settings()
     stream = np.random.SeedSequence(scenario.seed if seed is None else seed)
     spread = None
-    if tag:  # the walk's variance per second in the seam's wheel noise (core.model.Estimator.motion)
+    if tag:  # the tag's motion noise (variance per second) as the seam's wheel noise (core.model.Estimator.motion)
         walk = scenario.estimator
         model = replace(model, actuator_noise=NoiseModel("gaussian", 0.0, walk.motion_std))
         if notify is not None and 3 in (len(walk.initial_estimate), len(walk.initial_covariance)):
@@ -159,12 +159,12 @@ def _recorded(source: Path, scenario: Scenario, allow_large: bool) -> Recording:
     """The recording at ``source`` on its samples: one row per epoch (:func:`rfnoc.recordings.read_recording`),
     or a packet recording's rows (:mod:`rfnoc.packets`), a tag's."""
     ids = scenario.sensors.id_list()
-    tag = scenario.estimator.motion == "random_walk"
+    tag = scenario.estimator.motion != "inputs"
     if not is_packets(source):
         return read_recording(source, scenario.model().robot, ids, allow_large, tag)
     if not tag:
         raise CsvError(f"{source}: a packet recording (t, sensor, rss) has no inputs: replay it as a tag's, with "
-                       "estimator.motion: random_walk")  # fmt: skip
+                       "estimator.motion: random_walk or constant_velocity")  # fmt: skip
     if scenario.sensing.model != "log_distance":
         raise CsvError(f"{source}: packets carry rss in dBm: replay them with sensing.model: log_distance")
     p = read_packets(source, ids, allow_large)

@@ -181,7 +181,7 @@ def test_each_seam_lists_its_kinds_once_and_the_schema_offers_exactly_those():
     k = engine._kernel()
     literal = lambda config, name: get_args(config.model_fields[name].annotation)  # noqa: E731
     variants = [k for k, kind in engine.ESTIMATORS.items() if kind.biases]
-    tags = [k for k, kind in engine.ESTIMATORS.items() if kind.walk]
+    tags = [k for k, kind in engine.ESTIMATORS.items() if kind.tag]
     assert (
         literal(schema.EstimatorConfig, "kind")
         == engine.KINDS
@@ -190,7 +190,9 @@ def test_each_seam_lists_its_kinds_once_and_the_schema_offers_exactly_those():
     assert all(
         engine.Estimator(k.removesuffix("_biases"), biases=BiasModel(1.0, 1.0, 0.0, 1.0)).kernel == k for k in variants
     )
-    assert all(engine.Estimator(k.removesuffix("_walk"), motion="random_walk").kernel == k for k in tags)
+    motions = {"walk": "random_walk", "cv": "constant_velocity"}
+    assert all(engine.Estimator(k.rsplit("_", 1)[0], motion=motions[k.rsplit("_", 1)[1]]).kernel == k for k in tags)
+    assert get_args(schema.EstimatorConfig.model_fields["motion"].annotation)[1:] == tuple(motions.values())
     assert literal(sensing.SensingConfig, "model") == engine.SENSING_MODELS == tuple(k.sensing.MODELS)
     assert literal(schema.ControllerConfig, "law") == tuple(k.control.LAWS)
     assert len(engine.KERNELS) == (len(engine.KINDS) * len(engine.SENSING_MODELS) + len(variants)) * 2 + len(tags) * 2

@@ -316,3 +316,122 @@ def test_a_bad_packet_recording_is_one_clear_error(text, changes, expected, tmp_
     (tmp_path / "p.csv").write_text(text)
     with pytest.raises(CsvError, match=expected):
         rfnoc.replay(tmp_path / "p.csv", scenario=sc)
+
+
+# ---------------------------------------------------------------- a tag at a constant velocity
+
+CV = {**TAG, "estimator.motion": "constant_velocity", "estimator.motion_std": 0.5}
+
+
+def cv_filter(P0xy):
+    """filterpy's Kalman filter on (x, y, vx, vy), the velocity's prior (1 m/s)^2 per axis."""
+    from filterpy.kalman import KalmanFilter
+
+    kf = KalmanFilter(dim_x=4, dim_z=1)
+    kf.x, kf.P = np.array([-7.0, -3.0, 0.0, 0.0]), np.diag([*P0xy, 1.0, 1.0])
+    return kf
+
+
+def cv_step(dt, q):
+    F = np.eye(4)
+    F[0, 2] = F[1, 3] = dt
+    Q = np.zeros((4, 4))
+    for a in range(2):
+        Q[a, a], Q[a, a + 2], Q[a + 2, a], Q[a + 2, a + 2] = q * dt**3 / 3, q * dt**2 / 2, q * dt**2 / 2, q * dt
+    return F, Q
+
+
+def test_a_tags_constant_velocity_ekf_is_filterpys_kalman_filter_on_position_and_velocity(tag_run, tmp_path):
+    """The EKF with motion constant_velocity: filterpy's Kalman filter on (x, y, vx, vy), F and Q of
+    a white acceleration, the readings linearised at the prior; the velocity carried by its regression
+    on the position is the joint update's."""
+    res, path = tag_run
+    sc = res.scenario.override(CV)
+    out = rfnoc.replay(path, scenario=sc, out=tmp_path)
+    pl, pos = sc.model().sensing.path_loss, sc.model().sensing.positions
+    kf, var = cv_filter([1.0, 1.0]), pl.reading_variance()
+    for k in range(res.t.size):
+        ids = np.flatnonzero(res.heard[k])
+        if ids.size:
+            d = kf.x[:2] - pos
+            d2 = np.sum(d * d, axis=1)
+            H = np.zeros((ids.size, 4))
+            H[:, :2] = (pl.slope(d2)[:, None] * d)[ids]
+            kf.dim_z = ids.size
+            kf.update(res.readings[k, ids] - pl.mean(d2)[ids] + H @ kf.x, R=var * np.eye(ids.size), H=H)
+        np.testing.assert_allclose(out.estimate[k, :2], kf.x[:2], rtol=0, atol=1e-9)
+        np.testing.assert_allclose(out.covariance[k, :2, :2], kf.P[:2, :2], rtol=1e-9, atol=1e-12)
+        if k < res.t.size - 1:
+            F, Q = cv_step(res.t[k + 1] - res.t[k], 0.25)
+            kf.predict(F=F, Q=Q)
+    assert read_run(out.path).nees_dof == 2
+
+
+@pytest.mark.parametrize("kind", ["ukf", "pf"])
+def test_every_kind_tracks_a_tag_at_a_constant_velocity(kind, tag_run, tmp_path):
+    res, path = tag_run
+    ekf = rfnoc.replay(path, scenario=res.scenario.override(CV), out=tmp_path / "ekf")
+    out = rfnoc.replay(path, {"estimator.kind": kind}, scenario=res.scenario.override(CV), out=tmp_path)
+    assert out.status == "ok" and out.metrics["rmse_position"] < 1.3 * ekf.metrics["rmse_position"]
+    assert 0.5 < out.metrics["nees_mean"] / 2 < 2.0
+
+
+def test_the_particle_filters_constant_velocity_spreads_as_the_model_says(tmp_path):
+    """Nothing heard for 10 s: P_pp = P0 + T^2 P_vv(0) + q T^3 / 3 per axis (the velocity's prior 1)."""
+    sc = rfnoc.load(CONFIGS / "radio.yaml").override({**CV, "estimator.kind": "pf", "estimator.particles": 20000})
+    rows = ["t," + ",".join(f"rss_{j}" for j in range(25))] + [f"{0.1 * k!r}" + "," * 25 for k in range(101)]
+    (tmp_path / "silent.csv").write_text("\n".join(rows) + "\n")
+    out = rfnoc.replay(tmp_path / "silent.csv", scenario=sc, out=tmp_path)
+    np.testing.assert_allclose(np.diag(out.covariance[-1, :2, :2]), 1.0 + 100.0 + 0.25 * 1000 / 3, rtol=0.05)
+
+
+def test_the_constant_velocity_bound_is_the_kalman_covariance_with_the_readings_information(tag_run):
+    from filterpy.kalman import KalmanFilter
+
+    from rfnoc.core import pcrb
+
+    res, _ = tag_run
+    m = res.scenario.model()
+    pl, pos = m.sensing.path_loss, m.sensing.positions
+    dt = np.diff(res.t)
+    P0 = np.diag([1.0, 1.0, 1.0, 1.0])
+    B = pcrb.constant_velocity(m, res.truth[:, :2], dt, P0, 0.5)
+    kf = KalmanFilter(dim_x=4, dim_z=pos.shape[0])
+    kf.P = P0.copy()
+    for k in range(res.t.size):
+        d = res.truth[k, :2] - pos
+        d2 = np.sum(d * d, axis=1)
+        H = np.zeros((pos.shape[0], 4))
+        H[:, :2] = pl.slope(d2)[:, None] * d
+        kf.update(np.zeros(pos.shape[0]), R=np.diag(pl.reading_variance() / np.maximum(pl.detection_probability(d2),
+                                                                                        1e-300)), H=H)  # fmt: skip
+        np.testing.assert_allclose(B[k], kf.P, rtol=1e-7, atol=1e-12)
+        if k < dt.size:
+            F, Q = cv_step(dt[k], 0.25)
+            kf.predict(F=F, Q=Q)
+
+
+@pytest.mark.parametrize("kind", ["ekf", "ukf", "pf"])
+def test_a_tag_at_a_constant_velocity_is_extrapolated_through_a_silence(kind, tmp_path):
+    """A tag walking along x at 0.5 m/s, heard for 20 s and then not at all for 5 s: the velocity each
+    estimator learnt carries its estimate the 2.5 m on (a random walk would stay where it was; a particle
+    filter whose velocities were not resampled with their particles ends 2.8 m off)."""
+    line = {"estimator.initial_estimate": [-5.0, 0.0], "estimator.motion_std": 0.05, "estimator.kind": kind}
+    sc = rfnoc.load(CONFIGS / "radio.yaml").override({**CV, **line})
+    pl, pos = sc.model().sensing.path_loss, sc.model().sensing.positions
+    t = np.arange(251) * 0.1
+    xy = np.column_stack([-5.0 + 0.5 * t, np.zeros_like(t)])
+    z = pl.mean(np.sum((xy[:, None] - pos) ** 2, -1)) + pl.shadowing_std * np.random.default_rng(0).standard_normal(
+        (t.size, 25)
+    )
+    heard = (z >= pl.sensitivity) & (t[:, None] < 20.0)
+    lines = ["t," + ",".join(f"rss_{j}" for j in range(25)) + ",x,y"]
+    for k in range(t.size):
+        cells = [repr(float(v)) if h else "" for v, h in zip(z[k], heard[k], strict=True)]
+        lines.append(",".join([repr(float(t[k])), *cells, repr(float(xy[k, 0])), "0.0"]))
+    (tmp_path / "line.csv").write_text("\n".join(lines) + "\n")
+    out = rfnoc.replay(tmp_path / "line.csv", scenario=sc, out=tmp_path)
+    assert np.hypot(*(out.estimate[200, :2] - xy[200])) < 0.4
+    assert np.hypot(*(out.estimate[-1, :2] - xy[-1])) < 1.0
+    walk = rfnoc.replay(tmp_path / "line.csv", {"estimator.motion": "random_walk"}, scenario=sc, out=tmp_path / "w")
+    assert np.hypot(*(walk.estimate[-1, :2] - xy[-1])) > 2.0

@@ -63,8 +63,9 @@ def nees_in_band(nees: Array, dof: int = POSE_DOF) -> Array:
 
 
 def estimated_dof(motion: str) -> int:
-    """The dimensions of the pose an estimator estimates: all 3, or a tag's position (random_walk)."""
-    return 2 if motion == "random_walk" else POSE_DOF
+    """The dimensions of the pose an estimator estimates: all 3, or a tag's position (its motion not the
+    inputs: random_walk, constant_velocity)."""
+    return POSE_DOF if motion == "inputs" else 2
 
 
 def position_nees(estimate: Array, covariance: Array, truth: Array) -> Array:

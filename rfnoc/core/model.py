@@ -55,6 +55,10 @@ class EstimatorStart:
     sample_truth: bool = False
 
 
+# estimator.motion for a tag without odometry -> the suffix of its estimators' variants (engine.estimators)
+TAG_MOTIONS = {"random_walk": "walk", "constant_velocity": "cv"}
+
+
 @dataclass(frozen=True)
 class Estimator:
     """Which estimator, and its settings (the scenario's ``estimator`` section; see the README):
@@ -66,14 +70,14 @@ class Estimator:
     resample_threshold: float = 0.5  # resample when the ESS falls below this share of the particles
     roughening: float = 0.2  # K of Gordon's roughening; 0: none
     biases: BiasModel | None = None  # per-sensor bias states (rfnoc.core.biases), None: none
-    motion: str = "inputs"  # or random_walk: a tag without odometry (replay only)
+    motion: str = "inputs"  # or one of TAG_MOTIONS: a tag without odometry (replay only)
 
     @property
     def kernel(self) -> str:
         """The engine's estimator module: the kind's own, or its variant with bias states or for a tag."""
         if self.biases is not None:
             return f"{self.kind}_biases"
-        return f"{self.kind}_walk" if self.motion == "random_walk" else self.kind
+        return f"{self.kind}_{TAG_MOTIONS[self.motion]}" if self.motion in TAG_MOTIONS else self.kind
 
 
 @dataclass(frozen=True)

@@ -80,15 +80,48 @@ def along_nominal(model: Model, nominal: Nominal, P0: Array) -> Array:
     return from_information(model, nominal, P0, np.stack([J[:, 0, 0], J[:, 0, 1], J[:, 1, 1]], axis=-1))
 
 
-def random_walk(model: Model, positions: Array, dt: Array, P0: Array, motion_std: float) -> Array:
+def random_walk(model: Model, positions: Array, dt: Array, P0: Array, motion_std: float,
+                advertising: Array | None = None) -> Array:  # fmt: skip
     """The bound ``[N+1, 2, 2]`` on a tag's position along its path ``positions`` ``[N+1, 2]`` (steps
     ``dt`` ``[N]``) when it moves by a random walk (``estimator.motion: random_walk``): F = I, Q = σ_w² dt
-    I, E[J_z] the readings' information at each position; P0 the position block of P(0)."""
-    poses = np.column_stack([positions, np.zeros(positions.shape[0])])
-    Jz = readings_information(model, poses)[:, :2, :2]
+    I, E[J_z] the readings' information at each position; P0 the position block of P(0). ``advertising``
+    ``[N+1, S]``: which sensors send a packet at each sample (packets at their own times; default all)."""
+    Jz = _position_information(model, positions, advertising)
     F = np.broadcast_to(np.eye(2), (positions.shape[0] - 1, 2, 2))
     Q = motion_std**2 * np.asarray(dt, dtype=float)[:, None, None] * np.eye(2)
     return bound(np.asarray(P0, dtype=float)[:2, :2], F, Q, Jz)
+
+
+def constant_velocity(model: Model, positions: Array, dt: Array, P0: Array, motion_std: float,
+                      advertising: Array | None = None) -> Array:  # fmt: skip
+    """The bound ``[N+1, 4, 4]`` on a tag's (x, y, vx, vy) along its path when it moves at a constant
+    velocity perturbed by a white acceleration of spectral density q = ``motion_std``² (``estimator.motion:
+    constant_velocity``): per axis F = [1, dt; 0, 1], Q = q [dt³/3, dt²/2; dt²/2, dt]; P0 ``[4, 4]``."""
+    dt = np.asarray(dt, dtype=float)
+    N = dt.size
+    F = np.tile(np.eye(4), (N, 1, 1))
+    F[:, 0, 2] = F[:, 1, 3] = dt
+    Q = np.zeros((N, 4, 4))
+    q = motion_std**2
+    for a in range(2):
+        Q[:, a, a], Q[:, a, a + 2] = q * dt**3 / 3.0, q * dt**2 / 2.0
+        Q[:, a + 2, a], Q[:, a + 2, a + 2] = q * dt**2 / 2.0, q * dt
+    Jz = np.zeros((N + 1, 4, 4))
+    Jz[:, :2, :2] = _position_information(model, positions, advertising)
+    return bound(np.asarray(P0, dtype=float), F, Q, Jz)
+
+
+def _position_information(model: Model, positions: Array, advertising: Array | None) -> Array:
+    """E[J_z] ``[K, 2, 2]`` at positions ``[K, 2]``, of every sensor or, with ``advertising`` ``[K, S]``,
+    of those sending a packet there (log_distance: each packet sent is heard with its P_d)."""
+    if advertising is None:
+        return readings_information(model, np.column_stack([positions, np.zeros(positions.shape[0])]))[:, :2, :2]
+    pl = model.sensing.path_loss
+    assert pl is not None, "packets are a radio's (log_distance)"
+    delta = positions[:, None, :] - model.sensing.positions
+    d2 = np.sum(delta**2, axis=-1)
+    w = advertising * pl.detection_probability(d2) * pl.slope(d2) ** 2 / pl.reading_variance()
+    return np.einsum("ks,ksi,ksj->kij", w, delta, delta)
 
 
 def position_rms(B: Array) -> Array:

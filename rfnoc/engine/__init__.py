@@ -26,7 +26,7 @@ import numpy as np
 from ..core.biases import BiasModel
 from ..core.kinematics import wrap_angle
 from ..core.metrics import StepErrors, initial_spread
-from ..core.model import Controller, Estimator, EstimatorStart, Model, Outcome, Plan, Trace
+from ..core.model import TAG_MOTIONS, Controller, Estimator, EstimatorStart, Model, Outcome, Plan, Trace
 from ..core.noise import DETECTION, ESTIMATOR, INITIAL_TRUTH, SHADOWING, NoiseModel, child
 from .estimators import ESTIMATORS
 
@@ -67,7 +67,7 @@ def _kernel() -> Any:
     return SimpleNamespace(kernel=kernel, noise=noise, random=random, sensing=sensing, control=control)
 
 
-KINDS = tuple(k for k, kind in ESTIMATORS.items() if not (kind.biases or kind.walk))  # estimator.kind
+KINDS = tuple(k for k, kind in ESTIMATORS.items() if not (kind.biases or kind.tag))  # estimator.kind
 # sensing.model -> the file of that name (engine.sensing.MODELS imports them: listed here, numba-free)
 SENSING_MODELS = ("quartic", "log_distance")
 # every kernel there is, as warm_up's (kind, for_replay, sensing): one per estimator, sensing model and use, a
@@ -77,7 +77,7 @@ KERNELS = tuple(
     for k in ESTIMATORS
     for m in SENSING_MODELS
     for r in (False, True)
-    if (m == "log_distance" or not ESTIMATORS[k].biases) and (r or not ESTIMATORS[k].walk)
+    if (m == "log_distance" or not ESTIMATORS[k].biases) and (r or not ESTIMATORS[k].tag)
 )  # bias states are in dB; a tag without odometry is only replayed (last, so the pairs before stay aligned)
 
 
@@ -124,8 +124,8 @@ def simulate(
     ``estimator``: which filter, default the EKF; ``controller``: which law fed what, default the paper's."""
     estimator = estimator or Estimator()
     controller = controller or Controller()
-    if ESTIMATORS[estimator.kernel].walk:
-        raise ValueError("an estimator for a tag without odometry (motion random_walk) is for replay: a closed loop "
+    if ESTIMATORS[estimator.kernel].tag:
+        raise ValueError("an estimator for a tag without odometry (a tag's motion) is for replay: a closed loop "
                          "drives a robot by its inputs")  # fmt: skip
     robot, sensing, dt = model.robot, model.sensing, float(model.dt)
     nom, C = plan.nominal, _f64(plan.gains.C)
@@ -324,9 +324,11 @@ def warm_up(kind: str = "ekf", for_replay: bool = False, sensing: str = "quartic
     plan = Plan(Nominal(z(2), z((2, 3)), z((2, 3)), z((1, 2))), Gains(z((2, 3, 3)), z((1, 2, 3))))
     start = EstimatorStart(z(3), np.eye(3))
     one = np.zeros((2, 3))
-    est = Estimator(kind.removesuffix("_biases").removesuffix("_walk"), particles=10,
-                    biases=BiasModel(1.0, 1.0, 1.0, 1.0) if ESTIMATORS[kind].biases else None,
-                    motion="random_walk" if ESTIMATORS[kind].walk else "inputs")  # fmt: skip
+    v = ESTIMATORS[kind]
+    base, suffix = kind.rsplit("_", 1) if v.biases or v.tag else (kind, "")
+    motion = next((m for m, s in TAG_MOTIONS.items() if s == suffix), "inputs")
+    est = Estimator(base, particles=10, biases=BiasModel(1.0, 1.0, 1.0, 1.0) if v.biases else None,
+                    motion=motion)  # fmt: skip
     if for_replay:
         replay(model, start, est, np.random.SeedSequence(0), one, one, one, np.zeros((2, 1), dtype=bool),
                np.zeros((2, 1)), np.zeros((1, 2)))  # fmt: skip

@@ -63,10 +63,10 @@ class RunLog:
 
     @property
     def nees_dof(self) -> int:
-        """The dimensions its estimator estimated: the pose's 3, or a tag's position (``estimator.motion:
-        random_walk``) 2."""
+        """The dimensions its estimator estimated: the pose's 3, or a tag's position 2 (``estimator.motion``
+        not ``inputs``)."""
         scenario = json.loads(self.metadata.get("rfnoc.scenario", {}).get("json", "{}"))
-        return 2 if scenario.get("estimator", {}).get("motion") == "random_walk" else 3
+        return 3 if scenario.get("estimator", {}).get("motion", "inputs") == "inputs" else 2
 
     @property
     def summary(self) -> dict[str, Any]:

@@ -77,7 +77,7 @@ def tracking_gains(sc: Scenario) -> TrackingGains:
 
 def estimator_start(sc: Scenario) -> EstimatorStart:
     e = sc.estimator
-    if e.motion == "random_walk":  # the position alone: a heading the tag's model neither moves nor observes
+    if e.motion != "inputs":  # the position (and velocity): a heading the tag's model neither moves nor observes
         P = np.eye(3)
         P[:2, :2] = np.asarray(e.initial_covariance)[:2, :2]
         return EstimatorStart(np.array([*e.initial_estimate[:2], 0.0]), P, e.sample_initial_truth)

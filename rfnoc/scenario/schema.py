@@ -202,11 +202,15 @@ class EstimatorConfig(_Strict):
     white_fraction: Annotated[float, Field(ge=0.0, lt=1.0)] = Field(
         0.2, description="gauss_markov: the share of the shadowing's variance taken as white, per reading"
     )
-    motion: Literal["inputs", "random_walk"] = Field(
+    motion: Literal["inputs", "random_walk", "constant_velocity"] = Field(
         "inputs",
-        description="how the belief moves: by the inputs (a robot's), or a random walk (a tag without odometry)",
+        description="how the belief moves: by the inputs (a robot's), or for a tag without odometry by a random walk "
+        "or at a constant velocity",
     )
-    motion_std: Pos = Field(1.0, description="random_walk: m/√s, the position's spread per square-root second")
+    motion_std: Pos = Field(
+        1.0, description="random_walk: m/√s, the position's spread per square-root second; constant_velocity: m/s², "
+        "the white acceleration's (per √Hz)",
+    )  # fmt: skip
     miss_window: Pos | None = Field(
         None, description="packets: s of a sensor's silence that count as one miss (default: its advertising interval)"
     )
@@ -220,13 +224,13 @@ class EstimatorConfig(_Strict):
     def _motion(self) -> EstimatorConfig:
         if self.motion == "inputs" and (len(self.initial_estimate) != 3 or len(self.initial_covariance) != 3):
             raise ValueError("initial_estimate and initial_covariance need x, y and theta (2 entries are for a tag "
-                             "without odometry: estimator.motion: random_walk)")  # fmt: skip
-        if self.motion == "random_walk":
+                             "without odometry: estimator.motion: random_walk or constant_velocity)")  # fmt: skip
+        if self.motion != "inputs":
             if self.kind == "dead_reckoning":
-                raise ValueError("dead_reckoning has no motion but the inputs: random_walk is for ekf, ukf and pf")
+                raise ValueError(f"dead_reckoning has no motion but the inputs: {self.motion} is for ekf, ukf and pf")
             if self.shadowing != "white" or self.offsets != "known":
                 raise ValueError(
-                    "random_walk with bias states (shadowing: gauss_markov, offsets: estimate) is not "
+                    f"{self.motion} with bias states (shadowing: gauss_markov, offsets: estimate) is not "
                     "supported yet: their decorrelation runs along a path the tag's model does not have"
                 )
         return self

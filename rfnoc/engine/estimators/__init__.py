@@ -16,8 +16,9 @@ of its module, which the loop (:mod:`rfnoc.engine.kernel`) calls with the kind's
 ``st`` is the run's estimator stream (PCG64 state), ``est`` = (negative information, particles,
 resample threshold, roughening, and for a variant with bias states a fifth: (sensors, slots, shadowing
 variance, correlation distance, offset variance, white variance), :mod:`rfnoc.core.biases`). A
-variant for a tag without odometry (``*_walk``) takes the inputs as zeros and the random walk's
-variance per second as the wheel noise's (kind, scale ``estimator.motion_std``). Adding an
+variant for a tag without odometry (``*_walk``: a random walk, ``*_cv``: constant velocity) takes the
+inputs as zeros and its motion noise's variance per second as the wheel noise's (kind, scale
+``estimator.motion_std``). Adding an
 estimator: its file here, one line in :data:`ESTIMATORS`, the literal of ``estimator.kind`` in
 :mod:`rfnoc.scenario`, and its tests.
 """
@@ -34,7 +35,8 @@ class Kind:
     draws: bool = False  # draws from the run's estimator stream (else it is not seeded)
     particles: bool = False  # sized by ``estimator.particles`` (its cost per step, for the size budget)
     biases: bool = False  # a kind's variant with per-sensor bias states (core.model.Estimator.kernel): dB only
-    walk: bool = False  # a kind's variant for a tag without odometry (estimator.motion: random_walk): replay only
+    tag: bool = False  # a kind's variant for a tag without odometry (estimator.motion: random_walk or
+    # constant_velocity, core.model.TAG_MOTIONS): replay only
 
 
 # estimator.kind, or its variant with bias states -> what it is; the module of the same name holds its steps
@@ -46,7 +48,10 @@ ESTIMATORS = {
     "ekf_biases": Kind(biases=True),
     "ukf_biases": Kind(biases=True),
     "pf_biases": Kind(draws=True, particles=True, biases=True),
-    "ekf_walk": Kind(walk=True),
-    "ukf_walk": Kind(walk=True),
-    "pf_walk": Kind(draws=True, particles=True, walk=True),
+    "ekf_walk": Kind(tag=True),
+    "ukf_walk": Kind(tag=True),
+    "pf_walk": Kind(draws=True, particles=True, tag=True),
+    "ekf_cv": Kind(tag=True),
+    "ukf_cv": Kind(tag=True),
+    "pf_cv": Kind(draws=True, particles=True, tag=True),
 }

@@ -104,7 +104,20 @@ def update(
     is of the readings against the prior cloud's predicted readings: mean z_hat and covariance
     S = Cov(h) + var I over the prior weights. Sensor by sensor over the particles (loops LLVM
     vectorises), each particle's log-likelihood summed in the scratch in the same order as one by one."""
-    negative, _, threshold, roughening = est
+    n = b.shape[0] // 8
+    nis = likelihood(b, f, z, heard, heard_ids, count, z_mean, z_var, est)
+    ess, _ = reweigh(b, st, n, b[7 * n : 8 * n], est[2], est[3], b[:0])
+    return nis, ess
+
+
+@jit
+def likelihood(
+    b: np.ndarray, f: Field, z: np.ndarray, heard: np.ndarray, heard_ids: np.ndarray, count: int, z_mean: float,
+    z_var: float, est,
+) -> float:  # fmt: skip
+    """Each particle's log-likelihood of the readings (and with negative information, of the heard set)
+    into the scratch's last n; returns the NIS (:func:`update`)."""
+    negative = est[0]
     n = b.shape[0] // 8
     x, y, w, ll = b[:n], b[n : 2 * n], b[3 * n : 4 * n], b[7 * n : 8 * n]
     h = np.empty((count, n))  # the particles' predicted readings
@@ -120,9 +133,7 @@ def update(
             ll[i] -= half_w * nu * nu
     if negative:
         _add_heard_set(f, x, y, heard, ll)
-    nis = nis_of(h, w, z, heard_ids, count, z_mean, np.full(count, z_var)) if count > 0 else np.nan
-    ess, _ = reweigh(b, st, n, ll, threshold, roughening, b[:0])
-    return nis, ess
+    return nis_of(h, w, z, heard_ids, count, z_mean, np.full(count, z_var)) if count > 0 else np.nan
 
 
 @jit
