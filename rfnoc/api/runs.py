@@ -177,9 +177,10 @@ def replay(
     the log) and returns its RunResult. Raises ``ReplayError`` for changes that alter what was
     recorded (sensors, time grid).
 
-    ``log`` may also be a recording, a CSV (:mod:`rfnoc.recordings`; a log is told by its MCAP bytes,
-    whatever the names say), replayed with the estimator of ``scenario`` (a Scenario, a file or a
-    shipped scenario's name; ``overrides`` applied to it), from ``seed`` (default the scenario's),
+    ``log`` may also be a recording, a CSV (:mod:`rfnoc.recordings`, one row per sample, or
+    :mod:`rfnoc.packets`, one per packet; a log is told by its MCAP bytes, whatever the names say),
+    replayed with the estimator of ``scenario`` (a Scenario, a file or a shipped scenario's name;
+    ``overrides`` applied to it), from ``seed`` (default the scenario's),
     with the threshold raised to ``sensitivity`` dBm if given. Raises ``CsvError`` for a recording
     that does not fit its format or the scenario (``allow_large`` reads one beyond the 256 MiB cap).
     A kernel compiled first tells ``notify``."""

@@ -72,7 +72,8 @@ def replay_command(
 
     Open loop, scored against the run's truth: estimators compared on the very same data.
     SOURCE is a log (its own estimator, or another with --set), or a recorded run in CSV with --scenario:
-    t, uR, uL or dx, dy, dtheta, rss_0 .. rss_<S-1>, optionally x, y, theta (see the docs)."""
+    t, uR, uL or dx, dy, dtheta, rss_<id> per sensor, optionally x, y, theta (see the docs).
+    A tag's (--set estimator.motion=random_walk): t, rss_<id>, x, y; or a packet a row: t, sensor, rss, x, y."""
     input_file(source)
     recording = not api.is_log(source)  # by its first bytes, whatever its name (.csv, .txt)
     if recording and scenario is None:
