@@ -131,7 +131,8 @@ def read_table(
     known = {*allowed, *text_columns}
     unknown = [h for h, r in zip(header, is_reading, strict=True) if h not in known and not r]
     if unknown:
-        more = " and rss_<id> (dBm) or mw_<id> (mW)" if readings else " (readings belong in a measurements file)"
+        more = " and rss_<id> (dBm) or mw_<id> (mW)" if readings else ""
+        more += " (readings belong in a measurements file)" if what == "a sensors file" else ""
         raise CsvError(f"{path}: unknown column(s) {', '.join(map(repr, unknown))}; {what} has "
                        f"{', '.join([*text_columns, *allowed])}{more}")  # fmt: skip
     twice = sorted({h for h in header if header.count(h) > 1})
