@@ -18,7 +18,7 @@ import pytest
 from .conftest import ROOT
 
 PAGES = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
-FENCE = re.compile(r"^```(\w*)\n(.*?)^```", re.S | re.M)
+FENCE = re.compile(r"^```(\w*)\n(.*?)^```[ \t]*$", re.S | re.M)  # a closing fence is bare, as Markdown wants
 RUNNABLE = ("python", "bash", "yaml")
 
 # Runs in the page's directory: each block as the page gives it.
@@ -56,10 +56,13 @@ def blocks(page: Path) -> list[tuple[str, str]]:
     return FENCE.findall(page.read_text(encoding="utf-8"))
 
 
-def test_every_block_says_what_it_is():
+def test_every_block_says_what_it_is_and_ends_where_markdown_ends_it():
     for page in PAGES:
         for lang, code in blocks(page):
             assert lang in (*RUNNABLE, "text"), f"{page.name}: a block without a language: {code[:60]!r}"
+        fences = [line for line in page.read_text(encoding="utf-8").splitlines() if line.startswith("```")]
+        closers = fences[1::2]  # a closing fence with a language opens nothing and closes nothing in Markdown
+        assert all(c.strip() == "```" for c in closers), f"{page.name}: a closing fence {closers} is not bare"
 
 
 @pytest.mark.parametrize("page", [p for p in PAGES if any(lang in RUNNABLE for lang, _ in blocks(p))],
