@@ -118,11 +118,12 @@ class Table:
 
 def read_table(
     path: Path, allowed: Sequence[str], what: str, text_columns: Sequence[str] = (), readings: bool = True,
-    allow_large: bool = False,
+    allow_large: bool = False, hint: str = "",
 ) -> tuple[Table, dict[str, list[str]]]:  # fmt: skip
     """Read ``path`` (a header, then rows): the columns in ``allowed`` (and, with ``readings``, the reading
     columns ``rss_<id>`` or ``mw_<id>``) as decimal numbers, those in ``text_columns`` as text. Unknown
-    columns, ragged rows, non-numbers, infinities and implausible readings are :class:`CsvError`."""
+    columns, ragged rows, non-numbers, infinities and implausible readings are :class:`CsvError`
+    (``hint`` ends the unknown columns' message)."""
     reader = csv.reader(io.StringIO(read_text(path, allow_large)))
     header = [h.strip() for h in next(reader, [])]
     if not header or header == [""]:
@@ -131,8 +132,7 @@ def read_table(
     known = {*allowed, *text_columns}
     unknown = [h for h, r in zip(header, is_reading, strict=True) if h not in known and not r]
     if unknown:
-        more = " and rss_<id> (dBm) or mw_<id> (mW)" if readings else ""
-        more += " (readings belong in a measurements file)" if what == "a sensors file" else ""
+        more = (" and rss_<id> (dBm) or mw_<id> (mW)" if readings else "") + hint
         raise CsvError(f"{path}: unknown column(s) {', '.join(map(repr, unknown))}; {what} has "
                        f"{', '.join([*text_columns, *allowed])}{more}")  # fmt: skip
     twice = sorted({h for h in header if header.count(h) > 1})
@@ -270,7 +270,7 @@ class Sensors:
 
 def read_sensors(path: Path, allow_large: bool = False) -> Sensors:
     table, texts = read_table(path, ("x", "y", "z"), "a sensors file", ("id",), readings=False,
-                              allow_large=allow_large)  # fmt: skip
+                              allow_large=allow_large, hint=" (readings belong in a measurements file)")  # fmt: skip
     cols = table.columns
     missing = [c for c in ("x", "y") if c not in cols] + ([] if "id" in texts else ["id"])
     if missing:

@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from .core.consistency import estimated_dof, position_nees
+from .core.consistency import estimated_dof
 from .core.kinematics import odometry_noise_scale, saturated
 from .core.metrics import initial_spread, summarize
 from .core.noise import NoiseModel
@@ -95,7 +95,7 @@ def replay_recording(
         if np.any(below):
             k, j = (int(v) for v in np.argwhere(below)[0])
             where = f"{source}:{k + 2}: column {prefix_of(rec.unit)}{scenario.sensors.id_list()[j]}"
-            if rec.unknown is not None:  # packets: no line per sample
+            if rec.inputs == "packets":  # no line per sample
                 where = f"{source}: sensor {scenario.sensors.id_list()[j]} at t = {rec.t[k]:g} s"
             raise CsvError(f"{where}: {z[k, j]:g} dBm is below the scenario's sensitivity {given:g} dBm, where nothing "
                            "is heard: lower sensing.sensitivity, or check the file")  # fmt: skip
@@ -124,8 +124,7 @@ def replay_recording(
                             rec.control, rec.dt, spread, rec.unknown)  # fmt: skip
     errors.saturated[0] = saturated(rec.control, np.asarray(model.robot.u_max))
     if tag:  # consistency over the dimensions estimated
-        errors = replace(errors, nees=position_nees(tr.estimate[0], tr.covariance[0], truth)[None],
-                         est_heading_sq=np.full_like(errors.est_heading_sq, np.nan))  # fmt: skip
+        errors = errors.of_position(tr.estimate[0], tr.covariance[0], truth)
     # No plan, so the verdict looks at the estimate alone (and at its error where there is truth).
     judged = replace(
         errors,

@@ -113,20 +113,27 @@ class StepErrors:
     ) -> StepErrors:  # fmt: skip
         """Build from one run's logged arrays (``[N+1, 3]`` etc.): time takes the batch's place.
         ``nees_dof`` 2: a tag's position alone was estimated (its NEES and no heading error)."""
-        from .consistency import position_nees
-
         b = Belief.from_arrays(est, P)
         c = {
             name: v[None]
             for name, v in _errors((truth[:, 0], truth[:, 1], truth[:, 2]), b, desired.T, nominal.T).items()
         }
-        if nees_dof == 2:
-            c["nees"], c["est_heading_sq"] = position_nees(est, P, truth)[None], np.full_like(c["nees"], np.nan)
-        return cls(
+        errors = cls(
             c["to_desired"], c["to_nominal"], c["est_position_sq"], c["est_heading_sq"], c["nees"],
             c["covariance_ok"].astype(bool), heard[None].astype(float), saturated[None].astype(bool),
             None if nis is None else nis[None],
         )  # fmt: skip
+        return errors.of_position(est, P, truth) if nees_dof == 2 else errors
+
+    def of_position(self, est: Array, P: Array, truth: Array) -> StepErrors:
+        """One run's errors when only the position was estimated (a tag's): its NEES over the position
+        (``est`` ``[N+1, 3]``, ``P`` ``[N+1, 3, 3]``), no heading error."""
+        from dataclasses import replace
+
+        from .consistency import position_nees
+
+        return replace(self, nees=position_nees(est, P, truth)[None],
+                       est_heading_sq=np.full_like(self.est_heading_sq, np.nan))  # fmt: skip
 
     def status(self, sensing_range: float | Array, dt: float, initial_spread: float | Array = 0.0,
                t: Array | None = None) -> list[tuple[str, str]]:  # fmt: skip

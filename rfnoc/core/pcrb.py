@@ -45,8 +45,9 @@ def bound(P0: Array, F: Array, Q: Array, Jz: Array) -> Array:
     return out
 
 
-def readings_information(model: Model, poses: Array) -> Array:
-    """E[J_z] at poses ``[K, 3]``: ``[K, 3, 3]`` with only the position block non-zero."""
+def readings_information(model: Model, poses: Array, sensors: Array | None = None) -> Array:
+    """E[J_z] at poses ``[K, 3]``: ``[K, 3, 3]`` with only the position block non-zero; ``sensors``
+    ``[K, S]``: only those read at each pose (packets at their own times; default all)."""
     s = model.sensing
     delta = poses[:, None, :2] - s.positions
     d2 = np.sum(delta**2, axis=-1)
@@ -58,6 +59,8 @@ def readings_information(model: Model, poses: Array) -> Array:
         range2, k = range_terms(s)
         c = rho_slope(d2, range2, k)
         w = detection_probability(model.detection, d2, s.range) * c * c / model.measurement_noise.variance(1)
+    if sensors is not None:
+        w = w * sensors
     J = np.zeros((poses.shape[0], 3, 3))
     J[:, :2, :2] = np.einsum("ks,ksi,ksj->kij", w, delta, delta)
     return J
@@ -113,15 +116,9 @@ def constant_velocity(model: Model, positions: Array, dt: Array, P0: Array, moti
 
 def _position_information(model: Model, positions: Array, advertising: Array | None) -> Array:
     """E[J_z] ``[K, 2, 2]`` at positions ``[K, 2]``, of every sensor or, with ``advertising`` ``[K, S]``,
-    of those sending a packet there (log_distance: each packet sent is heard with its P_d)."""
-    if advertising is None:
-        return readings_information(model, np.column_stack([positions, np.zeros(positions.shape[0])]))[:, :2, :2]
-    pl = model.sensing.path_loss
-    assert pl is not None, "packets are a radio's (log_distance)"
-    delta = positions[:, None, :] - model.sensing.positions
-    d2 = np.sum(delta**2, axis=-1)
-    w = advertising * pl.detection_probability(d2) * pl.slope(d2) ** 2 / pl.reading_variance()
-    return np.einsum("ks,ksi,ksj->kij", w, delta, delta)
+    of those sending a packet there (:func:`readings_information`)."""
+    poses = np.column_stack([positions, np.zeros(positions.shape[0])])
+    return readings_information(model, poses, advertising)[:, :2, :2]
 
 
 def position_rms(B: Array) -> Array:

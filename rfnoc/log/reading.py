@@ -13,6 +13,7 @@ from mcap.exceptions import EndOfFile
 from mcap.records import Attachment, Channel, DataEnd, Message, Metadata
 from mcap.stream_reader import CRCValidationError, StreamReader
 
+from ..core.consistency import estimated_dof
 from ..core.kinematics import saturated
 from ..errors import LogCorrupt
 from .contract import PLAN_TOPICS, TOPICS, Array
@@ -66,7 +67,7 @@ class RunLog:
         """The dimensions its estimator estimated: the pose's 3, or a tag's position 2 (``estimator.motion``
         not ``inputs``)."""
         scenario = json.loads(self.metadata.get("rfnoc.scenario", {}).get("json", "{}"))
-        return 3 if scenario.get("estimator", {}).get("motion", "inputs") == "inputs" else 2
+        return estimated_dof(scenario.get("estimator", {}).get("motion", "inputs"))
 
     @property
     def summary(self) -> dict[str, Any]:

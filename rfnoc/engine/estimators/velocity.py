@@ -18,6 +18,8 @@ from __future__ import annotations
 import numpy as np
 
 from ..jit import step
+from . import gaussian
+from .gaussian import summary
 
 __all__ = ["init", "predict", "size", "summary"]
 
@@ -33,15 +35,8 @@ def size(est) -> int:
 @step
 def init(b: np.ndarray, x0: np.ndarray, P0: np.ndarray, st: np.ndarray, est) -> None:
     b[:] = 0.0
-    b[0], b[1], b[2] = x0[0], x0[1], x0[2]
-    b[3], b[4], b[5], b[6], b[7], b[8] = P0[0, 0], P0[0, 1], P0[0, 2], P0[1, 1], P0[1, 2], P0[2, 2]
+    gaussian.init(b, x0, P0, st, est)
     b[VV] = b[VV + 2] = INITIAL_SPEED_STD**2
-
-
-@step
-def summary(b: np.ndarray, out: np.ndarray) -> None:
-    for i in range(9):
-        out[i] = b[i]
 
 
 @step
