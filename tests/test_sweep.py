@@ -116,7 +116,7 @@ def interrupt_and_resume(tmp_path: Path, sig: int, reference) -> None:
     while time.monotonic() < deadline and proc.poll() is None:
         if results.exists() and len(results.read_text().splitlines()) >= 2:
             break
-        time.sleep(0.02)
+        time.sleep(0.002)  # (at 20 ms a fast machine under load finished all 18 runs before the signal: 1 CI in 5)
     assert proc.poll() is None, "the sweep finished before it could be interrupted"
     if sig == signal.SIGKILL:
         os.killpg(proc.pid, sig)  # the whole group: parent and workers die at once
