@@ -114,6 +114,19 @@ def test_same_seed_gives_a_byte_identical_log(paper_prepared, logged, tmp_path):
     assert again.path.read_bytes() == result.path.read_bytes()
 
 
+@pytest.mark.parametrize("viz", [False, True])
+def test_a_log_written_in_blocks_of_samples_is_the_same_bytes(paper_prepared, tmp_path, monkeypatch, viz):
+    """Blocks of 7 samples, and of 100 (601 samples: the last block holds t_N alone, which has no /control),
+    write what one block does; with the Foxglove view's messages between a sample's and the next's too."""
+    from rfnoc.log import contract
+
+    logs = []
+    for block in (10_000, 100, 7):
+        monkeypatch.setattr(contract, "BLOCK", block)
+        logs.append(run(paper_prepared, 5, tmp_path / str(block), viz=viz).path.read_bytes())
+    assert logs[1] == logs[0] and logs[2] == logs[0]
+
+
 def test_existing_log_is_not_overwritten_silently(paper_prepared, logged):
     result, out = logged
     before = result.path.read_bytes()
@@ -128,3 +141,48 @@ def test_a_failed_write_leaves_neither_final_nor_part_file(tmp_path):
         w.message("/control", 0, {"t": 0.0, "uR": 1.0, "uL": 1.0})
         raise RuntimeError("killed mid-write")
     assert list(tmp_path.iterdir()) == []
+
+
+def _write(w, library: bool, batched: bool, seed: int) -> None:
+    """The same calls to the library's writer and to rfnoc's: schemas and channels registered mid-chunk,
+    metadata and an attachment between chunks, messages of many sizes over many chunks."""
+    rng = np.random.default_rng(seed)
+    w.start(profile="", library="rfnoc test")
+    w.add_metadata("first", {"a": "1"})
+    w.add_attachment(0, 0, "scenario.yaml", "application/yaml", b"name: x\n")
+    channels: dict[str, int] = {}
+    for k in range(3000):
+        batch = []
+        for topic in ("/a", "/b", "/c")[: 1 + k % 3] + (("/late",) if k > 1500 else ()):
+            if topic not in channels:
+                channels[topic] = w.register_channel(topic, "json", w.register_schema(topic, "jsonschema", b"{}"))
+            data = json.dumps({"k": k, "v": rng.standard_normal(rng.integers(0, 40)).tolist()}).encode()
+            batch.append((channels[topic], 1_000_000 * k + int(rng.integers(0, 3)), data))
+        if library:
+            for cid, t, data in batch:
+                w.add_message(cid, t, data, t)
+        elif batched:
+            w.add_messages(np.array([b[0] for b in batch]), np.array([b[1] for b in batch]), [b[2] for b in batch])
+        else:
+            for cid, t, data in batch:
+                w.add_message(cid, t, data)
+        if k == 2000:
+            w.add_metadata("middle", {"b": "2"})
+    w.finish()
+
+
+@pytest.mark.parametrize("batched", [False, True])
+def test_the_log_writer_writes_the_mcap_librarys_bytes(batched):
+    """rfnoc's writer (a message at a time, or batches) against mcap's own on the same calls: the same bytes,
+    so every reader that opens the library's files opens rfnoc's, CRCs, indexes and summary included."""
+    import io
+
+    from mcap.writer import Writer
+
+    from rfnoc.log.mcap_writer import FastWriter
+
+    for seed, chunk in ((0, 64 * 1024), (1, 3000), (2, 50)):
+        theirs, ours = io.BytesIO(), io.BytesIO()
+        _write(Writer(theirs, chunk_size=chunk, enable_data_crcs=True), True, False, seed)
+        _write(FastWriter(ours, chunk), False, batched, seed)
+        assert ours.getvalue() == theirs.getvalue()

@@ -29,18 +29,18 @@ runner = CliRunner()
 KILL_MID_WRITE = """
 import os, signal, sys
 import numpy as np
-from rfnoc import log
+from rfnoc.log.mcap_writer import FastWriter
 from rfnoc.experiment import prepare, run
 from rfnoc.scenario import load_scenario
 written = 0
-real = log.LogWriter.raw
-def raw(self, topic, t_ns, data):
+real = FastWriter._close_chunk
+def close_chunk(self):
     global written
-    real(self, topic, t_ns, data)
-    written += 1
-    if written == 3000:  # about 230 of 601 samples in (13 messages each): die as a power cut would
+    if self._messages and written == 20:  # about 200 of 601 samples in (60 chunks): die as a power cut would
         os.kill(os.getpid(), signal.SIGKILL)
-log.LogWriter.raw = raw
+    written += bool(self._messages)
+    real(self)
+FastWriter._close_chunk = close_chunk
 run(prepare(load_scenario(sys.argv[1])), 7, __import__("pathlib").Path(sys.argv[2]))
 """
 
@@ -54,7 +54,7 @@ def test_a_run_killed_mid_write_leaves_no_final_log_and_recover_salvages_it(tmp_
     assert res.exit_code == 0, res.output
     log = read_run(tmp_path / "paper-seed7.recovered.mcap")
     kept = log.t.size
-    assert 150 < kept < 300  # what the flushed chunks held (3000 messages, viz on); the open chunk is lost
+    assert 150 < kept < 250  # what the 20 flushed chunks held (viz on); the open chunk is lost
     tr = simulate(paper_prepared.model, paper_prepared.plan, paper_prepared.start, [np.random.SeedSequence(7)],
                   record=True).trace  # fmt: skip
     assert np.array_equal(log.truth, tr.truth[0, :kept]) and np.array_equal(log.control, tr.control[0, :kept])

@@ -13,13 +13,15 @@ import json
 from collections.abc import Callable, Iterable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
+from itertools import chain
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-from mcap.writer import Writer
+import orjson
 
 from ..files import atomic_path
+from .mcap_writer import FastWriter
 
 Array = np.ndarray
 NS = 1_000_000_000
@@ -67,8 +69,7 @@ class LogWriter:
     """Write an MCAP log to a stream; see :func:`open_log`."""
 
     def __init__(self, stream: Any, version: str):
-        self._stream = stream
-        self._w = Writer(stream, chunk_size=CHUNK_BYTES, enable_data_crcs=True)
+        self._w = FastWriter(stream, CHUNK_BYTES)
         self._w.start(profile="", library=f"rfnoc {version}")
         self._channels: dict[str, int] = {}
 
@@ -77,22 +78,26 @@ class LogWriter:
         self._channels[topic] = self._w.register_channel(topic, "json", sid)
         return self._channels[topic]
 
-    def message(self, topic: str, t_ns: int, payload: dict[str, Any] | bytes) -> None:
-        """A message on ``topic`` (registered on first use with its schema, see :data:`TOPICS`); the payload
-        a dict, or its JSON already encoded."""
+    def channel_id(self, topic: str) -> int:
+        """``topic``'s channel, registered on first use with its schema (see :data:`TOPICS`)."""
         if topic not in self._channels:
             self.channel(topic, schema_of(topic), "rfnoc" + topic.replace("/", "."))
-        self.raw(topic, t_ns, payload if isinstance(payload, bytes) else _dumps(payload))
+        return self._channels[topic]
+
+    def message(self, topic: str, t_ns: int, payload: dict[str, Any] | bytes) -> None:
+        """A message on ``topic`` (see :meth:`channel_id`); the payload a dict, or its JSON already encoded."""
+        self._w.add_message(self.channel_id(topic), t_ns, payload if isinstance(payload, bytes) else _dumps(payload))
+
+    def messages(self, channels: Array, times: Array, payloads: list[bytes]) -> None:
+        """Messages in this order, on registered channels (:meth:`channel_id`), their JSON encoded."""
+        self._w.add_messages(channels, times, payloads)
 
     def raw(self, topic: str, t_ns: int, data: bytes) -> None:
         """An already encoded message on a registered channel (log_time = publish_time)."""
-        self._w.add_message(self._channels[topic], t_ns, data, t_ns)
+        self._w.add_message(self._channels[topic], t_ns, data)
 
     def has_channel(self, topic: str) -> bool:
         return topic in self._channels
-
-    def flush(self) -> None:
-        self._stream.flush()
 
     def metadata(self, name: str, data: dict[str, str]) -> None:
         self._w.add_metadata(name, data)
@@ -177,55 +182,105 @@ def write_run(
     ``u_nominal``, the gains None: no /desired, /nominal, /gain) and maybe no ``truth`` (no /truth).
     """
     N = control.shape[0]
-    planned, scored = nominal is not None, truth is not None
-    rows = {
-        "t": _json_rows(t),
-        "estimate": _json_rows(estimate),
-        "cov": _json_rows(covariance.reshape(-1, 9)),
-        "control": _json_rows(control),
-    }
-    if nominal is not None:
-        assert desired is not None and u_nominal is not None and gain_P is not None and gain_C is not None
-        held = np.vstack([u_nominal, u_nominal[-1:]])
-        rows.update(desired=_json_rows(desired), nominal=_json_rows(nominal), u_nom=_json_rows(held),
-                    gP=_json_rows(gain_P[:N].reshape(-1, 9)), gC=_json_rows(gain_C.reshape(-1, 6)))  # fmt: skip
-    if truth is not None:
-        rows["truth"] = _json_rows(truth)
-    rows.update(nis=_json_rows(filtered.nis), ess=_json_rows(filtered.ess), prior=_json_rows(filtered.prior),
-                    prior_cov=_json_rows(filtered.prior_covariance.reshape(-1, 9)))  # fmt: skip
-    ids = np.arange(heard.shape[1])
+    assert t.size == N + 1
     for topic, (name, schema) in (extra_topics or {}).items():
         w.channel(topic, schema, name)
-    for k in range(t.size):
-        tk, ns, e = rows["t"][k], int(round(t[k] * NS)), rows["estimate"][k]
-        if planned:
-            d, n, u = rows["desired"][k], rows["nominal"][k], rows["u_nom"][k]
-            w.message("/desired", ns, {"t": tk, "x": d[0], "y": d[1], "theta": d[2]})
-            w.message("/nominal", ns, {"t": tk, "x": n[0], "y": n[1], "theta": n[2], "uR": u[0], "uL": u[1]})
-        if scored:
-            q = rows["truth"][k]
-            w.message("/truth", ns, {"t": tk, "x": q[0], "y": q[1], "theta": q[2]})
-        vis = ids[heard[k]]
-        est = {"t": tk, "x": e[0], "y": e[1], "theta": e[2], "P": rows["cov"][k]}
-        w.message("/estimate", ns, {**est, "nis": rows["nis"][k], "nis_dof": int(vis.size), "ess": rows["ess"][k]})
-        pr = rows["prior"][k]
-        w.message("/prior", ns, {"t": tk, "x": pr[0], "y": pr[1], "theta": pr[2], "P": rows["prior_cov"][k]})
-        w.message("/sensors", ns, {"t": tk, "visible": vis.tolist(), "z": _json_rows(readings[k, vis])})
-        if k < N:
-            c = rows["control"][k]
-            w.message("/control", ns, {"t": tk, "uR": c[0], "uL": c[1]})
-            if planned:
-                w.message("/gain", ns, {"t": tk, "P": rows["gP"][k], "C": rows["gC"][k]})
-        if extra is not None:
-            for topic, payload in extra(k):
-                w.message(topic, ns, payload)
-        w.flush()
+    ns = np.round(t * NS).astype(np.int64)
+    held = None if u_nominal is None else np.vstack([u_nominal, u_nominal[-1:]])
+    for a in range(0, N + 1, BLOCK):  # a block of samples at a time, so a long replay's texts fit in memory
+        s, c = slice(a, a + BLOCK), slice(a, min(a + BLOCK, N))
+
+        topics = _texts(t[s], _part(desired, s), _part(nominal, s), _part(held, s), _part(truth, s), estimate[s],
+                        covariance[s], heard[s], readings[s], control[c], _part(gain_P, c), _part(gain_C, c),
+                        filtered.nis[s], filtered.ess[s], filtered.prior[s], filtered.prior_covariance[s])  # fmt: skip
+        order = [tp for tp in ("/desired", "/nominal", "/truth", "/estimate", "/prior", "/sensors") if tp in topics]
+        every = order + [tp for tp in ("/control", "/gain") if tp in topics]  # these stop at t_N-1
+        ids = [w.channel_id(tp) for tp in every]
+        n, m = t[s].size, control[c].shape[0]  # m = n, or n - 1 in the block that holds t_N
+        if extra is None:  # sample by sample, each sample's topics in order
+            by_sample = zip(*(topics[tp] for tp in every), strict=False)
+            data = [*chain.from_iterable(by_sample), *(topics[tp][m] for tp in order if m < n)]
+            channels = np.r_[np.tile(ids, m), ids[: len(order) * (n - m)]]
+            times = np.r_[np.repeat(ns[c], len(every)), np.repeat(ns[a + m : a + n], len(order))]
+            w.messages(channels, times, data)
+            continue
+        chans, samples, data = [], [], []
+        for k in range(n):
+            own = [(cid, topics[tp][k]) for tp, cid in zip(every if k < m else order, ids, strict=False)]
+            more = [(w.channel_id(tp), p if isinstance(p, bytes) else _dumps(p)) for tp, p in extra(a + k)]
+            for cid, payload in own + more:
+                chans.append(cid)
+                samples.append(a + k)
+                data.append(payload)
+        w.messages(np.array(chans), ns[samples], data)
 
 
-def _json_rows(a: Array) -> Any:
-    """``a.tolist()``, with NaN and infinities as null (JSON has neither; the reader gives NaN back)."""
-    if np.all(np.isfinite(a)):
-        return a.tolist()
-    out = a.astype(object)
-    out[~np.isfinite(a)] = None
-    return out.tolist()
+BLOCK = 8192  # samples
+
+
+def _part(x: Array | None, rows: slice) -> Array | None:
+    return None if x is None else x[rows]
+
+
+def _texts(
+    t: Array, desired: Array | None, nominal: Array | None, held: Array | None, truth: Array | None,
+    estimate: Array, covariance: Array, heard: Array, readings: Array, control: Array, gain_P: Array | None,
+    gain_C: Array | None, nis: Array, ess: Array, prior: Array, prior_covariance: Array,
+) -> dict[str, list[bytes]]:  # fmt: skip
+    """Each topic's messages on these samples (/control and /gain on those that have an input). Made by
+    formatting the numbers' texts, which orjson writes a column at a time (NaN and infinities null, as
+    encode_json of the message's dict with them None); a dict per message costs 10x."""
+    tt = _numbers(t)
+    topics: dict[str, list[bytes]] = {}
+    if nominal is not None:
+        assert desired is not None and held is not None and gain_P is not None and gain_C is not None
+        topics["/desired"] = _messages(_POSE_TEXT, tt, *_columns(desired))
+        topics["/nominal"] = _messages(_POSE_TEXT[:-1] + b',"uR":%s,"uL":%s}', tt, *_columns(nominal), *_columns(held))
+        topics["/gain"] = _messages(b'{"t":%s,"P":[%s],"C":[%s]}', tt, _joined(gain_P.reshape(-1, 9)),
+                                    _joined(gain_C.reshape(-1, 6)))  # fmt: skip
+    if truth is not None:
+        topics["/truth"] = _messages(_POSE_TEXT, tt, *_columns(truth))
+    dof = np.sum(heard, axis=1).tolist()
+    topics["/estimate"] = _messages(_POSE_TEXT[:-1] + b',"P":[%s],"nis":%s,"nis_dof":%d,"ess":%s}', tt,
+                                    *_columns(estimate), _joined(covariance.reshape(-1, 9)), _numbers(nis), dof,
+                                    _numbers(ess))  # fmt: skip
+    topics["/prior"] = _messages(_POSE_TEXT[:-1] + b',"P":[%s]}', tt, *_columns(prior),
+                                 _joined(prior_covariance.reshape(-1, 9)))  # fmt: skip
+    topics["/sensors"] = _messages(b'{"t":%s,"visible":[%s],"z":[%s]}', tt, *_heard_texts(heard, readings))
+    topics["/control"] = _messages(b'{"t":%s,"uR":%s,"uL":%s}', tt, *_columns(control))
+    return topics
+
+
+_POSE_TEXT = b'{"t":%s,"x":%s,"y":%s,"theta":%s}'
+
+
+def _numbers(a: Array) -> list[bytes]:
+    """Each element's JSON text (C order), null where not finite."""
+    flat = np.ascontiguousarray(a, dtype=np.float64).ravel()
+    return orjson.dumps(flat, option=orjson.OPT_SERIALIZE_NUMPY)[1:-1].split(b",") if flat.size else []
+
+
+def _columns(a: Array) -> list[list[bytes]]:
+    """``a [N, m]``'s texts, as m columns."""
+    return [_numbers(a[:, i]) for i in range(a.shape[1])]
+
+
+def _joined(a: Array) -> list[bytes]:
+    """``a [N, m]``'s rows, each its texts joined by commas (a JSON array's inside)."""
+    rows = np.ascontiguousarray(a, dtype=np.float64)
+    return orjson.dumps(rows, option=orjson.OPT_SERIALIZE_NUMPY)[2:-2].split(b"],[") if rows.size else []
+
+
+def _heard_texts(heard: Array, readings: Array) -> tuple[list[bytes], list[bytes]]:
+    """Per sample, the heard sensors' indices and their readings, each joined by commas."""
+    rows, cols = np.nonzero(heard)
+    ids, z = [str(j).encode() for j in cols.tolist()], _numbers(readings[rows, cols])
+    ends = np.cumsum(np.sum(heard, axis=1)).tolist()
+    starts = [0, *ends[:-1]]
+    spans = list(zip(starts, ends, strict=True))
+    return [b",".join(ids[a:b]) for a, b in spans], [b",".join(z[a:b]) for a, b in spans]
+
+
+def _messages(template: bytes, *columns: list[Any]) -> list[bytes]:
+    """One message per row of the columns (as many as the shortest: /control's N beside t's N+1)."""
+    return [template % row for row in zip(*columns, strict=False)]
