@@ -11,7 +11,8 @@ The Python API (the command line is a thin shell over it)::
 ``rfnoc.read_log(path)`` reads a run log back as a RunResult, ``rfnoc.open_sweep(directory)`` a
 sweep, ``rfnoc.replay(log, {"estimator.kind": "pf"})`` runs another estimator over a logged run (or,
 given a scenario, over a recorded run in CSV), ``rfnoc.calibrate(measurements, sensors)`` fits a
-sensing model to RSS measurements, ``rfnoc.export(log)`` writes a run as CSV;
+sensing model to RSS measurements, ``rfnoc.export(log)`` writes a run as CSV, ``rfnoc.map(sc)`` maps how
+well one sample fixes a position over the field and ``rfnoc.design(sc, sensors=N)`` chooses a layout;
 ``rfnoc.figures`` draws matplotlib Figures from logs and sweep reports.
 """
 
@@ -23,7 +24,7 @@ TYPE_CHECKING = False  # not typing's: importing typing would be most of `import
 if TYPE_CHECKING:
     from typing import Any
 
-    from .api import Sweep, calibrate, export, load, open_sweep, read_log, replay, run, sweep  # noqa: F401
+    from .api import Sweep, calibrate, design, export, load, map, open_sweep, read_log, replay, run, sweep  # noqa: F401
     from .errors import ScenarioError, SweepError  # noqa: F401
     from .experiment import RunResult  # noqa: F401
     from .scenario import Scenario  # noqa: F401
@@ -31,7 +32,8 @@ if TYPE_CHECKING:
 # Loaded on first use, so that `import rfnoc` stays cheap and has no side effects.
 _EXPORTS = {
     "load": "api", "run": "api", "read_log": "api", "replay": "api", "sweep": "api", "open_sweep": "api",
-    "Sweep": "api", "calibrate": "api", "export": "api", "scenarios": "api", "init": "api",
+    "Sweep": "api", "calibrate": "api", "export": "api", "scenarios": "api", "init": "api", "map": "api",
+    "design": "api",
     "RunResult": "experiment", "Scenario": "scenario", "ScenarioError": "errors", "SweepError": "errors",
 }  # fmt: skip
 __all__ = ["__version__", *_EXPORTS]

@@ -24,7 +24,7 @@ LAYERS = [
         "steps",
     },  # files: plans, logs, CSV, Foxglove, per-step statistics
     {"experiment"},  # a scenario prepared, run and logged
-    {"replays", "calibration", "stats", "sweeps", "executors"},  # what is built on runs
+    {"replays", "calibration", "stats", "sweeps", "executors", "layouts"},  # what is built on runs
     {"report"},  # reading results back
     {"figures"},  # drawing them
     {"api"},  # rfnoc from Python

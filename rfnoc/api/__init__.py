@@ -2,7 +2,8 @@
 
 Everything the command line does goes through these functions (the CLI only parses flags and
 prints): :mod:`.runs` (scenarios, one run, replay, export, recover), :mod:`.sweeps` (grids x
-seeds), :mod:`.reports` (reports, figures, calibration). Nothing here prints; what takes a while
+seeds), :mod:`.reports` (reports, figures, calibration), :mod:`.layouts` (bound maps, designed
+layouts). Nothing here prints; what takes a while
 is told to a ``notify`` callable where one is given. Errors are those of :mod:`rfnoc.errors`, each
 naming the file, field or value that is wrong.
 
@@ -30,6 +31,7 @@ if TYPE_CHECKING:
     from ..stats import AGGREGATED  # noqa: F401
     from ..sweeps import LOG_POLICIES  # noqa: F401
     from ..sweeps.grid import MAX_AXIS_VALUES  # noqa: F401
+    from .layouts import design, designed_scenario, map, map_json, write_figure, write_layout, write_map  # noqa: F401
     from .reports import Report, calibrate, calibration_figure, check_targets, report, write_figures  # noqa: F401
     from .runs import (  # noqa: F401
         Recovered,
@@ -56,6 +58,8 @@ _EXPORTS = {
     **dict.fromkeys(["Recovered", "Validated", "export", "init", "load", "read_log", "read_value", "recover",
                      "replay", "run", "scenarios", "schema", "validate"], "api.runs"),
     **dict.fromkeys(["Sweep", "open_sweep", "sweep"], "api.sweeps"),
+    **dict.fromkeys(["map", "design", "designed_scenario", "write_layout", "write_map", "map_json", "write_figure"],
+                    "api.layouts"),
     "METRICS": "core.metrics", "UNITS": "core.metrics", "AGGREGATED": "stats", "MAX_AXIS_VALUES": "sweeps.grid",
     "MAX_QUANTIZATION": "calibration", "LOG_POLICIES": "sweeps", "made_by": "provenance",
     "provenance": "provenance", "is_log": "log", "RUNS_DIR": "paths",

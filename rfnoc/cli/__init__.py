@@ -1,8 +1,8 @@
 """The command line: thin shells over :mod:`rfnoc.api`. Flags are parsed here, library errors become
 messages (worded with the flags) and exit codes (:mod:`.errors`), results become tables
 (:mod:`.tables`). One module per command group: :mod:`.runs` (run, replay, export, recover),
-:mod:`.sweep`, :mod:`.report`, :mod:`.calibrate`, :mod:`.scenarios` (scenarios, init, validate,
-schema). Nothing below the API is imported, and nothing numerical until a command runs."""
+:mod:`.sweep`, :mod:`.report`, :mod:`.calibrate`, :mod:`.layouts` (map, design), :mod:`.scenarios`
+(scenarios, init, validate, schema). Nothing below the API is imported, and nothing numerical until a command runs."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ import sys
 
 from rich.markup import escape
 
-from . import calibrate, report, runs, scenarios, sweep  # noqa: F401 - registers the commands
+from . import calibrate, layouts, report, runs, scenarios, sweep  # noqa: F401 - registers the commands
 from .app import STATE, app, err
 from .errors import SIGNALLED, Terminated, on_sigint, on_sigterm, oserror, unraisable
 

@@ -80,16 +80,40 @@ def split_values(text: str, where: str = "") -> list[str]:
 def parse_set(text: str) -> Setting:
     """``dotted.path=v1,v2,...``; each value is read as YAML (numbers, lists, strings), with the guards of
     a scenario file's YAML (decimal numbers, no alias expansion beyond a file's size)."""
-    from .. import api
 
     path, sep, values = text.partition("=")
     if not sep or not path.strip():
         raise OptionError(f"--set {text!r}: write FIELD=V1,V2,... e.g. noise.measurement.std=0.1,0.2")
     try:
-        parsed = tuple(api.read_value(v) for v in split_values(values, f"--set {text!r}"))
+        parsed = tuple(value_of(v, path.strip()) for v in split_values(values, f"--set {text!r}"))
+    except OptionError:
+        raise
     except ValueError as e:
         raise OptionError(f"--set {text!r}: a value is not valid YAML ({e})") from None
     return Setting(path.strip(), parsed)
+
+
+def value_of(text: str, path: str) -> Any:
+    """A value of ``--set``/``--baseline``: YAML, or ``@FILE``, that YAML file's content (a file holding
+    only ``LAST: ...``, LAST the field's last part, gives what it holds: ``sensors=@layout.yaml`` takes
+    the ``sensors:`` block ``rfnoc design --out`` writes)."""
+    from .. import api
+
+    if not text.startswith("@"):
+        return api.read_value(text)
+    file = Path(text[1:])
+    try:
+        content = file.read_text(encoding="utf-8")
+    except OSError as e:
+        raise OptionError(f"{path}={text}: {file} cannot be read ({e.strerror or e})") from None
+    try:
+        value = api.read_value(content)
+    except ValueError as e:
+        raise OptionError(f"{path}={text}: {file} is not valid YAML ({e})") from None
+    last = path.rpartition(".")[2]
+    if isinstance(value, dict) and list(value) == [last]:
+        return value[last]
+    return value
 
 
 def single_values(texts: list[str] | None) -> dict[str, Any]:
@@ -109,13 +133,13 @@ def single_values(texts: list[str] | None) -> dict[str, Any]:
 
 def baseline_of(text: str) -> tuple[str, Any]:
     """``--baseline FIELD=VALUE``, the value read as YAML (as in --set)."""
-    from .. import api
-
     field, sep, value = text.partition("=")
     if not sep or not field.strip() or not value.strip():
         raise OptionError(f"--baseline {text!r}: write FIELD=VALUE, e.g. controller.feedback=estimate")
     try:
-        return field.strip(), api.read_value(value.strip())
+        return field.strip(), value_of(value.strip(), field.strip())
+    except OptionError:
+        raise
     except ValueError as e:
         raise OptionError(f"--baseline {text!r}: the value is not valid YAML ({e})") from None
 

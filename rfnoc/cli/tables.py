@@ -200,3 +200,27 @@ def paired_table(sr: Any) -> Table:
         "setting / baseline, paired percentile bootstrap; Wilcoxon: signed-rank test of the differences"
     )
     return t
+
+
+def map_table(m: Any, name: str) -> Table:
+    t = Table(title=f"{name}: {m.x.size} x {m.y.size} cells of {m.resolution:g} m, {len(m.sensor_ids)} sensors")
+    t.add_column("quantity")
+    t.add_column("value", justify="right")
+    for k, v in m.summary().items():
+        t.add_row(k, f"{100 * v:.1f} %" if k.startswith("share") else f"{v:.3g}")
+    return t
+
+
+def design_table(layout: Any, name: str) -> Table:
+    n = len(layout.ids)
+    t = Table(title=f"{name}: {n} sensors, the {layout.objective} single-fix bound along the nominal path",
+              caption="inf: somewhere on the path one sample cannot fix the position (fewer than two sensors "
+              "with information, or all on one line)")  # fmt: skip
+    for col in ("layout", "sensors", f"{layout.objective} bound (m)", "path without a fix"):
+        t.add_column(col, justify="right" if col != "layout" else "left")
+    counts = {"designed": n, "scenario": "its own", "grid": n, "every candidate": layout.candidates.shape[0]}
+    for key in ("designed", "scenario", "grid", "every candidate"):
+        blind = float((~(layout.path_bounds[key] < float("inf"))).mean())
+        t.add_row(key + (" (no layout beats it)" if key == "every candidate" else ""), str(counts[key]),
+                  f"{layout.values[key]:.4g}", f"{100 * blind:.1f} %")  # fmt: skip
+    return t

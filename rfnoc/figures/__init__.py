@@ -2,7 +2,8 @@
 
 By subject: :mod:`.run` (the paper's Fig. 2), :mod:`.estimation` (estimate error, RMSE against the
 PCRB, consistency), :mod:`.sweep` (tracking against the range, paired comparisons),
-:mod:`.calibration`, :mod:`.animation`. Those take data (a :class:`~rfnoc.log.RunLog`, a
+:mod:`.calibration`, :mod:`.layout` (bound maps and designed layouts),
+:mod:`.animation`. Those take data (a :class:`~rfnoc.log.RunLog`, a
 :class:`~rfnoc.report.SweepReport`, a :class:`~rfnoc.calibration.Calibration`) and return Figures;
 the functions here, their front, also take what the API hands out (a RunResult written to a log, a
 Sweep, their paths) and read it. Figures are made without pyplot, so importing this package leaves
@@ -24,7 +25,7 @@ except ImportError as e:  # pragma: no cover - exercised only without the extra
 from ..files import atomic_path
 from ..log import RunLog, read_run
 from ..report import SweepReport, sweep_report
-from . import animation, calibration, estimation, run, sweep
+from . import animation, calibration, estimation, layout, run, sweep
 from .common import DPI
 
 RunLike = Any  # a RunLog, a RunResult with a log, or the path of a run log
@@ -83,6 +84,16 @@ def consistency_figure(report: SweepLike) -> Figure:
 def calibration_figure(cal: Any) -> Figure:
     """How the fits of a calibration match its data (:func:`.calibration.calibration_figure`)."""
     return calibration.calibration_figure(cal)
+
+
+def map_figure(field_map: Any) -> Figure:
+    """The bound maps of a :class:`~rfnoc.layouts.FieldMap` (:func:`.layout.map_figure`)."""
+    return layout.map_figure(field_map)
+
+
+def design_figure(designed: Any, field_map: Any) -> Figure:
+    """A :class:`~rfnoc.layouts.Layout` on its bound map (:func:`.layout.design_figure`)."""
+    return layout.design_figure(designed, field_map)
 
 
 def animate(log: RunLike, path: Path, seconds_per_frame: float = 1.0, fps: int = 10, force: bool = False) -> int:
