@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from .core import pcrb, single_fix
-from .errors import CsvError, ScenarioError
+from .errors import CsvError
 from .experiment import prepare
 from .scenario import Scenario
 
@@ -92,14 +92,14 @@ def field_map(scenario: Scenario, resolution: float = 0.1,
     """The maps of :class:`FieldMap` over ``bounds`` (x0, x1, y0, y1 in m; default :func:`default_bounds`)
     at ``resolution`` m."""
     if not resolution > 0:
-        raise ScenarioError(f"the map's resolution must be a positive number of m (got {resolution})")
+        raise ValueError(f"the map's resolution must be a positive number of m (got {resolution})")
     t, path, B = nominal_path(scenario)
     x0, x1, y0, y1 = bounds if bounds is not None else default_bounds(scenario, path)
     if not (x0 < x1 and y0 < y1):
-        raise ScenarioError(f"the map's bounds must be x0 < x1 and y0 < y1 (got {x0:g}, {x1:g}, {y0:g}, {y1:g})")
+        raise ValueError(f"the map's bounds must be x0 < x1 and y0 < y1 (got {x0:g}, {x1:g}, {y0:g}, {y1:g})")
     nx, ny = max(1, round((x1 - x0) / resolution)), max(1, round((y1 - y0) / resolution))
     if nx * ny > 25_000_000:
-        raise ScenarioError(f"a {nx} x {ny} map is past 25 million cells: give a coarser resolution")
+        raise ValueError(f"a {nx} x {ny} map is past 25 million cells: give a coarser resolution")
     x = x0 + resolution * (np.arange(nx) + 0.5)
     y = y0 + resolution * (np.arange(ny) + 0.5)
     grid = np.stack(np.meshgrid(x, y), axis=-1).reshape(-1, 2)
@@ -154,7 +154,7 @@ def candidates_of(spec: str | Path, bounds: tuple[float, float, float, float]) -
         except ValueError:
             spacing = math.nan
         if not spacing > 0:
-            raise ScenarioError(f"--candidates {text!r}: write grid:SPACING with SPACING a positive number of m")
+            raise ValueError(f"candidates {text!r}: write grid:SPACING with SPACING a positive number of m")
         x0, x1, y0, y1 = bounds
         xs = x0 + spacing * (np.arange(max(1, round((x1 - x0) / spacing))) + 0.5)
         ys = y0 + spacing * (np.arange(max(1, round((y1 - y0) / spacing))) + 0.5)
@@ -198,12 +198,12 @@ def design(scenario: Scenario, sensors: int, candidates: str | Path | Array = "g
     from .core import layout_design
 
     if objective not in ("worst", "mean"):
-        raise ScenarioError(f"--objective {objective!r}: worst or mean")
+        raise ValueError(f"objective {objective!r}: the worst or the mean bound along the path")
     _, path, _ = nominal_path(scenario)
     box = bounds if bounds is not None else default_bounds(scenario, path)
     cand = np.asarray(candidates, dtype=float) if isinstance(candidates, np.ndarray) else candidates_of(candidates, box)
     if not 1 <= sensors <= cand.shape[0]:
-        raise ScenarioError(f"--sensors {sensors}: choose between 1 and the {cand.shape[0]} candidates")
+        raise ValueError(f"{sensors} sensors: choose between 1 and the {cand.shape[0]} candidates")
     r, h, _ = information(scenario, path, cand)
     info = np.swapaxes(r + h, 0, 1)  # [C, K, 3]
     prior = 1.0 / ((box[1] - box[0]) ** 2 + (box[3] - box[2]) ** 2)  # "somewhere in the field": no inf to compare

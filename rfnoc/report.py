@@ -232,7 +232,8 @@ def sweep_report(
         groups.setdefault(tuple(r[a] for a in axes), []).append(r)  # the cells: a list value is hashable there
 
     def order(key: tuple[str, ...]) -> list[tuple[str, Any]]:
-        return [(str(type(v)), v if not isinstance(v, list) else str(v)) for v in map(parse_cell, key)]
+        return [(str(type(v)), v if not isinstance(v, (list, dict)) else json.dumps(v, sort_keys=True))
+                for v in map(parse_cell, key)]  # fmt: skip
 
     scenarios = _lazy_scenarios(definition)
     ranges = _ranges(scenarios, axes)

@@ -3,6 +3,8 @@ comparisons, a calibration's fits."""
 
 from __future__ import annotations
 
+import hashlib
+import json
 import statistics
 from typing import Any
 
@@ -10,6 +12,23 @@ from rich import box
 from rich.table import Table
 
 from .. import api
+
+
+def value_text(v: Any) -> str:
+    """An axis value as a table shows it: a number or word as it is; a layout (``sensors=@FILE``) or another
+    long value by what it is and a digest of it (the CSV files hold it whole)."""
+    if not isinstance(v, (dict, list)):
+        return str(v)
+    text = json.dumps(v, sort_keys=True)
+    if len(text) <= 30:
+        return text
+    digest = hashlib.sha256(text.encode()).hexdigest()[:6]
+    if isinstance(v, dict) and isinstance(v.get("positions"), list):
+        return f"{len(v['positions'])} positions #{digest}"
+    if isinstance(v, dict) and isinstance(v.get("grid"), dict):
+        c = v["grid"].get("count")
+        return f"grid {c}x{c} #{digest}" if isinstance(c, int) else f"grid {c} #{digest}"
+    return f"{text[:24]}... #{digest}"
 
 
 def summary_table(result: Any) -> Table:
@@ -123,7 +142,7 @@ def sweep_tables(sr: Any) -> list[Table]:
                  *(["NEES avg in band"] if bound else []), "NIS/dof", "NIS in band"]:  # fmt: skip
         est.add_column(name, justify="right", no_wrap=True)
     for p in sr.points:
-        coords = [str(p[a]) for a in axes]
+        coords = [value_text(p[a]) for a in axes]
         track.add_row(
             *coords,
             str(p["runs"]),
@@ -144,7 +163,9 @@ def sweep_tables(sr: Any) -> list[Table]:
     captions = []
     for c in sr.critical:
         where = ", ".join(
-            f"{k}={v}" for k, v in c.items() if k not in ("critical_range", "interval", "best_median_E_nominal")
+            f"{k}={value_text(v)}"
+            for k, v in c.items()
+            if k not in ("critical_range", "interval", "best_median_E_nominal")
         )
         lo, hi = c["interval"]
         g = lambda v: f"{v:.3g}"  # noqa: E731
@@ -179,7 +200,7 @@ def paired_table(sr: Any) -> Table:
     """The paired comparisons with the baseline, one row per compared setting and point of the other axes."""
     field, value = sr.baseline
     others = [a for a in sr.axes if a != field]
-    t = Table(title=f"{sr.path}: {sr.metric}, each {field} against {field}={value}, paired by repetition")
+    t = Table(title=f"{sr.path}: {sr.metric}, each {field} against {field}={value_text(value)}, paired by repetition")
     for name in [*(a.split(".")[-1] for a in others), field.split(".")[-1], "pairs", "failed", "failed p",
                  "baseline", "setting", "difference (95 % CI)", "narrower", "median ratio (95 % CI)",
                  "Wilcoxon p"]:  # fmt: skip
@@ -188,7 +209,7 @@ def paired_table(sr: Any) -> Table:
         c = e["comparison"]
         left = f" ({c.pairs - c.compared} left out)" if c.compared < c.pairs else ""
         t.add_row(
-            *(str(e[a]) for a in others), str(e[field]), f"{c.compared}{left}",
+            *(value_text(e[a]) for a in others), value_text(e[field]), f"{c.compared}{left}",
             f"{c.failed_baseline} / {c.failed_setting}", f"{c.failure_p:.2g}", f"{c.baseline_mean:.4g}",
             f"{c.setting_mean:.4g}", f"{c.difference:+.4g} [{c.ci[0]:+.3g}, {c.ci[1]:+.3g}]", f"{c.narrowing:.3g}x",
             f"{c.median_ratio:.3g} [{c.median_ratio_ci[0]:.3g}, {c.median_ratio_ci[1]:.3g}]", f"{c.wilcoxon_p:.2g}",
