@@ -16,6 +16,7 @@ nav:
   - Sweeps and reports: sweeps.md
   - Estimators: estimators.md
   - Sensing models and calibration: sensing.md
+  - Designing a layout: layouts.md
   - Ablations: ablations.md
   - Scenario files: scenarios.md
   - rfnoc from Python: python.md
