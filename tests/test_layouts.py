@@ -212,6 +212,12 @@ def test_rfnoc_map_and_design_from_the_command_line(tmp_path):
     assert len(block["positions"]) == 9 and block["ids"][0] == "D0"
     res = runner.invoke(app, ["validate", "paper", "--set", f"sensors=@{out}"])
     assert res.exit_code == 0, res.output
+    res = runner.invoke(
+        app, ["map", "paper", "--resolution", "0.5", "--set", f"sensors=@{out}", "--plot", str(tmp_path)]
+    )
+    assert res.exit_code == 0 and (tmp_path / "paper-map.png").stat().st_size > 10_000, res.output
+    res = runner.invoke(app, ["design", "paper", "--sensors", "4", "--candidates", "grid:2", "--plot", str(tmp_path)])
+    assert res.exit_code == 0 and (tmp_path / "paper-design.png").stat().st_size > 10_000, res.output
 
 
 @pytest.mark.parametrize(

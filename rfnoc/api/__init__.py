@@ -31,7 +31,16 @@ if TYPE_CHECKING:
     from ..stats import AGGREGATED  # noqa: F401
     from ..sweeps import LOG_POLICIES  # noqa: F401
     from ..sweeps.grid import MAX_AXIS_VALUES  # noqa: F401
-    from .layouts import design, designed_scenario, map, map_json, write_figure, write_layout, write_map  # noqa: F401
+    from .layouts import (  # noqa: F401
+        design,
+        design_figure,
+        designed_scenario,
+        map,
+        map_figure,
+        map_json,
+        write_layout,
+        write_map,
+    )  # fmt: skip
     from .reports import Report, calibrate, calibration_figure, check_targets, report, write_figures  # noqa: F401
     from .runs import (  # noqa: F401
         Recovered,
@@ -58,8 +67,8 @@ _EXPORTS = {
     **dict.fromkeys(["Recovered", "Validated", "export", "init", "load", "read_log", "read_value", "recover",
                      "replay", "run", "scenarios", "schema", "validate"], "api.runs"),
     **dict.fromkeys(["Sweep", "open_sweep", "sweep"], "api.sweeps"),
-    **dict.fromkeys(["map", "design", "designed_scenario", "write_layout", "write_map", "map_json", "write_figure"],
-                    "api.layouts"),
+    **dict.fromkeys(["map", "design", "designed_scenario", "write_layout", "write_map", "map_json", "map_figure",
+                     "design_figure"], "api.layouts"),
     "METRICS": "core.metrics", "UNITS": "core.metrics", "AGGREGATED": "stats", "MAX_AXIS_VALUES": "sweeps.grid",
     "MAX_QUANTIZATION": "calibration", "LOG_POLICIES": "sweeps", "made_by": "provenance",
     "provenance": "provenance", "is_log": "log", "RUNS_DIR": "paths",

@@ -94,7 +94,19 @@ def map_json(field_map: FieldMap) -> str:
     return json.dumps({"summary": summary, **{k: plain(v) for k, v in field_map.arrays().items()}})
 
 
-def write_figure(fig: Any, path: str | Path, force: bool = False) -> Path:
+def map_figure(field_map: FieldMap, path: str | Path, force: bool = False) -> Path:
+    """The map's figure (:func:`rfnoc.figures.map_figure`) as a PNG file, atomically."""
     from .. import figures
 
-    return figures.save(fig, Path(path), force)
+    return figures.save(figures.map_figure(field_map), checks.path(path, "path"), checks.flag(force, "force"))
+
+
+def design_figure(scenario: Scenario, layout: Layout, path: str | Path, force: bool = False) -> Path:
+    """The layout on the bound map of ``scenario`` with its sensors, over the candidates' field
+    (:func:`rfnoc.figures.design_figure`), as a PNG file, atomically."""
+    from .. import figures
+    from ..layouts import field_map
+
+    m = field_map(designed_scenario(scenario, layout), 0.1, layout.bounds)
+    fig = figures.design_figure(layout, m)
+    return figures.save(fig, checks.path(path, "path"), checks.flag(force, "force"))

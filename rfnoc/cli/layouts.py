@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Annotated
 
 import typer
 
@@ -66,9 +66,7 @@ def map_command(
         if out_path is not None:
             listing.print(str(api.write_map(m, out_path, format_, force)), highlight=False)
         if figure is not None:
-            from .. import figures
-
-            listing.print(str(api.write_figure(figures.map_figure(m), figure, force)), highlight=False)
+            listing.print(str(api.map_figure(m, figure, force)), highlight=False)
 
 
 @command("design")
@@ -102,7 +100,4 @@ def design_command(
         if out_path is not None:
             out.print(str(api.write_layout(layout, out_path, force)), highlight=False)
         if figure is not None:
-            from .. import figures
-
-            m: Any = api.map(api.designed_scenario(sc, layout), 0.1, layout.bounds)
-            out.print(str(api.write_figure(figures.design_figure(layout, m), figure, force)), highlight=False)
+            out.print(str(api.design_figure(sc, layout, figure, force)), highlight=False)
