@@ -18,7 +18,7 @@ from .experiment import prepare
 from .scenario import Scenario
 
 Array = np.ndarray
-CHUNK = 20_000  # positions per block: the per-sensor information of a block fits in a few MB
+PAIRS = 500_000  # position-sensor pairs per block: a block's per-sensor information takes some 30 MB
 
 
 @dataclass(frozen=True)
@@ -67,9 +67,14 @@ def information(scenario: Scenario, positions: Array, candidates: Array | None =
     """:func:`rfnoc.core.single_fix.sensor_information` for the scenario's sensors (or ``candidates``),
     a block of positions at a time."""
     model = scenario.model()
-    parts = [single_fix.sensor_information(model, positions[i : i + CHUNK], candidates)
-             for i in range(0, positions.shape[0], CHUNK)]  # fmt: skip
+    step = _step(scenario.sensors.count() if candidates is None else len(candidates))
+    parts = [single_fix.sensor_information(model, positions[i : i + step], candidates)
+             for i in range(0, positions.shape[0], step)]  # fmt: skip
     return tuple(np.concatenate([p[n] for p in parts]) for n in range(3))  # type: ignore[return-value]
+
+
+def _step(sensors: int) -> int:
+    return max(1, PAIRS // max(sensors, 1))
 
 
 def default_bounds(scenario: Scenario, path: Array) -> tuple[float, float, float, float]:
@@ -103,12 +108,11 @@ def field_map(scenario: Scenario, resolution: float = 0.1,
     x = x0 + resolution * (np.arange(nx) + 0.5)
     y = y0 + resolution * (np.arange(ny) + 0.5)
     grid = np.stack(np.meshgrid(x, y), axis=-1).reshape(-1, 2)
-    S = scenario.sensors.count()
     heard_n = np.empty((3, grid.shape[0]))
     expected, Jr, Jh = np.empty(grid.shape[0]), np.empty((grid.shape[0], 3)), np.empty((grid.shape[0], 3))
-    model = scenario.model()
-    for i in range(0, grid.shape[0], max(1, CHUNK * 25 // max(S, 1))):
-        block = slice(i, i + max(1, CHUNK * 25 // max(S, 1)))
+    model, step = scenario.model(), _step(scenario.sensors.count())
+    for i in range(0, grid.shape[0], step):  # summed over the sensors a block at a time
+        block = slice(i, i + step)
         r, h, pd = single_fix.sensor_information(model, grid[block])
         expected[block], heard_n[:, block] = pd.sum(axis=-1), single_fix.at_least(pd)
         Jr[block], Jh[block] = r.sum(axis=-2), h.sum(axis=-2)
