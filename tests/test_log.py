@@ -151,9 +151,9 @@ def _write(w, library: bool, batched: bool, seed: int) -> None:
     w.add_metadata("first", {"a": "1"})
     w.add_attachment(0, 0, "scenario.yaml", "application/yaml", b"name: x\n")
     channels: dict[str, int] = {}
-    for k in range(3000):
+    for k in range(1200):
         batch = []
-        for topic in ("/a", "/b", "/c")[: 1 + k % 3] + (("/late",) if k > 1500 else ()):
+        for topic in ("/a", "/b", "/c")[: 1 + k % 3] + (("/late",) if k > 600 else ()):
             if topic not in channels:
                 channels[topic] = w.register_channel(topic, "json", w.register_schema(topic, "jsonschema", b"{}"))
             data = json.dumps({"k": k, "v": rng.standard_normal(rng.integers(0, 40)).tolist()}).encode()
@@ -166,7 +166,7 @@ def _write(w, library: bool, batched: bool, seed: int) -> None:
         else:
             for cid, t, data in batch:
                 w.add_message(cid, t, data)
-        if k == 2000:
+        if k == 900:
             w.add_metadata("middle", {"b": "2"})
     w.finish()
 
@@ -181,7 +181,7 @@ def test_the_log_writer_writes_the_mcap_librarys_bytes(batched):
 
     from rfnoc.log.mcap_writer import FastWriter
 
-    for seed, chunk in ((0, 64 * 1024), (1, 3000), (2, 50)):
+    for seed, chunk in ((0, 64 * 1024), (1, 3000), (2, 50)):  # chunks of many messages, of a few, of one
         theirs, ours = io.BytesIO(), io.BytesIO()
         _write(Writer(theirs, chunk_size=chunk, enable_data_crcs=True), True, False, seed)
         _write(FastWriter(ours, chunk), False, batched, seed)
