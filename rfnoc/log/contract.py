@@ -189,7 +189,6 @@ def write_run(
     held = None if u_nominal is None else np.vstack([u_nominal, u_nominal[-1:]])
     for a in range(0, N + 1, BLOCK):  # a block of samples at a time, so a long replay's texts fit in memory
         s, c = slice(a, a + BLOCK), slice(a, min(a + BLOCK, N))
-
         topics = _texts(t[s], _part(desired, s), _part(nominal, s), _part(held, s), _part(truth, s), estimate[s],
                         covariance[s], heard[s], readings[s], control[c], _part(gain_P, c), _part(gain_C, c),
                         filtered.nis[s], filtered.ess[s], filtered.prior[s], filtered.prior_covariance[s])  # fmt: skip

@@ -144,7 +144,7 @@ class FastWriter:
             # the library closes a chunk after the message that takes it past chunk_size
             base = int(ends[i - 1]) if i else 0
             room = self._chunk_size - len(self._chunk)
-            j = min(int(np.searchsorted(ends, base + room, "right")) + 1, M)
+            j = min(max(int(np.searchsorted(ends, base + room, "right")) + 1, i + 1), M)
             self._append(heads[i:j], data[i:j], ends[i:j] - (ends[i] - _HEAD.itemsize - lengths[i]))
             if len(self._chunk) > self._chunk_size:
                 self._close_chunk()
