@@ -132,7 +132,8 @@ class Layout:
     """A layout chosen by :func:`design`: ``positions`` ``[N, 2]`` (m) and their ``ids``; ``objective``
     ("worst" or "mean": of the single-fix bound, readings and heard set, over the nominal path) and its
     ``value`` (m), beside the scenario's own layout, a regular grid of N over the sensors' bounding box,
-    and every candidate at once (a bound the best N cannot beat); the bound along the path of each."""
+    and every candidate at once (a bound the best N cannot beat); the bound along the path (``path_t``,
+    ``path``) of each; ``bounds`` the field the candidates were drawn in."""
 
     positions: Array
     ids: list[str]
@@ -140,9 +141,10 @@ class Layout:
     values: dict[str, float]
     grid: Array
     candidates: Array
+    path_t: Array
     path: Array
     path_bounds: dict[str, Array]
-    bounds: tuple[float, float, float, float]  # the field the candidates were drawn in (x0, x1, y0, y1)
+    bounds: tuple[float, float, float, float]  # x0, x1, y0, y1
 
     def sensors_block(self) -> dict[str, object]:
         """The scenario's ``sensors:`` section for this layout."""
@@ -203,7 +205,7 @@ def design(scenario: Scenario, sensors: int, candidates: str | Path | Array = "g
 
     if objective not in ("worst", "mean"):
         raise ValueError(f"objective {objective!r}: the worst or the mean bound along the path")
-    _, path, _ = nominal_path(scenario)
+    t, path, _ = nominal_path(scenario)
     box = bounds if bounds is not None else default_bounds(scenario, path)
     cand = np.asarray(candidates, dtype=float) if isinstance(candidates, np.ndarray) else candidates_of(candidates, box)
     if not 1 <= sensors <= cand.shape[0]:
@@ -224,7 +226,7 @@ def design(scenario: Scenario, sensors: int, candidates: str | Path | Array = "g
     reduce = np.max if objective == "worst" else np.mean
     values = {k: float(reduce(v)) for k, v in path_bounds.items()}
     ids = [f"D{i}" for i in range(sensors)]
-    return Layout(cand[chosen], ids, objective, values, grid, cand, path, path_bounds, box)
+    return Layout(cand[chosen], ids, objective, values, grid, cand, t, path, path_bounds, box)
 
 
 def _path_bound(scenario: Scenario, path: Array, positions: Array | None) -> Array:

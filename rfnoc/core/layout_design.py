@@ -45,7 +45,9 @@ def _better(a: tuple[float, float], b: tuple[float, float]) -> bool:
 
 
 def choose(info: Array, n: int, objective: str, prior: float) -> Array:
-    """Indices ``[n]`` (sorted) of the candidates, from their information ``[C, K, 3]`` along the path."""
+    """Indices ``[n]`` (sorted) of the candidates, from their information ``[C, K, 3]`` along the path; the
+    prior (> 0) keeps every layout's bound finite, so that ties are only ties."""
+    assert prior > 0
     C = info.shape[0]
     base = np.zeros(info.shape[1:])
     base[:, 0] = base[:, 2] = prior

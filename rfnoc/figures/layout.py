@@ -85,11 +85,11 @@ def design_figure(layout: Layout, m: FieldMap) -> Figure:
     a.scatter(layout.candidates[:, 0], layout.candidates[:, 1], s=2, color="0.6", zorder=1, label="candidates")
     a.scatter(layout.grid[:, 0], layout.grid[:, 1], marker="+", color="tab:red", s=30, zorder=4, label="grid")
     a.legend(fontsize=7, loc="upper right")
-    t = np.arange(layout.path.shape[0])
+    t = layout.path_t
     for name, style in (("designed", "-"), ("scenario", ":"), ("grid", "--"), ("every candidate", "-.")):
         v = layout.path_bounds[name]
         b.semilogy(t, np.clip(v, None, 1e3), ls=style, label=f"{name}: {layout.values[name]:.3g} m")
-    b.set_xlabel("sample along the nominal")
+    b.set_xlabel("t along the nominal (s)")
     b.set_ylabel("bound of one fix (m; no fix drawn at 1000)")
     b.set_title(f"{layout.objective} bound along the path", fontsize=9)
     b.legend(fontsize=7)
