@@ -3,13 +3,15 @@ y]`` (s, the sensor's id, dBm, the tag's true position), as ``rfnoc replay`` rea
 --format packets`` writes it.
 
 Each packet is an update at its own time, after a prediction to it (a tag's random walk). For negative
-information, what is known of a sensor between its packets is said by windows: each sensor's time line
-is cut into windows of its ``W`` s (``estimator.miss_window``, default its advertising interval, the
-median gap between its packets), in phase with its packets (its first packet at a window's centre)
-and covering the recording from its first packet's time; a window without a packet of it is one miss,
-at the window's centre. At any other time the sensor's state is unknown, and
-negative information passes over it. So a sensor heard at every W counts nothing, and one silent for
-10 W counts 10 misses, not one per packet of the others heard meanwhile. Rows: the packets' times and
+information, what is known of a sensor between its packets is said by its advertising interval ``W``
+(``estimator.miss_window``, default estimated from its packets): a gap of g s between two of its packets
+holds round(g / W) - 1 misses, spread evenly over the gap; before its first packet and after its last,
+one miss every W s back to the recording's start and on to its end (a sensor never heard: one every W s
+from the start). At any other time the sensor's state is unknown, and negative information passes over
+it. So a sensor heard at every W counts nothing, one whose next 10 packets are lost counts 10 misses
+(not one per packet of the others heard meanwhile), and the count follows each sensor's own clock: a
+radio whose interval drifts, or that adds a random delay to each advertisement (BLE adds 0-10 ms), is
+never out of phase with it, as it would be with a fixed grid of windows. Rows: the packets' times and
 the misses', merged where they coincide; the truth at a miss's row is interpolated in time.
 """
 
@@ -84,16 +86,34 @@ def read_packets(path: Path, ids: Sequence[str], allow_large: bool = False) -> P
 
 
 def windows(p: Packets, sensors: int, given: float | None) -> np.ndarray:
-    """Each sensor's window W ``[S]``: ``given``, or its advertising interval, the median gap between its
-    packets (the others' median for a sensor heard fewer than twice)."""
+    """Each sensor's advertising interval W ``[S]``: ``given``, or estimated from its gaps: the median of
+    those within 1.5x its 10th percentile (the gaps between packets sent back to back, not those across
+    lost ones); the others' median for a sensor heard fewer than twice."""
     if given is not None:
         return np.full(sensors, float(given))
-    gaps = [np.diff(np.unique(p.t[p.sensor == j])) for j in range(sensors)]
-    own = np.array([float(np.median(g)) if g.size else math.nan for g in gaps])
+    own = np.full(sensors, math.nan)
+    for j in range(sensors):
+        gaps = np.diff(np.unique(p.t[p.sensor == j]))
+        if gaps.size:
+            own[j] = float(np.median(gaps[gaps <= 1.5 * np.percentile(gaps, 10)]))
     if not np.isfinite(own).any():
         raise CsvError(f"{p.path}: no sensor was heard twice, so its advertising interval cannot be estimated: "
                        "give estimator.miss_window (s)")  # fmt: skip
     return np.where(np.isfinite(own), own, np.nanmedian(own))
+
+
+def misses(own: np.ndarray, W: float, t0: float, t1: float) -> np.ndarray:
+    """The times of a sensor's misses (module docstring), from its packets' times ``own`` (sorted)."""
+    if own.size == 0:
+        return t0 + W * np.arange(int(math.floor((t1 - t0) / W + 1e-9)) + 1)
+    before = own[0] - W * np.arange(int(math.floor((own[0] - t0) / W + 1e-9)), 0, -1)
+    after = own[-1] + W * np.arange(1, int(math.floor((t1 - own[-1]) / W + 1e-9)) + 1)
+    gaps = np.diff(own)
+    count = np.maximum(np.rint(gaps / W).astype(np.int64) - 1, 0)
+    at = np.repeat(np.arange(gaps.size), count)  # the gap each miss is in, and its place in the gap
+    k = np.arange(at.size) - np.repeat(np.cumsum(count) - count, count) + 1
+    between = own[at] + gaps[at] * k / (count[at] + 1)
+    return np.concatenate([before, between, after])
 
 
 @dataclass(frozen=True)
@@ -109,18 +129,10 @@ class Rows:
 
 
 def rows(p: Packets, sensors: int, window: np.ndarray) -> Rows:
-    """The module docstring's rows: each packet's, and each missed window's centre."""
+    """The module docstring's rows: each packet's, and each miss's."""
     t0, t1 = float(p.t[0]), float(p.t[-1])
-    miss_t, miss_j = [], []
-    for j in range(sensors):
-        W = float(window[j])
-        own = np.sort(p.t[p.sensor == j])
-        # in phase with its own packets (the first one's window centred on it), from the recording's start
-        start = t0 if own.size == 0 else own[0] - W * math.floor((own[0] - t0) / W + 1e-9)
-        centres = start + W * np.arange(int(math.floor((t1 - start) / W + 1e-9)) + 1)  # up to the last packet
-        inside = np.searchsorted(own, centres + 0.5 * W, "left") - np.searchsorted(own, centres - 0.5 * W, "left")
-        miss_t.append(centres[inside == 0])
-        miss_j.append(np.full(int(np.sum(inside == 0)), j))
+    miss_t = [misses(np.sort(p.t[p.sensor == j]), float(window[j]), t0, t1) for j in range(sensors)]
+    miss_j = [np.full(m.size, j) for j, m in enumerate(miss_t)]
     all_t = np.concatenate([p.t, *miss_t])
     order = np.argsort(all_t, kind="stable")
     sorted_t = all_t[order]

@@ -300,6 +300,29 @@ def test_a_sensors_silence_counts_one_miss_per_window_of_its_advertising_interva
     assert r.heard.sum() == 31 * 3 - 10 and r.unknown[r.heard[:, 0], 1:].all()
 
 
+def test_misses_follow_each_sensors_own_clock_when_its_advertising_wanders(tmp_path):
+    """BLE adds a random 0-10 ms to every advertising interval, so a sensor's phase wanders (by some 70 ms
+    over a minute at 10 Hz): its misses are the packets it lost, counted between its own packets (a
+    fixed grid of windows drifts out of phase and counts misses where nothing was lost)."""
+    from rfnoc.packets import read_packets, rows, windows
+
+    rng = np.random.default_rng(4)
+    sent = [np.cumsum(0.1 + rng.uniform(0, 0.01, 600)) + j * 0.03 for j in range(2)]
+    kept = [t[rng.uniform(size=t.size) > (0.0, 0.2)[j]] for j, t in enumerate(sent)]
+    lost = [t.size - k.size for t, k in zip(sent, kept, strict=True)]
+    packets = sorted((t, j) for j, k in enumerate(kept) for t in k.tolist())
+    lines = ["t,sensor,rss"] + [f"{t!r},{'ab'[j]},-60" for t, j in packets]
+    (tmp_path / "p.csv").write_text("\n".join(lines) + "\n")
+    p = read_packets(tmp_path / "p.csv", ["a", "b"])
+    W = windows(p, 2, None)
+    np.testing.assert_allclose(W, 0.105, atol=0.003)  # the interval with its mean delay
+    r = rows(p, 2, W)
+    missed = ~(r.heard | r.unknown)
+    assert missed[:, 0].sum() == 0 and lost[0] == 0
+    lost_b = np.setdiff1d(sent[1], kept[1])  # sensor b's lost packets within the recording (a's first to last)
+    assert abs(int(missed[:, 1].sum()) - int(np.sum((lost_b >= r.t[0]) & (lost_b <= r.t[-1])))) <= 1
+
+
 @pytest.mark.parametrize(
     ("text", "changes", "expected"),
     [
