@@ -10,6 +10,12 @@ from hypothesis import settings
 # engine's source and numba's version, so an edit compiles afresh): each kind compiles at most once.
 os.environ["RFNOC_CACHE_DIR"] = tempfile.mkdtemp(prefix="rfnoc-test-cache-")
 os.environ.setdefault("NUMBA_CACHE_DIR", str(Path(tempfile.gettempdir()) / "rfnoc-test-kernels"))
+# Every process a test starts imports the rfnoc the tests import (this checkout), wherever it runs: started
+# in a page's or a test's own directory it would take the installed copy, whose kernels numba caches apart
+# (by their source's path), and compile them all again (in CI, where rfnoc is installed, 80 s of the tests).
+os.environ["PYTHONPATH"] = os.pathsep.join(
+    [str(Path(__file__).resolve().parent.parent), *filter(None, [os.environ.get("PYTHONPATH")])]
+)
 
 from rfnoc.experiment import Prepared, prepare
 from rfnoc.scenario import Scenario, load_scenario
