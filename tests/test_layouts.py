@@ -245,3 +245,19 @@ def test_a_candidates_file_that_is_not_x_y_is_refused(tmp_path):
     bad.write_text("x,y\n1,two\n")
     res = runner.invoke(app, ["design", "paper", "--sensors", "1", "--candidates", str(bad)])
     assert res.exit_code == 2 and "c.csv:2" in res.stderr
+
+
+@pytest.mark.parametrize(
+    "args",
+    [["map", "paper", "--resolution", "1", "--plot", "figs"], ["design", "paper", "--sensors", "2", "--plot", "figs"],
+     ["report", "nothing-here", "--plot", "figs"]],
+)  # fmt: skip
+def test_figures_without_matplotlib_are_refused_before_any_work(args, monkeypatch, tmp_path):
+    import importlib.util
+
+    real = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec", lambda name, *a: None if name == "matplotlib" else real(name, *a))
+    monkeypatch.chdir(tmp_path)
+    res = runner.invoke(app, args)
+    assert res.exit_code == 2 and "pip install 'rfnoc[plot]'" in res.stderr and res.stdout == "", res.output
+    assert not (tmp_path / "figs").exists()

@@ -41,7 +41,15 @@ if TYPE_CHECKING:
         write_layout,
         write_map,
     )  # fmt: skip
-    from .reports import Report, calibrate, calibration_figure, check_targets, report, write_figures  # noqa: F401
+    from .reports import (  # noqa: F401
+        Report,
+        calibrate,
+        calibration_figure,
+        check_figures,
+        check_targets,
+        report,
+        write_figures,
+    )  # fmt: skip
     from .runs import (  # noqa: F401
         Recovered,
         Validated,
@@ -62,8 +70,8 @@ if TYPE_CHECKING:
 RANGE_PATH = "sensing.range"  # the field a sweep's range axis sets
 
 _EXPORTS = {
-    **dict.fromkeys(["Report", "calibrate", "calibration_figure", "check_targets", "report", "write_figures"],
-                    "api.reports"),
+    **dict.fromkeys(["Report", "calibrate", "calibration_figure", "check_figures", "check_targets", "report",
+                     "write_figures"], "api.reports"),
     **dict.fromkeys(["Recovered", "Validated", "export", "init", "load", "read_log", "read_value", "recover",
                      "replay", "run", "scenarios", "schema", "validate"], "api.runs"),
     **dict.fromkeys(["Sweep", "open_sweep", "sweep"], "api.sweeps"),

@@ -100,6 +100,14 @@ def report(
     return Report(runs, sweep_reports, warnings)
 
 
+def check_figures() -> None:
+    """Refuse now, before any work, figures that cannot be drawn: ImportError saying what to install."""
+    import importlib.util
+
+    if importlib.util.find_spec("matplotlib") is None:
+        raise ImportError("figures need matplotlib: pip install 'rfnoc[plot]'")
+
+
 def check_targets(paths: Sequence[str | Path | None], force: bool = False) -> None:
     """Refuse now, before any work, a target that exists (without ``force``: FileExists naming the
     first and how many more) or that is not a regular file (UnsafeTarget)."""

@@ -18,6 +18,7 @@ over grids of parameters and seeds, and report how tracking degrades.
   rfnoc run paper                      one run: an MCAP log and its metrics
   rfnoc sweep paper --range 2:6:0.5    a grid x 100 seeds, in parallel
   rfnoc report runs/paper-sweep-XXXXXXXX --plot figures/
+  rfnoc map paper --plot figures/      what a layout hears, how well it fixes
   rfnoc scenarios                      the shipped scenarios (rfnoc init NAME)
 
 From Python: import rfnoc (rfnoc.load, rfnoc.run, rfnoc.sweep). See rfnoc COMMAND --help."""

@@ -51,6 +51,8 @@ def calibrate_command(
              f"not {quantization:g}")  # fmt: skip
     figure = None if plot is None else plot / f"{measurements.stem}-calibration.png"
     with said(values=True):
+        if figure is not None:
+            api.check_figures()
         api.check_targets([out_path, figure], force)  # refused now, not after the fit
         cal = api.calibrate(measurements, sensors, ref_distance, quantization, offsets, allow_large=allow_large)
     if out_path is not None and model == "log_distance" and cal.log_distance is None:

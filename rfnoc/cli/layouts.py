@@ -55,6 +55,8 @@ def map_command(
         fail(f"--resolution must be a positive number of m, not {resolution:g}")
     figure = None if plot is None else plot / f"{Path(scenario).stem}-map.png"
     with said(scenario, values=True):
+        if figure is not None:
+            api.check_figures()
         api.check_targets([out_path, figure], force)
         m = api.map(scenario, resolution, bounds_of(bounds), overrides=single_values(set_))
     if format_ == "table":
@@ -92,6 +94,8 @@ def design_command(
         fail(f"--candidates {candidates!r}: neither grid:SPACING nor a file")
     figure = None if plot is None else plot / f"{Path(scenario).stem}-design.png"
     with said(scenario, values=True):
+        if figure is not None:
+            api.check_figures()
         api.check_targets([out_path, figure], force)
         sc = api.load(scenario, single_values(set_))
         layout = api.design(sc, sensors, candidates, objective, bounds_of(bounds))

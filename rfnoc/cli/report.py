@@ -42,6 +42,8 @@ def report_command(
     if tolerance < 1.0:
         fail("--tolerance must be at least 1 (a multiple of the best median E_nominal)")
     with said():
+        if plot is not None or animate is not None:
+            api.check_figures()
         against = None if baseline is None else baseline_of(baseline)
         result = api.report(paths, tolerance, against, metric)
     for w in result.warnings:
