@@ -12,15 +12,9 @@ import numpy as np
 from .. import checks
 from ..layouts import FieldMap, Layout
 from ..scenario import Scenario
-from .runs import load
+from .runs import read
 
 Bounds = tuple[float, float, float, float]
-
-
-def _scenario(scenario: str | Path | Scenario, overrides: dict[str, Any] | None) -> Scenario:
-    if isinstance(scenario, Scenario):
-        return scenario.override(overrides) if overrides else scenario
-    return load(scenario, overrides)
 
 
 def map(  # noqa: A001 - rfnoc.map, as the command is named
@@ -31,7 +25,7 @@ def map(  # noqa: A001 - rfnoc.map, as the command is named
     ``resolution`` m, ``bounds`` (x0, x1, y0, y1) m or the sensors' and the path's box with a margin."""
     from ..layouts import field_map
 
-    return field_map(_scenario(scenario, overrides), checks.number(resolution, "resolution"), bounds)
+    return field_map(read(scenario, overrides)[0], checks.number(resolution, "resolution"), bounds)
 
 
 def design(
@@ -43,7 +37,7 @@ def design(
     (:func:`rfnoc.layouts.design`)."""
     from ..layouts import design as choose
 
-    return choose(_scenario(scenario, overrides), sensors, candidates, objective, bounds)
+    return choose(read(scenario, overrides)[0], sensors, candidates, objective, bounds)
 
 
 def designed_scenario(scenario: Scenario, layout: Layout) -> Scenario:
