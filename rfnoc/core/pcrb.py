@@ -26,10 +26,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..core.model import Model
+from . import single_fix
 from .biases import BiasModel, of_truth
 from .kinematics import motion_jacobians
 from .nominal import Nominal
-from .sensing import detection_probability, range_terms, rho_slope
 
 Array = NDArray[np.float64]
 
@@ -48,17 +48,8 @@ def bound(P0: Array, F: Array, Q: Array, Jz: Array) -> Array:
 def readings_information(model: Model, poses: Array, sensors: Array | None = None) -> Array:
     """E[J_z] at poses ``[K, 3]``: ``[K, 3, 3]`` with only the position block non-zero; ``sensors``
     ``[K, S]``: only those read at each pose (packets at their own times; default all)."""
-    s = model.sensing
-    delta = poses[:, None, :2] - s.positions
-    d2 = np.sum(delta**2, axis=-1)
-    if s.path_loss is not None:  # log_distance: its slope and P_d, the shadowing (and rounding) as noise
-        pl = s.path_loss
-        c = pl.slope(d2)
-        w = pl.detection_probability(d2) * c * c / pl.reading_variance()
-    else:
-        range2, k = range_terms(s)
-        c = rho_slope(d2, range2, k)
-        w = detection_probability(model.detection, d2, s.range) * c * c / model.measurement_noise.variance(1)
+    delta = poses[:, None, :2] - model.sensing.positions
+    w = single_fix.readings_weight(model, np.sum(delta**2, axis=-1))[0]
     if sensors is not None:
         w = w * sensors
     J = np.zeros((poses.shape[0], 3, 3))

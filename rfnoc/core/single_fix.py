@@ -17,14 +17,30 @@ as (xx, xy, yy) in the last axis.
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 from numpy.typing import NDArray
 
 from .model import Model
-from .sensing import detection_probability, range_terms, rho_slope
+from .sensing import PathLoss, detection_probability, range_terms, rho_slope
 
 Array = NDArray[np.float64]
 SINGULAR = 1e-12  # det J <= SINGULAR (trace J)^2: no fix (a condition number past 1e12)
+
+
+def readings_weight(model: Model, d2: Array, path_loss: PathLoss | None = None) -> tuple[Array, Array, Array]:
+    """At squared distances ``d2`` ``[..., S]``: the weight w = P_d c^2 / var of each reading's information
+    (J_z = w (p - s)(p - s)'), the slope factor c (d mean / dp = c (p - s)) and P_d; ``path_loss`` the radio's
+    (default the model's, None for the quartic)."""
+    pl = model.sensing.path_loss if path_loss is None else path_loss
+    if pl is not None:  # log_distance: its slope and P_d, the shadowing (and rounding) as noise
+        c, pd = pl.slope(d2), pl.detection_probability(d2)
+        return pd * c * c / pl.reading_variance(), c, pd
+    range2, k = range_terms(model.sensing)
+    c = rho_slope(d2, range2, k)
+    pd = detection_probability(model.detection, d2, model.sensing.range)
+    return pd * c * c / model.measurement_noise.variance(1), c, pd
 
 
 def sensor_information(model: Model, positions: Array, sensors: Array | None = None) -> tuple[Array, Array, Array]:
@@ -34,22 +50,14 @@ def sensor_information(model: Model, positions: Array, sensors: Array | None = N
     where = s.positions if sensors is None else np.asarray(sensors, dtype=float)
     delta = np.asarray(positions, dtype=float)[..., None, :] - where
     d2 = np.sum(delta**2, axis=-1)
-    if s.path_loss is not None:
-        pl = s.path_loss
-        if sensors is not None:  # candidates: the scenario's height (the first sensor's) and no offsets
-            from dataclasses import replace
-
-            pl = replace(pl, heights=np.full(where.shape[0], pl.heights[0]), offsets=np.zeros(where.shape[0]))
-        c = pl.slope(d2)
-        pd = pl.detection_probability(d2)
-        readings = pd * c * c / pl.reading_variance()
+    pl = s.path_loss
+    if pl is not None and sensors is not None:  # candidates: the scenario's height (the first sensor's), no offsets
+        pl = replace(pl, heights=np.full(where.shape[0], pl.heights[0]), offsets=np.zeros(where.shape[0]))
+    readings, c, pd = readings_weight(model, d2, pl)
+    if pl is not None:
         z = (pl.mean(d2) - pl.sensitivity) / pl.shadowing_std
         h = (1.0 - pl.packet_loss) * np.exp(-0.5 * z * z) / np.sqrt(2.0 * np.pi) * c / pl.shadowing_std
     else:
-        range2, k = range_terms(s)
-        c = rho_slope(d2, range2, k)
-        pd = detection_probability(model.detection, d2, s.range)
-        readings = pd * c * c / model.measurement_noise.variance(1)
         h = np.zeros_like(d2)
         if model.detection.kind == "logistic":  # dP/dd = -(1 - miss) s (1 - s) / width, along (p - s_j) / d
             w, m = model.detection.width, model.detection.miss
