@@ -16,6 +16,7 @@ from .core import pcrb, single_fix
 from .errors import CsvError
 from .experiment import prepare
 from .scenario import Scenario
+from .scenario.sensing import GridLayout, SensorsConfig
 
 Array = np.ndarray
 PAIRS = 500_000  # position-sensor pairs per block: a block's per-sensor information takes some 30 MB
@@ -187,14 +188,18 @@ def candidates_of(spec: str | Path, bounds: tuple[float, float, float, float]) -
 
 def regular_grid(n: int, box: tuple[float, float, float, float]) -> Array:
     """n sensors on the most nearly square grid nx x ny = n over ``box`` (corners included, as a
-    scenario's ``sensors.grid``); a prime n gives one row."""
+    scenario's ``sensors.grid``); a prime n gives one line, through the middle."""
     x0, x1, y0, y1 = box
     aspect = (x1 - x0) / (y1 - y0) if y1 > y0 else 1.0
     nx = min((d for d in range(1, n + 1) if n % d == 0), key=lambda d: abs(math.log(d / (n / d) / aspect)))
     ny = n // nx
-    xs = np.linspace(x0, x1, nx) if nx > 1 else np.array([(x0 + x1) / 2])
-    ys = np.linspace(y0, y1, ny) if ny > 1 else np.array([(y0 + y1) / 2])
-    return np.array([[a, b] for b in ys for a in xs])
+    grid = GridLayout(x=_span(x0, x1, nx), y=_span(y0, y1, ny), count=[nx, ny])
+    return SensorsConfig(grid=grid).positions_array()
+
+
+def _span(low: float, high: float, count: int) -> list[float]:
+    """A grid axis' first and last values: the box's edges, or its middle for a single row."""
+    return [low, high] if count > 1 else [(low + high) / 2] * 2
 
 
 def design(scenario: Scenario, sensors: int, candidates: str | Path | Array = "grid:1.0", objective: str = "worst",
